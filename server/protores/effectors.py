@@ -1,0 +1,161 @@
+"""Effectors: what a user asks of a pose, as Python objects and as padded tensors.
+
+Three kinds (the integer is the model's type id and the wire enum's value minus one):
+
+* ``POSITION`` (0): the joint's world position should be ``position`` (metres).
+* ``ROTATION`` (1): the joint's world rotation should be ``rotation`` — a quaternion
+  ``(x, y, z, w)``, normalised on the way in.
+* ``LOOK_AT`` (2): the joint's local unit ``direction`` should point at the world point
+  ``target`` (metres).
+
+``tolerance`` (metres-like noise std the model was trained with; 0 = strict) and
+``weight`` (blend weight; 0 removes the effector, which is also how batches are padded)
+go with every effector.
+
+:class:`EffectorBatch` is the tensor form the network, refinement and losses share:
+``B`` requests padded to ``N`` effectors each. Its ``data`` row is the model input of
+the reference: position ``[x, y, z, 0, 0, 0]``; rotation = 6D (first two matrix
+columns); look-at ``[target x, y, z, local direction x, y, z]``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import List, Optional, Sequence, Union
+
+import torch
+
+from .rotations import matrix_to_rotation_6d, quaternion_to_matrix, rotation_6d_to_matrix
+
+__all__ = ["POSITION", "ROTATION", "LOOK_AT", "EFFECTOR_TYPES", "Effector", "EffectorBatch"]
+
+POSITION, ROTATION, LOOK_AT = 0, 1, 2
+EFFECTOR_TYPES = {"position": POSITION, "rotation": ROTATION, "look_at": LOOK_AT}
+
+
+@dataclass
+class Effector:
+    """One effector on joint ``joint`` (an index into the skeleton)."""
+
+    joint: int
+    kind: int
+    position: Optional[Sequence[float]] = None  # POSITION
+    rotation: Optional[Sequence[float]] = None  # ROTATION, quaternion (x, y, z, w)
+    target: Optional[Sequence[float]] = None  # LOOK_AT, world point
+    direction: Optional[Sequence[float]] = None  # LOOK_AT, unit vector in the joint frame
+    tolerance: float = 0.0
+    weight: float = 1.0
+
+    def data_row(self) -> List[float]:
+        """The 6 model-input values for this effector (see module docstring)."""
+        if self.kind == POSITION:
+            return [float(v) for v in self.position] + [0.0, 0.0, 0.0]
+        if self.kind == ROTATION:
+            matrix = quaternion_to_matrix(torch.tensor(self.rotation, dtype=torch.float64))
+            return matrix_to_rotation_6d(matrix).tolist()
+        if self.kind == LOOK_AT:
+            d = torch.tensor(self.direction, dtype=torch.float64)
+            d = d / d.norm().clamp_min(1e-12)
+            return [float(v) for v in self.target] + d.tolist()
+        raise ValueError(f"unknown effector kind {self.kind}")
+
+
+@dataclass
+class EffectorBatch:
+    """``B`` effector sets padded to ``N`` rows (padding rows have weight 0).
+
+    Attributes:
+        joint_ids: ``(B, N)`` long, joint index per effector.
+        types: ``(B, N)`` long, ``POSITION``/``ROTATION``/``LOOK_AT``.
+        data: ``(B, N, 6)`` float, the model-input row.
+        tolerances: ``(B, N)`` float, >= 0.
+        weights: ``(B, N)`` float, >= 0; 0 marks padding.
+    """
+
+    joint_ids: torch.Tensor
+    types: torch.Tensor
+    data: torch.Tensor
+    tolerances: torch.Tensor
+    weights: torch.Tensor
+
+    @property
+    def batch_size(self) -> int:
+        return int(self.joint_ids.shape[0])
+
+    @property
+    def num_effectors(self) -> int:
+        return int(self.joint_ids.shape[1])
+
+    def to(self, device=None, dtype: Optional[torch.dtype] = None) -> "EffectorBatch":
+        float_kw = {"device": device, "dtype": dtype} if dtype is not None else {"device": device}
+        return EffectorBatch(
+            self.joint_ids.to(device),
+            self.types.to(device),
+            self.data.to(**float_kw),
+            self.tolerances.to(**float_kw),
+            self.weights.to(**float_kw),
+        )
+
+    # ---------------------------------------------------------------- helpers
+    def mask(self, kind: int) -> torch.Tensor:
+        """``(B, N)`` bool: real (weight > 0) effectors of ``kind``."""
+        return (self.types == kind) & (self.weights > 0)
+
+    @property
+    def positions(self) -> torch.Tensor:
+        """``(B, N, 3)`` position targets (meaningful where ``types == POSITION``)."""
+        return self.data[..., :3]
+
+    @property
+    def rotation_matrices(self) -> torch.Tensor:
+        """``(B, N, 3, 3)`` rotation targets (meaningful where ``types == ROTATION``)."""
+        return rotation_6d_to_matrix(self.data)
+
+    @property
+    def look_at_targets(self) -> torch.Tensor:
+        return self.data[..., :3]
+
+    @property
+    def look_at_directions(self) -> torch.Tensor:
+        return self.data[..., 3:]
+
+    @staticmethod
+    def from_effectors(
+        requests: Sequence[Sequence[Effector]],
+        num_effectors: Optional[int] = None,
+        dtype: torch.dtype = torch.float32,
+        device: Union[str, torch.device, None] = None,
+    ) -> "EffectorBatch":
+        """Pack lists of :class:`Effector` into one padded batch."""
+        n = max([len(r) for r in requests] + [num_effectors or 0, 1])
+        b = len(requests)
+        joint_ids = torch.zeros(b, n, dtype=torch.long)
+        types = torch.zeros(b, n, dtype=torch.long)
+        data = torch.zeros(b, n, 6, dtype=torch.float64)
+        tolerances = torch.zeros(b, n, dtype=torch.float64)
+        weights = torch.zeros(b, n, dtype=torch.float64)
+        for i, request in enumerate(requests):
+            for k, e in enumerate(request):
+                joint_ids[i, k] = int(e.joint)
+                types[i, k] = int(e.kind)
+                data[i, k] = torch.tensor(e.data_row(), dtype=torch.float64)
+                tolerances[i, k] = float(e.tolerance)
+                weights[i, k] = float(e.weight)
+        return EffectorBatch(joint_ids, types, data, tolerances, weights).to(device, dtype)
+
+    @staticmethod
+    def concatenate(batches: Sequence["EffectorBatch"]) -> "EffectorBatch":
+        """Stack batches along B, padding each to the largest N with weight-0 rows."""
+        n = max(batch.num_effectors for batch in batches)
+
+        def pad(t: torch.Tensor, width: int) -> torch.Tensor:
+            if t.shape[1] == width:
+                return t
+            shape = (t.shape[0], width - t.shape[1]) + tuple(t.shape[2:])
+            return torch.cat((t, t.new_zeros(shape)), dim=1)
+
+        return EffectorBatch(
+            *(
+                torch.cat([pad(getattr(batch, name), n) for batch in batches], dim=0)
+                for name in ("joint_ids", "types", "data", "tolerances", "weights")
+            )
+        )
