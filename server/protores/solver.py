@@ -1,0 +1,160 @@
+"""Effectors in, pose out: the network, then (optionally) exact-effector refinement.
+
+:class:`Solver` wraps a loaded checkpoint for the service and the CLI. It checks a
+request against the model's skeleton, runs the network under ``torch.inference_mode``
+and, when asked, refines the pose with :func:`protores.refine.refine_pose` (imported
+only then, since it needs autograd).
+
+Outputs follow the project conventions: right-handed, Y up, metres, quaternions
+``(x, y, z, w)`` with ``w >= 0``; local rotations are in the parent's frame (the root's
+is its world rotation).
+"""
+from __future__ import annotations
+
+import hashlib
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Dict, Optional, Union
+
+import torch
+
+from .checkpoint import DEFAULT_CHECKPOINT, checkpoint_paths, load_checkpoint
+from .effectors import EffectorBatch
+from .errors import ProtoresError
+from .kinematics import forward_kinematics
+from .rotations import matrix_to_quaternion
+from .skeleton import Skeleton
+
+__all__ = ["Solver", "SolveResult", "MAX_EFFECTORS"]
+
+# The documented per-request limit (the network works for any N; this bounds cost).
+MAX_EFFECTORS = 64
+
+
+@dataclass
+class SolveResult:
+    """A solved batch (float32 CPU tensors unless the solver runs elsewhere).
+
+    Attributes:
+        root_positions: ``(B, 3)`` metres.
+        local_rotations: ``(B, J, 4)`` quaternions ``(x, y, z, w)``.
+        global_positions: ``(B, J, 3)`` metres.
+        global_rotations: ``(B, J, 4)`` quaternions ``(x, y, z, w)``.
+        solve_seconds: wall time of network plus refinement.
+    """
+
+    root_positions: torch.Tensor
+    local_rotations: torch.Tensor
+    global_positions: torch.Tensor
+    global_rotations: torch.Tensor
+    solve_seconds: float
+
+
+def _weights_hash(weights_path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(weights_path, "rb") as handle:
+        for chunk in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(chunk)
+    return digest.hexdigest()[:12]
+
+
+class Solver:
+    """A model ready to answer requests. Build with :meth:`Solver.load`.
+
+    Attributes:
+        skeleton: the model's :class:`~protores.skeleton.Skeleton`.
+        model_id: ``"<checkpoint name>-<first 12 hex of the weights' sha256>"``.
+        max_effectors: the most effectors one request may carry (64).
+        default_refine_iterations: refinement iterations the caller's "default" means.
+        metadata: the checkpoint's JSON metadata.
+    """
+
+    max_effectors = MAX_EFFECTORS
+
+    def __init__(self, model: torch.nn.Module, metadata: Dict, model_id: str,
+                 device: Union[str, torch.device] = "cpu", default_refine_iterations: int = 0):
+        self.model = model.eval()
+        self.metadata = metadata
+        self.model_id = model_id
+        self.device = torch.device(device)
+        self.skeleton: Skeleton = model.skeleton
+        self.default_refine_iterations = int(default_refine_iterations)
+        self._offsets = torch.as_tensor(self.skeleton.offsets, dtype=torch.float32, device=self.device)
+        self._parents = list(self.skeleton.parents)
+
+    @classmethod
+    def load(cls, path=None, device: Union[str, torch.device] = "cpu", threads: Optional[int] = None,
+             default_refine_iterations: int = 0) -> "Solver":
+        """Load checkpoint ``path`` (``None``: the shipped model) onto ``device``.
+
+        ``threads`` sets torch's intra-op thread count (``None`` leaves it alone).
+        """
+        if threads is not None:
+            if int(threads) < 1:
+                raise ProtoresError(f"threads must be >= 1, got {threads}")
+            torch.set_num_threads(int(threads))
+        path = DEFAULT_CHECKPOINT if path is None else Path(path)
+        model, metadata = load_checkpoint(path, device=device)
+        weights_path, _ = checkpoint_paths(path)
+        model_id = f"{weights_path.stem}-{_weights_hash(weights_path)}"
+        return cls(model, metadata, model_id, device=device,
+                   default_refine_iterations=default_refine_iterations)
+
+    # ------------------------------------------------------------ checking
+    def check(self, batch: EffectorBatch) -> None:
+        """Raise :class:`ProtoresError` naming the field if ``batch`` is not solvable."""
+        b, n = batch.joint_ids.shape[:2] if batch.joint_ids.dim() == 2 else (None, None)
+        if b is None:
+            raise ProtoresError(f"joint_ids must have shape (B, N), got {tuple(batch.joint_ids.shape)}")
+        shapes = {"types": (b, n), "data": (b, n, 6), "tolerances": (b, n), "weights": (b, n)}
+        for name, shape in shapes.items():
+            actual = tuple(getattr(batch, name).shape)
+            if actual != shape:
+                raise ProtoresError(f"{name} must have shape {shape}, got {actual}")
+        if n > self.max_effectors:
+            raise ProtoresError(f"{n} effectors in one request; the limit is {self.max_effectors}")
+        j = self.skeleton.num_joints
+        bad = (batch.joint_ids < 0) | (batch.joint_ids >= j)
+        if bool(bad.any()):
+            i, k = (int(v) for v in bad.nonzero()[0])
+            raise ProtoresError(f"request {i} effector {k}: joint id {int(batch.joint_ids[i, k])} "
+                                f"is out of range (the skeleton has {j} joints, 0..{j - 1})")
+        bad = (batch.types < 0) | (batch.types > 2)
+        if bool(bad.any()):
+            i, k = (int(v) for v in bad.nonzero()[0])
+            raise ProtoresError(f"request {i} effector {k}: unknown effector type {int(batch.types[i, k])}")
+        for name in ("data", "tolerances", "weights"):
+            values = getattr(batch, name)
+            if not bool(torch.isfinite(values).all()):
+                raise ProtoresError(f"{name} contains NaN or infinite values")
+        for name in ("tolerances", "weights"):
+            if bool((getattr(batch, name) < 0).any()):
+                raise ProtoresError(f"{name} must be >= 0")
+
+    # ------------------------------------------------------------ solving
+    def solve(self, batch: EffectorBatch, refine_iterations: int = 0) -> SolveResult:
+        """Solve ``B`` requests; ``refine_iterations > 0`` refines towards the effectors."""
+        self.check(batch)
+        start = time.perf_counter()
+        batch = batch.to(self.device, torch.float32)
+        with torch.inference_mode():
+            out = self.model(batch)
+            local, root = out.local_rotations, out.root_positions
+        if refine_iterations and refine_iterations > 0:
+            from .refine import refine_pose  # needs autograd; imported only when used
+
+            local, root = refine_pose(local.clone(), root.clone(), batch, self._offsets,
+                                      self._parents, int(refine_iterations))
+            local, root = local.detach(), root.detach()
+        with torch.inference_mode():
+            global_rot, global_pos = forward_kinematics(local, root, self._offsets, self._parents)
+            result = SolveResult(
+                root_positions=root.float(),
+                local_rotations=matrix_to_quaternion(local).float(),
+                global_positions=global_pos.float(),
+                global_rotations=matrix_to_quaternion(global_rot).float(),
+                solve_seconds=0.0,
+            )
+        result.solve_seconds = time.perf_counter() - start
+        return result
