@@ -1,0 +1,405 @@
+"""``protores train``: train ProtoRes (or a baseline) on a dataset folder.
+
+One command for one CPU, one GPU, or many processes: launched by ``torchrun``
+(``RANK``/``WORLD_SIZE`` in the environment) it runs PyTorch DDP — gloo on CPU, NCCL on
+CUDA — with ``--batch-size`` split evenly over the processes; only rank 0 writes files.
+
+Every step's randomness (frames, augmentation, effectors, dropout) comes from a seed
+derived from ``(--seed, rank, step)``, so a run is repeatable and ``--resume`` continues
+exactly where the saved state left off.
+
+Files in ``--out RUN_DIR``:
+
+* ``checkpoint.pt`` + ``checkpoint.json`` — the weights with the **best** validation
+  FK position error so far (what ``protores serve``/``eval`` should load);
+* ``last.pt`` + ``last.json`` — the weights at the most recent save;
+* ``resume.pt`` — model, optimiser and progress for ``--resume`` (tensors and plain
+  values only, read with ``weights_only=True``);
+* ``log.jsonl`` — one JSON object per line: training records (step, loss terms,
+  samples/s, wall time) and validation records (``"val": {...}``).
+
+The validation set is fixed: sampled once (seed 1234, no augmentation) from the
+dataset's val split.
+"""
+from __future__ import annotations
+
+import argparse
+import hashlib
+import importlib
+import json
+import math
+import os
+import shlex
+import sys
+import time
+from pathlib import Path
+from typing import Dict, List, Optional, Tuple
+
+import numpy as np
+import torch
+import torch.distributed as dist
+
+from protores import __version__
+from protores.checkpoint import file_sha256, save_checkpoint
+from protores.errors import ProtoresError
+from protores.model import ARCHITECTURES, count_parameters, resolve_config
+
+from .dataset import load_split
+from .losses import LossScales, protores_loss
+from .sampling import SamplingConfig, TrainingBatch, make_training_batch, sample_effector_count
+
+__all__ = ["configure_parser", "run", "build_model", "model_config", "step_seed", "VALIDATION_SEED"]
+
+VALIDATION_SEED = 1234
+VALIDATION_CHUNK = 256
+DEFAULT_PRESET = "small"
+
+
+# ---------------------------------------------------------------- CLI
+def configure_parser(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--data", required=True, help="dataset folder made by 'protores data build'")
+    parser.add_argument("--arch", default="protores",
+                        help="architecture: protores (default), transformer or masked_fcr")
+    parser.add_argument("--preset", default=None,
+                        help=f"model size preset (ProtoRes: paper, medium, small, tiny; default {DEFAULT_PRESET})")
+    parser.add_argument("--config", default=None,
+                        help="JSON object of model settings overriding the preset, e.g. '{\"width\": 256}'")
+    parser.add_argument("--out", required=True, help="run folder (checkpoints and log.jsonl)")
+    parser.add_argument("--steps", type=int, default=20000, help="total optimisation steps (default 20000)")
+    parser.add_argument("--batch-size", type=int, default=256,
+                        help="poses per step, over all processes (default 256; the paper used 2048)")
+    parser.add_argument("--threads", type=int, default=None, help="torch CPU threads per process")
+    parser.add_argument("--device", default="cpu", choices=("cpu", "cuda"))
+    parser.add_argument("--resume", action="store_true", help="continue the run saved in --out")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--lr", type=float, default=2e-4, help="Adam learning rate (default 2e-4)")
+    parser.add_argument("--val-every", type=int, default=1000,
+                        help="validate and save checkpoints every K steps (and at the end)")
+    parser.add_argument("--val-size", type=int, default=2048, help="poses in the fixed validation set")
+    parser.add_argument("--log-every", type=int, default=50, help="write a training record every K steps")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _check_args(args: argparse.Namespace) -> None:
+    for name in ("steps", "batch_size", "val_every", "val_size", "log_every"):
+        if getattr(args, name) < 1:
+            raise ProtoresError(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
+    if args.threads is not None and args.threads < 1:
+        raise ProtoresError(f"--threads must be >= 1, got {args.threads}")
+    if not args.lr > 0:
+        raise ProtoresError(f"--lr must be > 0, got {args.lr}")
+    if args.device == "cuda" and not torch.cuda.is_available():
+        raise ProtoresError("--device cuda: no CUDA device is available")
+
+
+# ---------------------------------------------------------------- models
+def _architecture_class(name: str):
+    if name not in ARCHITECTURES:
+        try:
+            importlib.import_module("protores_training.baselines")
+        except ImportError:
+            pass
+    if name not in ARCHITECTURES:
+        raise ProtoresError(f"--arch: unknown architecture {name!r}; known: {', '.join(sorted(ARCHITECTURES))}")
+    return ARCHITECTURES[name]
+
+
+def model_config(arch: str, preset: Optional[str], overrides: Optional[Dict] = None) -> Dict:
+    """The full model config for ``arch`` from a preset name and overrides.
+
+    ProtoRes uses :data:`protores.model.PRESETS`; another architecture's presets are its
+    class attribute ``PRESETS`` or its module's ``PRESETS`` (name -> config dict).
+    """
+    cls = _architecture_class(arch)
+    if arch == "protores":
+        return resolve_config(overrides, preset or DEFAULT_PRESET)
+    presets = getattr(cls, "PRESETS", None) or getattr(sys.modules.get(cls.__module__), "PRESETS", None) or {}
+    config: Dict = {}
+    if preset is not None:
+        if preset not in presets:
+            raise ProtoresError(f"--preset: unknown preset {preset!r} for {arch}; presets: {sorted(presets)}")
+        config.update(presets[preset])
+    config.update(overrides or {})
+    return config
+
+
+def build_model(arch: str, config: Dict, skeleton) -> torch.nn.Module:
+    """``ARCHITECTURES[arch](config, skeleton)``."""
+    return _architecture_class(arch)(config, skeleton)
+
+
+# ---------------------------------------------------------------- randomness
+def step_seed(seed: int, rank: int, step: int) -> int:
+    """A 63-bit seed for ``(seed, rank, step)`` (rank -1: shared by all ranks)."""
+    text = f"protores-train:{seed}:{rank}:{step}".encode()
+    return int.from_bytes(hashlib.sha256(text).digest()[:8], "little") & ((1 << 63) - 1)
+
+
+def _generator(seed: int) -> torch.Generator:
+    return torch.Generator().manual_seed(seed)
+
+
+# ---------------------------------------------------------------- data
+def validation_batches(split, size: int, config: SamplingConfig) -> List[TrainingBatch]:
+    """The fixed validation set: ``size`` frames, chunks with their own effector counts."""
+    gen = _generator(VALIDATION_SEED)
+    count = min(size, split.num_frames)
+    frames = torch.randperm(split.num_frames, generator=gen)[:count].numpy()
+    batches = []
+    for start in range(0, count, VALIDATION_CHUNK):
+        idx = np.sort(frames[start:start + VALIDATION_CHUNK])
+        batches.append(make_training_batch(split.local_rotations[idx], split.root_positions[idx],
+                                           split.skeleton, gen, config, augment=False))
+    return batches
+
+
+def training_batch(split, batch_size: int, seed: int, rank: int, step: int,
+                   config: SamplingConfig) -> TrainingBatch:
+    """Step ``step``'s batch for ``rank`` (N shared by all ranks, frames per rank)."""
+    n = sample_effector_count(_generator(step_seed(seed, -1, step)), config, split.skeleton.num_joints)
+    gen = _generator(step_seed(seed, rank, step))
+    idx = torch.randint(0, split.num_frames, (batch_size,), generator=gen).numpy()
+    return make_training_batch(split.local_rotations[idx], split.root_positions[idx], split.skeleton,
+                               gen, config, num_effectors=n)
+
+
+def _to_device(batch: TrainingBatch, device: torch.device) -> TrainingBatch:
+    p = batch.poses
+    poses = type(p)(p.local_rotations.to(device), p.root_positions.to(device),
+                    p.global_rotations.to(device), p.global_positions.to(device))
+    return TrainingBatch(poses, batch.effectors.to(device), batch.loss_weights.to(device))
+
+
+def _loss(model, batch: TrainingBatch, scales: LossScales) -> Dict[str, torch.Tensor]:
+    out = model(batch.effectors)
+    p = batch.poses
+    return protores_loss(out, p.local_rotations, p.global_rotations, p.global_positions,
+                         batch.effectors, batch.loss_weights, scales)
+
+
+def evaluate_batches(model, batches: List[TrainingBatch], device: torch.device,
+                     scales: LossScales) -> Dict[str, float]:
+    """Validation loss and the paper's metrics (plus effector errors) over ``batches``."""
+    from .metrics import MetricAccumulator, pose_metric_samples
+
+    was_training = model.training
+    model.eval()
+    acc = MetricAccumulator()
+    loss_sum, count = 0.0, 0
+    with torch.no_grad():
+        for batch in batches:
+            batch = _to_device(batch, device)
+            out = model(batch.effectors)
+            p = batch.poses
+            terms = protores_loss(out, p.local_rotations, p.global_rotations, p.global_positions,
+                                  batch.effectors, batch.loss_weights, scales)
+            size = batch.effectors.batch_size
+            loss_sum += float(terms["total"]) * size
+            count += size
+            acc.add(pose_metric_samples(batch.effectors.to("cpu"), out.root_positions.cpu(),
+                                        out.local_rotations.cpu(), out.global_rotations.cpu(),
+                                        out.global_positions.cpu(), p.root_positions.cpu(),
+                                        p.local_rotations.cpu(), p.global_positions.cpu()))
+    model.train(was_training)
+    summary = {k: v for k, v in acc.summary().items() if v is not None}
+    summary["loss"] = loss_sum / max(count, 1)
+    return summary
+
+
+# ---------------------------------------------------------------- distributed
+def _distributed(device_kind: str) -> Tuple[int, int, int]:
+    """``(rank, world_size, local_rank)``; initialises the process group under torchrun."""
+    if "RANK" not in os.environ or "WORLD_SIZE" not in os.environ:
+        return 0, 1, 0
+    rank, world = int(os.environ["RANK"]), int(os.environ["WORLD_SIZE"])
+    local_rank = int(os.environ.get("LOCAL_RANK", "0"))
+    if world > 1 and not dist.is_initialized():
+        dist.init_process_group(backend="nccl" if device_kind == "cuda" else "gloo")
+    return rank, world, local_rank
+
+
+def _weights_digest(model: torch.nn.Module) -> str:
+    digest = hashlib.sha256()
+    for name, tensor in sorted(model.state_dict().items()):
+        digest.update(name.encode())
+        digest.update(tensor.detach().cpu().contiguous().numpy().tobytes())
+    return digest.hexdigest()
+
+
+# ---------------------------------------------------------------- the run
+def _command_line() -> str:
+    argv = list(sys.argv)
+    if "train" in argv:
+        argv = argv[argv.index("train"):]
+    return "protores " + " ".join(shlex.quote(a) for a in argv)
+
+
+def _append_log(path: Path, record: Dict) -> None:
+    with open(path, "a") as handle:
+        handle.write(json.dumps(record) + "\n")
+
+
+def _progress(total: int, initial: int, disable: bool):
+    try:
+        from tqdm import tqdm
+    except ImportError:  # the runtime stack (Debian 12) has no tqdm; train without a bar
+        return None
+    interactive = sys.stderr.isatty()
+    return tqdm(total=total, initial=initial, disable=disable, unit="step", dynamic_ncols=True,
+                mininterval=0.5 if interactive else 30.0)
+
+
+def run(args: argparse.Namespace) -> int:
+    _check_args(args)
+    if args.threads is not None:
+        torch.set_num_threads(args.threads)
+    rank, world, local_rank = _distributed(args.device)
+    try:
+        return _train(args, rank, world, local_rank)
+    finally:
+        if dist.is_initialized():
+            dist.destroy_process_group()
+
+
+def _train(args: argparse.Namespace, rank: int, world: int, local_rank: int) -> int:
+    if args.batch_size % world:
+        raise ProtoresError(f"--batch-size {args.batch_size} is not divisible by the {world} processes")
+    device = torch.device(f"cuda:{local_rank}" if args.device == "cuda" else "cpu")
+    if device.type == "cuda":
+        torch.cuda.set_device(device)
+    data_dir = Path(args.data)
+    train_split = load_split(data_dir, "train")
+    val_split = load_split(data_dir, "val")
+    if train_split.skeleton != val_split.skeleton:
+        raise ProtoresError(f"{data_dir}: train and val splits disagree on the skeleton")
+    skeleton = train_split.skeleton
+    try:
+        overrides = json.loads(args.config) if args.config else None
+    except json.JSONDecodeError as exc:
+        raise ProtoresError(f"--config: not valid JSON ({exc})") from None
+    if overrides is not None and not isinstance(overrides, dict):
+        raise ProtoresError("--config must be a JSON object")
+
+    out_dir = Path(args.out)
+    run_info_path = out_dir / "run.json"
+    resume_path = out_dir / "resume.pt"
+    log_path = out_dir / "log.jsonl"
+    config = model_config(args.arch, args.preset, overrides)
+    if args.resume:
+        if not resume_path.is_file() or not run_info_path.is_file():
+            raise ProtoresError(f"{out_dir}: nothing to resume (no resume.pt/run.json; run without --resume)")
+        previous = json.loads(run_info_path.read_text())
+        if previous["architecture"] != args.arch or previous["config"] != config:
+            raise ProtoresError(f"{run_info_path}: the saved run is {previous['architecture']} with config "
+                                f"{previous['config']}; --arch/--preset/--config must match to resume")
+    elif resume_path.exists() or log_path.exists():
+        raise ProtoresError(f"{out_dir}: already holds a run; pass --resume to continue it or choose another --out")
+
+    torch.manual_seed(step_seed(args.seed, -1, -1))  # identical initial weights on every rank
+    model = build_model(args.arch, config, skeleton).to(device)
+    optimizer = torch.optim.Adam(model.parameters(), lr=args.lr)
+    start_step, best_metric, elapsed_before, best_metrics = 0, math.inf, 0.0, {}
+    if args.resume:
+        state = torch.load(str(resume_path), map_location="cpu", weights_only=True)
+        model.load_state_dict(state["model"])
+        optimizer.load_state_dict(state["optimizer"])
+        for group in optimizer.param_groups:
+            group["lr"] = args.lr
+        start_step = int(state["step"])
+        best_metric = float(state["best_metric"])
+        elapsed_before = float(state["elapsed_s"])
+        best_metrics = json.loads(state.get("best_metrics_json", "{}"))
+    train_model = model
+    if world > 1:
+        from torch.nn.parallel import DistributedDataParallel
+
+        train_model = DistributedDataParallel(model, device_ids=[device.index] if device.type == "cuda" else None)
+
+    sampling = SamplingConfig()
+    scales = LossScales()
+    per_rank = args.batch_size // world
+    val_batches = validation_batches(val_split, args.val_size, sampling) if rank == 0 else []
+    manifest_sha = file_sha256(data_dir / "manifest.json")
+    if rank == 0:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        run_info_path.write_text(json.dumps({
+            "architecture": args.arch, "config": config, "data": str(data_dir),
+            "data_manifest_sha256": manifest_sha, "training_command": _command_line(),
+            "parameters": count_parameters(model), "world_size": world,
+            "sampling": sampling.to_dict(), "loss_scales": scales.to_dict(),
+        }, indent=2) + "\n")
+
+    def save(step: int, val_metrics: Dict, elapsed: float) -> None:
+        nonlocal best_metric, best_metrics
+        meta = {
+            "architecture": args.arch, "config": config, "skeleton": skeleton.to_dict(),
+            "data_manifest_sha256": manifest_sha, "data": str(data_dir),
+            "training_command": _command_line(), "steps": step, "batch_size": args.batch_size,
+            "lr": args.lr, "seed": args.seed, "world_size": world, "device": args.device,
+            "threads": args.threads, "wall_time_s": round(elapsed, 1),
+            "parameters": count_parameters(model), "metrics": {"val": val_metrics},
+            "project_version": __version__, "torch_version": torch.__version__,
+        }
+        save_checkpoint(out_dir / "last", model, meta)
+        metric = val_metrics.get("fk_mse", math.inf)
+        if metric <= best_metric:
+            best_metric, best_metrics = metric, dict(val_metrics, step=step)
+            save_checkpoint(out_dir / "checkpoint", model, meta)
+        tmp = resume_path.with_name("resume.pt.tmp")
+        torch.save({"model": {k: v.detach().cpu() for k, v in model.state_dict().items()},
+                    "optimizer": optimizer.state_dict(), "step": step, "best_metric": best_metric,
+                    "elapsed_s": elapsed, "best_metrics_json": json.dumps(best_metrics)}, tmp)
+        os.replace(tmp, resume_path)
+
+    bar = _progress(args.steps, start_step, disable=rank != 0 or args.no_progress)
+    model.train()
+    t_start = time.perf_counter()
+    t_window, window_steps = t_start, 0
+    step = start_step
+    for step in range(start_step + 1, args.steps + 1):
+        batch = _to_device(training_batch(train_split, per_rank, args.seed, rank, step, sampling), device)
+        torch.manual_seed(step_seed(args.seed, rank, step) ^ 1)  # dropout
+        terms = _loss(train_model, batch, scales)
+        optimizer.zero_grad(set_to_none=True)
+        terms["total"].backward()
+        optimizer.step()
+        window_steps += 1
+        if bar is not None:
+            bar.update(1)
+        if step % args.log_every == 0 or step == args.steps:
+            now = time.perf_counter()
+            samples_per_s = window_steps * args.batch_size / max(now - t_window, 1e-9)
+            t_window, window_steps = now, 0
+            record = {"step": step, **{k: float(v.detach()) for k, v in terms.items()},
+                      "effectors": batch.effectors.num_effectors,
+                      "samples_per_s": round(samples_per_s, 1),
+                      "wall_s": round(elapsed_before + now - t_start, 2)}
+            if rank == 0:
+                _append_log(log_path, record)
+                if bar is not None:
+                    bar.set_postfix(loss=f"{record['total']:.4g}", samples_s=f"{samples_per_s:.0f}")
+        if step % args.val_every == 0 or step == args.steps:
+            if rank == 0:
+                val = evaluate_batches(model, val_batches, device, scales)
+                elapsed = elapsed_before + time.perf_counter() - t_start
+                _append_log(log_path, {"step": step, "val": val, "wall_s": round(elapsed, 2)})
+                save(step, val, elapsed)
+                if bar is not None:
+                    bar.write(f"step {step}: val fk_mse {val.get('fk_mse', float('nan')):.3e} "
+                              f"root_mse {val.get('root_mse', float('nan')):.3e} "
+                              f"local_geo {val.get('local_geodesic', float('nan')):.3f}")
+            if world > 1:
+                dist.barrier()
+    if bar is not None:
+        bar.close()
+    if world > 1:
+        digests: List[Optional[str]] = [None] * world
+        dist.all_gather_object(digests, _weights_digest(model))
+        if rank == 0:
+            _append_log(log_path, {"step": step, "rank_weight_sha256": digests,
+                                   "ranks_identical": len(set(digests)) == 1})
+    if rank == 0:
+        print(f"trained {args.arch} to step {step}; best val fk_mse "
+              f"{best_metrics.get('fk_mse', float('nan')):.4e} at step {best_metrics.get('step')}; "
+              f"checkpoint: {out_dir / 'checkpoint.pt'}")
+    return 0
