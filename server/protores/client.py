@@ -1,0 +1,439 @@
+"""Python client of the pose service (``protores.v1``).
+
+    from protores.client import PoseClient, position, look_at
+
+    with PoseClient("127.0.0.1:50051") as client:        # connects and handshakes
+        pose = client.solve([position("lHand", (0.3, 1.4, 0.2)),
+                             look_at("head", (0.0, 1.6, 2.0), direction=(0, 0, 1))])
+        pose.local_rotations      # (J, 4) numpy, quaternions (x, y, z, w)
+        pose.global_positions     # (J, 3) numpy, metres
+
+        with client.stream() as drag:                     # live dragging, latest wins
+            for x in targets:
+                drag.send([position("lHand", (x, 1.4, 0.2))])
+            last = drag.wait(drag.last_sent)
+
+Conventions: right-handed, Y up, metres, quaternions ``(x, y, z, w)``. Joints go by
+name (a ``str``) or index (an ``int``). Failures raise :class:`ServiceError` (a
+:class:`~protores.errors.ProtoresError`) carrying the gRPC status code.
+"""
+from __future__ import annotations
+
+import queue
+import threading
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterable, Iterator, List, Mapping, Optional, Sequence, Union
+
+import grpc
+import numpy as np
+
+from .effectors import Effector
+from .errors import ProtoresError
+from .service import PROTOCOL_MAJOR
+from .service.conversion import effector_to_message, skeleton_from_message
+from .skeleton import Skeleton
+from .v1 import protores_pb2 as pb
+from .v1 import protores_pb2_grpc as pb_grpc
+
+__all__ = [
+    "PoseClient",
+    "DragSession",
+    "Pose",
+    "ServiceError",
+    "position",
+    "rotation",
+    "look_at",
+    "effector_from_dict",
+    "effectors_from_json",
+]
+
+JointRef = Union[str, int]
+EffectorLike = Union["pb.Effector", Effector]
+
+
+class ServiceError(ProtoresError):
+    """A call failed; ``code`` is the ``grpc.StatusCode`` (e.g. ``INVALID_ARGUMENT``)."""
+
+    def __init__(self, code: Optional[grpc.StatusCode], message: str):
+        super().__init__(message)
+        self.code = code
+
+
+def _service_error(error: grpc.RpcError, what: str) -> ServiceError:
+    code = error.code() if hasattr(error, "code") else None
+    details = error.details() if hasattr(error, "details") else str(error)
+    name = code.name if code is not None else "UNKNOWN"
+    return ServiceError(code, f"{what} failed ({name}): {details}")
+
+
+# ---------------------------------------------------------------- effector helpers
+def _set_joint(message: "pb.Effector", joint: JointRef) -> None:
+    if isinstance(joint, str):
+        message.joint_name = joint
+    elif isinstance(joint, (int, np.integer)) and not isinstance(joint, bool) and joint >= 0:
+        message.joint_index = int(joint)
+    else:
+        raise ProtoresError(f"joint must be a name or a non-negative index, got {joint!r}")
+
+
+def _vec(values: Sequence[float], size: int, what: str) -> List[float]:
+    try:
+        out = [float(v) for v in values]
+    except (TypeError, ValueError):
+        raise ProtoresError(f"{what}: expected {size} numbers, got {values!r}") from None
+    if len(out) != size:
+        raise ProtoresError(f"{what}: expected {size} numbers, got {len(out)}")
+    return out
+
+
+def _common(message: "pb.Effector", tolerance: float, weight: Optional[float]) -> "pb.Effector":
+    message.tolerance = float(tolerance)
+    if weight is not None:
+        message.weight = float(weight)
+    return message
+
+
+def position(joint: JointRef, target: Sequence[float], tolerance: float = 0.0,
+             weight: Optional[float] = None) -> "pb.Effector":
+    """Joint ``joint``'s world position should be ``target`` (metres)."""
+    x, y, z = _vec(target, 3, "position target")
+    message = pb.Effector(type=pb.EFFECTOR_TYPE_POSITION, target_position=pb.Vec3(x=x, y=y, z=z))
+    _set_joint(message, joint)
+    return _common(message, tolerance, weight)
+
+
+def rotation(joint: JointRef, quaternion: Sequence[float], tolerance: float = 0.0,
+             weight: Optional[float] = None) -> "pb.Effector":
+    """Joint ``joint``'s world rotation should be ``quaternion`` ``(x, y, z, w)``."""
+    x, y, z, w = _vec(quaternion, 4, "rotation quaternion")
+    message = pb.Effector(type=pb.EFFECTOR_TYPE_ROTATION, rotation=pb.Quaternion(x=x, y=y, z=z, w=w))
+    _set_joint(message, joint)
+    return _common(message, tolerance, weight)
+
+
+def look_at(joint: JointRef, target: Sequence[float], direction: Sequence[float] = (0.0, 0.0, 1.0),
+            tolerance: float = 0.0, weight: Optional[float] = None) -> "pb.Effector":
+    """Joint ``joint``'s local ``direction`` should point at the world point ``target``."""
+    x, y, z = _vec(target, 3, "look-at target")
+    dx, dy, dz = _vec(direction, 3, "look-at direction")
+    message = pb.Effector(type=pb.EFFECTOR_TYPE_LOOK_AT, target_position=pb.Vec3(x=x, y=y, z=z),
+                          look_at_direction=pb.Vec3(x=dx, y=dy, z=dz))
+    _set_joint(message, joint)
+    return _common(message, tolerance, weight)
+
+
+def effector_from_dict(entry: Mapping, where: str = "effector") -> "pb.Effector":
+    """One effector from its JSON form (see the README's "Effector JSON").
+
+    ``{"joint": "lHand" | 10, "type": "position" | "rotation" | "look_at",
+    "position": [x, y, z] | "rotation": [x, y, z, w] | "target": [x, y, z] +
+    "direction": [x, y, z], "tolerance": 0.0, "weight": 1.0}``. ``where`` prefixes
+    error messages (e.g. ``"pose.json: effectors[2]"``).
+    """
+    if not isinstance(entry, Mapping):
+        raise ProtoresError(f"{where}: expected an object, got {type(entry).__name__}")
+    known = {"joint", "type", "position", "rotation", "target", "direction", "tolerance", "weight"}
+    unknown = sorted(set(entry) - known)
+    if unknown:
+        raise ProtoresError(f"{where}: unknown field(s) {unknown}; fields are {sorted(known)}")
+    if "joint" not in entry:
+        raise ProtoresError(f"{where}.joint: missing (a joint name or index)")
+    joint = entry["joint"]
+    if not isinstance(joint, (str, int)) or isinstance(joint, bool):
+        raise ProtoresError(f"{where}.joint: expected a joint name or index, got {joint!r}")
+    kind = entry.get("type")
+    tolerance = entry.get("tolerance", 0.0)
+    weight = entry.get("weight")
+    for name, value in (("tolerance", tolerance), ("weight", weight)):
+        if value is not None and (not isinstance(value, (int, float)) or isinstance(value, bool)):
+            raise ProtoresError(f"{where}.{name}: expected a number, got {value!r}")
+
+    def need(name: str, size: int) -> List[float]:
+        if name not in entry:
+            raise ProtoresError(f"{where}.{name}: missing (required for type {kind!r})")
+        value = entry[name]
+        if not isinstance(value, (list, tuple)) or any(
+                not isinstance(v, (int, float)) or isinstance(v, bool) for v in value):
+            raise ProtoresError(f"{where}.{name}: expected {size} numbers, got {value!r}")
+        return _vec(value, size, f"{where}.{name}")
+
+    try:
+        if kind == "position":
+            return position(joint, need("position", 3), tolerance, weight)
+        if kind == "rotation":
+            return rotation(joint, need("rotation", 4), tolerance, weight)
+        if kind == "look_at":
+            return look_at(joint, need("target", 3), need("direction", 3), tolerance, weight)
+    except ProtoresError as exc:
+        if str(exc).startswith(where):
+            raise
+        raise ProtoresError(f"{where}: {exc}") from None
+    raise ProtoresError(f"{where}.type: expected 'position', 'rotation' or 'look_at', got {kind!r}")
+
+
+def effectors_from_json(data, where: str = "effectors") -> List["pb.Effector"]:
+    """The effector list of a parsed effector JSON document (``{"effectors": [...]}``)."""
+    if not isinstance(data, Mapping) or not isinstance(data.get("effectors"), list):
+        raise ProtoresError(f"{where}: expected an object with an 'effectors' list")
+    return [effector_from_dict(e, f"{where}: effectors[{i}]") for i, e in enumerate(data["effectors"])]
+
+
+def _to_message(effector: EffectorLike) -> "pb.Effector":
+    if isinstance(effector, pb.Effector):
+        return effector
+    if isinstance(effector, Effector):
+        return effector_to_message(effector)
+    raise ProtoresError(f"expected a protores.v1.Effector or protores.effectors.Effector, got {effector!r}")
+
+
+# ---------------------------------------------------------------- results
+@dataclass
+class Pose:
+    """A solved pose (numpy float32; metres; quaternions ``(x, y, z, w)``).
+
+    ``global_positions``/``global_rotations`` are ``None`` unless asked for.
+    """
+
+    sequence: int
+    skipped: int
+    root_position: np.ndarray  # (3,)
+    local_rotations: np.ndarray  # (J, 4)
+    global_positions: Optional[np.ndarray]  # (J, 3)
+    global_rotations: Optional[np.ndarray]  # (J, 4)
+    model_id: str
+    solve_seconds: float
+    batch_size: int
+    refine_iterations: int
+
+    @classmethod
+    def from_message(cls, message: "pb.SolveResponse") -> "Pose":
+        def arr(values, width):
+            return np.asarray(values, dtype=np.float32).reshape(-1, width) if len(values) else None
+
+        return cls(
+            sequence=int(message.sequence),
+            skipped=int(message.skipped),
+            root_position=np.asarray(message.root_position, dtype=np.float32),
+            local_rotations=arr(message.local_rotations, 4),
+            global_positions=arr(message.global_positions, 3),
+            global_rotations=arr(message.global_rotations, 4),
+            model_id=message.model_id,
+            solve_seconds=float(message.solve_seconds),
+            batch_size=int(message.batch_size),
+            refine_iterations=int(message.refine_iterations),
+        )
+
+
+def _request(effectors: Iterable[EffectorLike], sequence: int, return_global: bool,
+             refine_iterations: int) -> "pb.SolveRequest":
+    return pb.SolveRequest(
+        sequence=int(sequence),
+        effectors=[_to_message(e) for e in effectors],
+        options=pb.SolveOptions(return_global=bool(return_global), refine_iterations=int(refine_iterations)),
+    )
+
+
+# ---------------------------------------------------------------- the client
+class PoseClient:
+    """A connection to a pose server.
+
+    Args:
+        address: ``HOST:PORT`` (default ``127.0.0.1:50051``).
+        token: sent as ``authorization: Bearer TOKEN`` when given.
+        tls_root_cert: PEM bytes or a path to the CA/server certificate; enables TLS.
+        timeout: seconds for connecting and for each unary call.
+        connect: connect and handshake now (else call :meth:`connect`).
+    """
+
+    def __init__(self, address: str = "127.0.0.1:50051", token: Optional[str] = None,
+                 tls_root_cert: Union[bytes, str, Path, None] = None, timeout: float = 10.0,
+                 connect: bool = True):
+        self.address = address
+        self.timeout = float(timeout)
+        self._metadata = (("authorization", f"Bearer {token}"),) if token else ()
+        options = [("grpc.max_receive_message_length", 16 << 20)]
+        if tls_root_cert is not None:
+            if not isinstance(tls_root_cert, bytes):
+                try:
+                    tls_root_cert = Path(tls_root_cert).read_bytes()
+                except OSError as exc:
+                    raise ProtoresError(f"{tls_root_cert}: cannot read the certificate ({exc.strerror})") from None
+            credentials = grpc.ssl_channel_credentials(root_certificates=tls_root_cert)
+            self._channel = grpc.secure_channel(address, credentials, options=options)
+        else:
+            self._channel = grpc.insecure_channel(address, options=options)
+        self._stub = pb_grpc.PoseServiceStub(self._channel)
+        self.info: Optional["pb.ServerInfo"] = None
+        self._skeleton: Optional[Skeleton] = None
+        self._sequence = 0
+        self._lock = threading.Lock()
+        if connect:
+            self.connect()
+
+    # ------------------------------------------------------------ lifecycle
+    def connect(self) -> "pb.ServerInfo":
+        """Wait for the channel, then handshake: check the protocol major version."""
+        try:
+            grpc.channel_ready_future(self._channel).result(timeout=self.timeout)
+        except grpc.FutureTimeoutError:
+            raise ServiceError(grpc.StatusCode.UNAVAILABLE,
+                               f"cannot reach a pose server at {self.address} within {self.timeout:g} s") from None
+        info = self._call(self._stub.GetInfo, pb.GetInfoRequest(), "GetInfo")
+        if info.protocol_major != PROTOCOL_MAJOR:
+            raise ServiceError(None, f"server at {self.address} speaks {info.protocol_version!r}; "
+                                     f"this client speaks protores.v1/{PROTOCOL_MAJOR}")
+        self.info = info
+        return info
+
+    def close(self) -> None:
+        self._channel.close()
+
+    def __enter__(self) -> "PoseClient":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def _call(self, method, request, what: str):
+        try:
+            return method(request, timeout=self.timeout, metadata=self._metadata)
+        except grpc.RpcError as error:
+            raise _service_error(error, what) from None
+
+    def _next_sequence(self) -> int:
+        with self._lock:
+            self._sequence += 1
+            return self._sequence
+
+    # ------------------------------------------------------------ calls
+    @property
+    def skeleton(self) -> Skeleton:
+        """The served model's skeleton (fetched once)."""
+        if self._skeleton is None:
+            message = self._call(self._stub.GetSkeleton, pb.GetSkeletonRequest(), "GetSkeleton")
+            self._skeleton = skeleton_from_message(message)
+        return self._skeleton
+
+    def solve(self, effectors: Iterable[EffectorLike], return_global: bool = True,
+              refine_iterations: int = 0, sequence: Optional[int] = None) -> Pose:
+        """Solve one pose. ``refine_iterations``: 0 server default, -1 off, N > 0."""
+        seq = self._next_sequence() if sequence is None else int(sequence)
+        request = _request(effectors, seq, return_global, refine_iterations)
+        return Pose.from_message(self._call(self._stub.Solve, request, "Solve"))
+
+    def stream(self, return_global: bool = True, refine_iterations: int = 0) -> "DragSession":
+        """A live-drag session (latest wins); see :class:`DragSession`."""
+        return DragSession(self._stub, self._metadata, return_global, refine_iterations)
+
+
+_CLOSE = object()
+
+
+class DragSession:
+    """One ``SolveStream``. ``send`` never blocks; answers arrive in order of sequence.
+
+    The server answers the newest request and skips the ones that went stale while it
+    was busy, so ``responses + sum(pose.skipped) == requests sent`` once the session is
+    closed. Use as a context manager, or call :meth:`close`.
+    """
+
+    def __init__(self, stub, metadata, return_global: bool, refine_iterations: int):
+        self._options = (bool(return_global), int(refine_iterations))
+        self._requests: "queue.Queue" = queue.Queue()
+        self._answers: "queue.Queue" = queue.Queue()
+        self._cond = threading.Condition()
+        self.last_sent = 0
+        self.latest: Optional[Pose] = None
+        self.sent = 0
+        self.answered = 0
+        self.skipped = 0
+        self.error: Optional[ServiceError] = None
+        self._finished = False
+        self._call = stub.SolveStream(self._request_iterator(), metadata=metadata)
+        self._reader = threading.Thread(target=self._read, name="protores-drag", daemon=True)
+        self._reader.start()
+
+    def _request_iterator(self) -> Iterator["pb.SolveRequest"]:
+        while True:
+            item = self._requests.get()
+            if item is _CLOSE:
+                return
+            yield item
+
+    def _read(self) -> None:
+        try:
+            for message in self._call:
+                pose = Pose.from_message(message)
+                with self._cond:
+                    self.latest = pose
+                    self.answered += 1
+                    self.skipped += pose.skipped
+                    self._cond.notify_all()
+                self._answers.put(pose)
+        except grpc.RpcError as error:
+            if error.code() != grpc.StatusCode.CANCELLED:
+                self.error = _service_error(error, "SolveStream")
+        finally:
+            with self._cond:
+                self._finished = True
+                self._cond.notify_all()
+            self._answers.put(_CLOSE)
+
+    def send(self, effectors: Iterable[EffectorLike]) -> int:
+        """Queue a request with the next sequence number; returns that number."""
+        self.last_sent += 1
+        self.sent += 1
+        self._requests.put(_request(effectors, self.last_sent, *self._options))
+        return self.last_sent
+
+    def wait(self, sequence: int, timeout: Optional[float] = 10.0) -> Pose:
+        """Block until an answer for ``sequence`` or a later request arrives; return it."""
+        with self._cond:
+            ok = self._cond.wait_for(
+                lambda: (self.latest is not None and self.latest.sequence >= sequence) or self._finished,
+                timeout)
+            if self.error is not None:
+                raise self.error
+            if not ok or self.latest is None or self.latest.sequence < sequence:
+                raise ServiceError(grpc.StatusCode.DEADLINE_EXCEEDED,
+                                   f"no answer for sequence {sequence} within {timeout} s")
+            return self.latest
+
+    def get(self, timeout: Optional[float] = None) -> Optional[Pose]:
+        """The next answer in order (``None`` once the stream has ended)."""
+        item = self._answers.get(timeout=timeout)
+        if item is _CLOSE:
+            self._answers.put(_CLOSE)  # stay ended for later calls
+            if self.error is not None:
+                raise self.error
+            return None
+        return item
+
+    def __iter__(self) -> Iterator[Pose]:
+        while True:
+            pose = self.get()
+            if pose is None:
+                return
+            yield pose
+
+    def close(self, timeout: Optional[float] = 10.0) -> None:
+        """Half-close: the server answers what is pending, then the stream ends."""
+        self._requests.put(_CLOSE)
+        self._reader.join(timeout)
+        if self._reader.is_alive():
+            self._call.cancel()
+        if self.error is not None:
+            raise self.error
+
+    def cancel(self) -> None:
+        self._call.cancel()
+
+    def __enter__(self) -> "DragSession":
+        return self
+
+    def __exit__(self, exc_type, *exc) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.cancel()

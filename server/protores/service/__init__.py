@@ -1,0 +1,18 @@
+"""The gRPC pose service (``protores serve``).
+
+* :mod:`.validation` — wire requests → checked :class:`~protores.effectors.EffectorBatch`
+  rows, or a message naming the bad effector and field.
+* :mod:`.conversion` — skeletons, solve results and effectors to and from messages.
+* :mod:`.batching` — the worker that gathers concurrent requests into one forward pass.
+* :mod:`.servicer` — the ``protores.v1.PoseService`` implementation, latest-wins
+  streams and the token check.
+* :mod:`.server` — assembling the gRPC server (health, reflection, TLS, limits) and the
+  ``protores serve`` command.
+
+Nothing here imports matplotlib, tqdm or the training package; health checking and
+reflection are optional (imported only when installed).
+"""
+
+PROTOCOL_MAJOR = 1
+PROTOCOL_VERSION = f"protores.v1/{PROTOCOL_MAJOR}"
+SERVICE_NAME = "protores.v1.PoseService"

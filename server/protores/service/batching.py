@@ -1,0 +1,169 @@
+"""Dynamic batching: one worker thread turns concurrent requests into one forward pass.
+
+Handlers :meth:`Batcher.submit` a :class:`SolveJob` (one validated request) and wait
+for it. The worker takes the oldest job, then gathers more — those already queued, and
+for up to ``window_s`` more when the previous pass was shared (so a lone client never
+waits for company that is not coming) — up to ``max_batch``; it pads them to one
+:class:`EffectorBatch` with :meth:`EffectorBatch.concatenate` and calls
+``Solver.solve`` once per distinct refinement setting. ``max_batch = 1`` solves one
+request at a time.
+
+The queue needs no bound of its own: every unary call holds a server thread while it
+waits (the thread pool bounds those) and every stream has at most one job queued or in
+flight (see :mod:`.servicer`).
+"""
+from __future__ import annotations
+
+import logging
+import queue
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Dict, List, Optional
+
+import numpy as np
+
+from ..effectors import EffectorBatch
+from ..errors import ProtoresError
+
+__all__ = ["SolveJob", "SolvedPose", "Batcher"]
+
+log = logging.getLogger("protores.service")
+
+
+@dataclass
+class SolvedPose:
+    """One request's answer as CPU float32 numpy arrays (see ``SolveResult``)."""
+
+    root_position: np.ndarray  # (3,)
+    local_rotations: np.ndarray  # (J, 4) xyzw
+    global_positions: np.ndarray  # (J, 3)
+    global_rotations: np.ndarray  # (J, 4) xyzw
+    solve_seconds: float  # the whole forward pass (+ refinement) this request shared
+    batch_size: int  # requests in that pass
+    refine_iterations: int  # iterations applied
+
+
+@dataclass
+class SolveJob:
+    """One request on its way through the batcher.
+
+    ``refine_iterations`` is already resolved (0 = none). ``on_done`` (optional) is
+    called from the worker thread when the job finishes; otherwise wait on :attr:`done`.
+    """
+
+    batch: EffectorBatch
+    refine_iterations: int
+    sequence: int = 0
+    return_global: bool = False
+    skipped: int = 0
+    on_done: Optional[Callable[["SolveJob"], None]] = None
+    done: threading.Event = field(default_factory=threading.Event)
+    result: Optional[SolvedPose] = None
+    error: Optional[BaseException] = None
+
+    def finish(self, result: Optional[SolvedPose] = None, error: Optional[BaseException] = None) -> None:
+        self.result, self.error = result, error
+        self.done.set()
+        if self.on_done is not None:
+            try:
+                self.on_done(self)
+            except Exception:  # a broken callback must not kill the worker
+                log.exception("solve job callback failed")
+
+
+_STOP = object()
+
+
+class Batcher:
+    """The solve worker. ``start()`` it, ``submit()`` jobs, ``stop()`` when done."""
+
+    def __init__(self, solver, max_batch: int = 64, window_s: float = 0.001):
+        if max_batch < 1:
+            raise ProtoresError(f"--max-batch must be >= 1, got {max_batch}")
+        self.solver = solver
+        self.max_batch = int(max_batch)
+        self.window_s = float(window_s)
+        self._queue: "queue.Queue" = queue.Queue()
+        self._thread = threading.Thread(target=self._run, name="protores-batcher", daemon=True)
+        self._last_batch_size = 1
+        self.passes = 0  # forward passes run (for tests and the benchmark)
+        self.solved = 0  # requests answered
+
+    def start(self) -> "Batcher":
+        self._thread.start()
+        return self
+
+    def stop(self, timeout: Optional[float] = 5.0) -> None:
+        """Finish the jobs already queued, then end the worker."""
+        self._queue.put(_STOP)
+        self._thread.join(timeout)
+
+    def submit(self, job: SolveJob) -> SolveJob:
+        self._queue.put(job)
+        return job
+
+    def solve_now(self, job: SolveJob, timeout: Optional[float] = None) -> SolveJob:
+        """Submit ``job`` and wait for it (what a unary call does)."""
+        self.submit(job)
+        job.done.wait(timeout)
+        return job
+
+    # ------------------------------------------------------------ worker
+    def _gather(self, first: SolveJob) -> (List[SolveJob], bool):
+        jobs = [first]
+        stopping = False
+        deadline = time.perf_counter() + (self.window_s if self._last_batch_size > 1 else 0.0)
+        while len(jobs) < self.max_batch:
+            remaining = deadline - time.perf_counter()
+            try:
+                job = self._queue.get(timeout=remaining) if remaining > 0 else self._queue.get_nowait()
+            except queue.Empty:
+                break
+            if job is _STOP:
+                stopping = True
+                break
+            jobs.append(job)
+        return jobs, stopping
+
+    def _run(self) -> None:
+        while True:
+            first = self._queue.get()
+            if first is _STOP:
+                return
+            jobs, stopping = self._gather(first)
+            self._last_batch_size = len(jobs)
+            groups: Dict[int, List[SolveJob]] = {}
+            for job in jobs:
+                groups.setdefault(job.refine_iterations, []).append(job)
+            for iterations, group in groups.items():
+                self._solve_group(group, iterations)
+            if stopping:
+                # drain what arrived before the stop so no caller waits forever
+                while True:
+                    try:
+                        job = self._queue.get_nowait()
+                    except queue.Empty:
+                        return
+                    if job is not _STOP:
+                        self._solve_group([job], job.refine_iterations)
+
+    def _solve_group(self, jobs: List[SolveJob], iterations: int) -> None:
+        try:
+            batch = jobs[0].batch if len(jobs) == 1 else EffectorBatch.concatenate([j.batch for j in jobs])
+            result = self.solver.solve(batch, refine_iterations=iterations)
+            root = result.root_positions.detach().cpu().numpy()
+            local = result.local_rotations.detach().cpu().numpy()
+            positions = result.global_positions.detach().cpu().numpy()
+            rotations = result.global_rotations.detach().cpu().numpy()
+        except Exception as exc:  # reported to each caller; the worker lives on
+            if not isinstance(exc, ProtoresError):
+                log.exception("solve failed for a batch of %d", len(jobs))
+            for job in jobs:
+                job.finish(error=exc)
+            return
+        self.passes += 1
+        self.solved += len(jobs)
+        for i, job in enumerate(jobs):
+            job.finish(SolvedPose(root[i], local[i], positions[i], rotations[i],
+                                  float(result.solve_seconds), len(jobs), iterations))

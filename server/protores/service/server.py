@@ -1,0 +1,247 @@
+"""``protores serve``: the gRPC server around one :class:`~protores.solver.Solver`.
+
+Assembles the thread-pool server, the batching worker, the servicer, the optional token
+check, TLS, message-size limits, and — when their packages are installed — the standard
+health service and server reflection. When ready it prints exactly one line to stdout,
+``protores: listening on HOST:PORT``. SIGINT/SIGTERM stop it gracefully: health turns
+NOT_SERVING, new calls are refused, calls in progress get ``--grace`` seconds, exit 0.
+"""
+from __future__ import annotations
+
+import argparse
+import logging
+import signal
+import sys
+import threading
+from concurrent import futures
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Optional
+
+import grpc
+
+from ..errors import ProtoresError
+from ..v1 import protores_pb2 as pb
+from ..v1 import protores_pb2_grpc as pb_grpc
+from . import SERVICE_NAME
+from .batching import Batcher
+from .servicer import PoseServicer, TokenInterceptor
+
+__all__ = ["configure_parser", "run", "ServiceConfig", "RunningServer", "start_server",
+           "DEFAULT_HOST", "DEFAULT_PORT", "DEFAULT_REFINE_ITERATIONS"]
+
+log = logging.getLogger("protores.service")
+
+DEFAULT_HOST = "127.0.0.1"
+DEFAULT_PORT = 50051
+DEFAULT_MAX_BATCH = 64
+# Refinement is off unless asked for: the network's answer is what the latency targets
+# are for; clients ask per request (or start the server with --refine-iterations N).
+DEFAULT_REFINE_ITERATIONS = 0
+DEFAULT_MAX_REQUEST_BYTES = 1 << 20  # 64 effectors take about 4 KiB
+DEFAULT_WORKERS = 128  # unary calls waiting on the batcher + open streams
+
+
+@dataclass
+class ServiceConfig:
+    """Everything ``protores serve`` takes (see :func:`configure_parser`)."""
+
+    host: str = DEFAULT_HOST
+    port: int = DEFAULT_PORT
+    checkpoint: Optional[str] = None
+    device: str = "cpu"
+    threads: Optional[int] = None
+    max_batch: int = DEFAULT_MAX_BATCH
+    batch_window_ms: float = 1.0
+    refine_iterations: int = DEFAULT_REFINE_ITERATIONS
+    token: Optional[str] = None
+    tls_cert: Optional[str] = None
+    tls_key: Optional[str] = None
+    max_request_bytes: int = DEFAULT_MAX_REQUEST_BYTES
+    workers: int = DEFAULT_WORKERS
+    grace: float = 5.0
+
+
+def configure_parser(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--host", default=DEFAULT_HOST,
+                        help=f"address to bind (default {DEFAULT_HOST}; use 0.0.0.0 to serve other machines)")
+    parser.add_argument("--port", type=int, default=DEFAULT_PORT,
+                        help=f"TCP port (default {DEFAULT_PORT}; 0 = let the OS choose, printed on start)")
+    parser.add_argument("--checkpoint", default=None,
+                        help="checkpoint FILE.pt (with FILE.json beside it); default: the shipped model")
+    parser.add_argument("--device", default="cpu", choices=["cpu", "cuda"], help="where the model runs")
+    parser.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's choice)")
+    parser.add_argument("--max-batch", type=int, default=DEFAULT_MAX_BATCH,
+                        help=f"most requests solved in one forward pass (default {DEFAULT_MAX_BATCH}; 1 = batching off)")
+    parser.add_argument("--batch-window-ms", type=float, default=1.0,
+                        help="how long to wait for more requests once concurrency is seen (default 1)")
+    parser.add_argument("--refine-iterations", type=int, default=DEFAULT_REFINE_ITERATIONS,
+                        help="refinement iterations for requests that ask for the default "
+                             f"(refine_iterations = 0); default {DEFAULT_REFINE_ITERATIONS} = off")
+    parser.add_argument("--token", default=None,
+                        help="require metadata 'authorization: Bearer TOKEN' on every call but health")
+    parser.add_argument("--tls-cert", default=None, help="PEM certificate chain (enables TLS; needs --tls-key)")
+    parser.add_argument("--tls-key", default=None, help="PEM private key for --tls-cert")
+    parser.add_argument("--max-request-bytes", type=int, default=DEFAULT_MAX_REQUEST_BYTES,
+                        help=f"largest accepted request message (default {DEFAULT_MAX_REQUEST_BYTES})")
+    parser.add_argument("--workers", type=int, default=DEFAULT_WORKERS,
+                        help=f"server threads = most calls and streams served at once (default {DEFAULT_WORKERS})")
+    parser.add_argument("--grace", type=float, default=5.0,
+                        help="seconds calls in progress get to finish on SIGINT/SIGTERM (default 5)")
+
+
+def _config_from_args(args: argparse.Namespace) -> ServiceConfig:
+    return ServiceConfig(**{name: getattr(args, name) for name in ServiceConfig.__dataclass_fields__})
+
+
+def _check_config(config: ServiceConfig) -> None:
+    if not 0 <= config.port <= 65535:
+        raise ProtoresError(f"--port must be 0..65535, got {config.port}")
+    if config.max_batch < 1:
+        raise ProtoresError(f"--max-batch must be >= 1, got {config.max_batch}")
+    if config.batch_window_ms < 0:
+        raise ProtoresError(f"--batch-window-ms must be >= 0, got {config.batch_window_ms}")
+    if config.refine_iterations < 0:
+        raise ProtoresError(f"--refine-iterations must be >= 0, got {config.refine_iterations}")
+    if config.workers < 2:
+        raise ProtoresError(f"--workers must be >= 2, got {config.workers}")
+    if config.max_request_bytes < 1024:
+        raise ProtoresError(f"--max-request-bytes must be >= 1024, got {config.max_request_bytes}")
+    if config.token is not None and (not config.token or any(c.isspace() for c in config.token)):
+        raise ProtoresError("--token must be non-empty and contain no whitespace")
+    if (config.tls_cert is None) != (config.tls_key is None):
+        raise ProtoresError("--tls-cert and --tls-key go together")
+
+
+def _read_pem(path: str, flag: str) -> bytes:
+    try:
+        data = Path(path).read_bytes()
+    except OSError as exc:
+        raise ProtoresError(f"{flag} {path}: cannot read ({exc.strerror})") from None
+    if b"-----BEGIN" not in data:
+        raise ProtoresError(f"{flag} {path}: not a PEM file")
+    return data
+
+
+def _format_address(host: str, port: int) -> str:
+    return f"[{host}]:{port}" if ":" in host else f"{host}:{port}"
+
+
+def _add_optional_services(server, servicer_names) -> Optional[object]:
+    """Health and reflection when installed; returns the health servicer (or None)."""
+    health = None
+    missing = []
+    try:
+        from grpc_health.v1 import health as health_module
+        from grpc_health.v1 import health_pb2, health_pb2_grpc
+
+        health = health_module.HealthServicer()
+        health_pb2_grpc.add_HealthServicer_to_server(health, server)
+        for name in ("", SERVICE_NAME):
+            health.set(name, health_pb2.HealthCheckResponse.SERVING)
+        servicer_names.append(health_pb2.DESCRIPTOR.services_by_name["Health"].full_name)
+    except ImportError:
+        missing.append("health checking (grpcio-health-checking)")
+    try:
+        from grpc_reflection.v1alpha import reflection
+
+        servicer_names.append(reflection.SERVICE_NAME)
+        reflection.enable_server_reflection(servicer_names, server)
+    except ImportError:
+        missing.append("reflection (grpcio-reflection)")
+    if missing:
+        log.warning("protores serve: starting without %s: not installed", " and ".join(missing))
+    return health
+
+
+class RunningServer:
+    """A started server: ``port``, ``address``, ``stop(grace)``; built by :func:`start_server`."""
+
+    def __init__(self, server, batcher: Batcher, servicer: PoseServicer, health, host: str, port: int):
+        self.server, self.batcher, self.servicer, self.health = server, batcher, servicer, health
+        self.host, self.port = host, port
+
+    @property
+    def address(self) -> str:
+        return _format_address(self.host, self.port)
+
+    def stop(self, grace: float = 5.0) -> None:
+        """Refuse new calls, give those in progress ``grace`` seconds, stop the worker."""
+        if self.health is not None:
+            self.health.enter_graceful_shutdown()
+        self.server.stop(grace).wait()
+        self.batcher.stop()
+
+
+def start_server(config: ServiceConfig, solver=None) -> RunningServer:
+    """Load the model (unless ``solver`` is given), bind, start; return the handle."""
+    _check_config(config)
+    if solver is None:
+        from ..solver import Solver
+
+        solver = Solver.load(config.checkpoint, device=config.device, threads=config.threads,
+                             default_refine_iterations=config.refine_iterations)
+    batcher = Batcher(solver, config.max_batch, config.batch_window_ms / 1000.0).start()
+    servicer = PoseServicer(solver, batcher, config.refine_iterations, config.max_request_bytes,
+                            config.device)
+    # Warm up once so the first client does not pay for lazy initialisation.
+    warm = servicer.make_job(pb.SolveRequest(effectors=[pb.Effector(
+        joint_index=0, type=pb.EFFECTOR_TYPE_POSITION, target_position=pb.Vec3(y=1.0))]))
+    batcher.solve_now(warm)
+    if warm.error is not None:
+        batcher.stop()
+        raise ProtoresError(f"the model failed its warm-up solve: {warm.error}")
+
+    interceptors = [TokenInterceptor(config.token)] if config.token else []
+    limit = int(config.max_request_bytes)
+    server = grpc.server(
+        futures.ThreadPoolExecutor(max_workers=config.workers, thread_name_prefix="protores-rpc"),
+        interceptors=interceptors,
+        options=[
+            ("grpc.max_receive_message_length", limit),
+            ("grpc.max_send_message_length", 16 << 20),
+            ("grpc.so_reuseport", 0),  # a port in use must be an error, not shared
+        ],
+        maximum_concurrent_rpcs=config.workers,
+    )
+    pb_grpc.add_PoseServiceServicer_to_server(servicer, server)
+    health = _add_optional_services(server, [SERVICE_NAME])
+    address = _format_address(config.host, config.port)
+    try:
+        if config.tls_cert:
+            credentials = grpc.ssl_server_credentials(
+                [(_read_pem(config.tls_key, "--tls-key"), _read_pem(config.tls_cert, "--tls-cert"))])
+            port = server.add_secure_port(address, credentials)
+        else:
+            port = server.add_insecure_port(address)
+    except RuntimeError:
+        port = 0
+    if port == 0:
+        batcher.stop()
+        raise ProtoresError(f"cannot listen on {address} (address in use or not available)")
+    server.start()
+    return RunningServer(server, batcher, servicer, health, config.host, port)
+
+
+def run(args: argparse.Namespace) -> int:
+    logging.basicConfig(level=logging.INFO, format="%(message)s", stream=sys.stderr)
+    config = _config_from_args(args)
+    running = start_server(config)
+    stop_requested = threading.Event()
+
+    def request_stop(signum, frame):
+        stop_requested.set()
+
+    signal.signal(signal.SIGTERM, request_stop)
+    signal.signal(signal.SIGINT, request_stop)
+    log.info("protores serve: model %s, %d joints, max batch %d, refine default %d%s%s",
+             running.servicer._info.model_id, running.servicer._info.num_joints, config.max_batch,
+             config.refine_iterations, ", TLS" if config.tls_cert else "",
+             ", token required" if config.token else "")
+    print(f"protores: listening on {running.address}", flush=True)
+    while not stop_requested.wait(0.5):
+        pass
+    log.info("protores serve: stopping (grace %.1f s)", config.grace)
+    running.stop(config.grace)
+    log.info("protores serve: stopped")
+    return 0

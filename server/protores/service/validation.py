@@ -1,0 +1,197 @@
+"""Checking a wire ``SolveRequest`` and turning it into one :class:`EffectorBatch` row.
+
+Every rule raises :class:`RequestError` with a message that names the effector and the
+field (``"effectors[3].rotation: zero quaternion"``); the servicer answers it with
+``INVALID_ARGUMENT``. What passes is safe to hand to the solver: finite numbers within
+:data:`MAX_COORDINATE`, unit quaternions and directions, known joints, non-negative
+tolerances and weights, and at least one effector with a positive weight.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Dict, Sequence
+
+import numpy as np
+import torch
+
+from ..effectors import LOOK_AT, POSITION, ROTATION, EffectorBatch
+from ..v1 import protores_pb2 as pb
+
+__all__ = ["RequestError", "ValidRequest", "validate_request", "MAX_COORDINATE",
+           "MAX_REFINE_ITERATIONS", "WIRE_TO_KIND", "quaternion_to_6d"]
+
+# Wire enum value -> the model's effector type id (wire value minus one).
+WIRE_TO_KIND = {
+    pb.EFFECTOR_TYPE_POSITION: POSITION,
+    pb.EFFECTOR_TYPE_ROTATION: ROTATION,
+    pb.EFFECTOR_TYPE_LOOK_AT: LOOK_AT,
+}
+# Largest accepted |coordinate| in metres (and |tolerance|): far beyond any pose, small
+# enough that float32 arithmetic in the network cannot overflow.
+MAX_COORDINATE = 1.0e4
+# Largest accepted refinement request; bounds the work one call can demand.
+MAX_REFINE_ITERATIONS = 1000
+# Below this norm a quaternion or look-at direction counts as zero.
+_MIN_NORM = 1e-6
+
+
+class RequestError(ValueError):
+    """A request the server refuses; the message names the effector and field."""
+
+
+@dataclass
+class ValidRequest:
+    """A checked request: one padded-free :class:`EffectorBatch` row plus its options.
+
+    ``refine_iterations`` is the wire value (0 = server default, -1 = off, N > 0).
+    """
+
+    sequence: int
+    batch: EffectorBatch
+    return_global: bool
+    refine_iterations: int
+
+
+def _finite_vector(values: Sequence[float], field: str, limit: float = MAX_COORDINATE) -> None:
+    for axis, value in zip("xyzw", values):
+        if not math.isfinite(value):
+            raise RequestError(f"{field}.{axis}: {value} is not a finite number")
+        if abs(value) > limit:
+            raise RequestError(f"{field}.{axis}: {value:g} is out of range (|value| <= {limit:g})")
+
+
+def _vec3(message) -> tuple:
+    return (message.x, message.y, message.z)
+
+
+def _quat(message) -> tuple:
+    return (message.x, message.y, message.z, message.w)
+
+
+def quaternion_to_6d(x: float, y: float, z: float, w: float) -> tuple:
+    """The 6D row (first two matrix columns) of the unit quaternion ``(x, y, z, w)``.
+
+    Scalar arithmetic, the same formula as :func:`protores.rotations.quaternion_to_matrix`
+    (a test holds them equal); per-request torch calls would cost more than the solve's
+    bookkeeping.
+    """
+    xx, yy, zz = x * x, y * y, z * z
+    xy, xz, yz = x * y, x * z, y * z
+    wx, wy, wz = w * x, w * y, w * z
+    return (
+        1 - 2 * (yy + zz), 2 * (xy + wz), 2 * (xz - wy),  # column 0
+        2 * (xy - wz), 1 - 2 * (xx + zz), 2 * (yz + wx),  # column 1
+    )
+
+
+def _unit(values: Sequence[float], field: str, what: str) -> tuple:
+    norm = math.sqrt(sum(v * v for v in values))
+    if norm < _MIN_NORM:
+        raise RequestError(f"{field}: zero {what}")
+    return tuple(v / norm for v in values)
+
+
+def _joint_index(effector, field: str, joint_index: Dict[str, int], num_joints: int) -> int:
+    which = effector.WhichOneof("joint")
+    if which == "joint_index":
+        index = int(effector.joint_index)
+        if index >= num_joints:
+            raise RequestError(
+                f"{field}.joint_index: {index} is out of range (the skeleton has {num_joints} "
+                f"joints, 0..{num_joints - 1})"
+            )
+        return index
+    if which == "joint_name":
+        try:
+            return joint_index[effector.joint_name]
+        except KeyError:
+            name = effector.joint_name if len(effector.joint_name) <= 64 else effector.joint_name[:64] + "..."
+            raise RequestError(f"{field}.joint_name: unknown joint {name!r}") from None
+    raise RequestError(f"{field}.joint: set joint_index or joint_name")
+
+
+def validate_request(request, joint_index: Dict[str, int], max_effectors: int) -> ValidRequest:
+    """Check ``request`` (a ``protores.v1.SolveRequest``) against a skeleton.
+
+    Args:
+        request: the wire message.
+        joint_index: joint name -> index of the served skeleton.
+        max_effectors: the most effectors one request may carry.
+
+    Returns:
+        A :class:`ValidRequest` whose batch has ``B = 1`` and ``N`` = the effector count.
+
+    Raises:
+        RequestError: naming the first bad effector and field.
+    """
+    effectors = request.effectors
+    count = len(effectors)
+    if count == 0:
+        raise RequestError("effectors: empty; a request needs at least one effector")
+    if count > max_effectors:
+        raise RequestError(f"effectors: {count} effectors; the limit is {max_effectors}")
+    options = request.options
+    refine = int(options.refine_iterations)
+    if refine < -1:
+        raise RequestError(f"options.refine_iterations: {refine}; use -1 (off), 0 (server default) or N > 0")
+    if refine > MAX_REFINE_ITERATIONS:
+        raise RequestError(f"options.refine_iterations: {refine}; the limit is {MAX_REFINE_ITERATIONS}")
+
+    num_joints = len(joint_index)
+    joint_ids = np.zeros(count, dtype=np.int64)
+    kinds = np.zeros(count, dtype=np.int64)
+    data = np.zeros((count, 6), dtype=np.float64)
+    tolerances = np.zeros(count, dtype=np.float64)
+    weights = np.ones(count, dtype=np.float64)
+
+    for i, effector in enumerate(effectors):
+        field = f"effectors[{i}]"
+        joint_ids[i] = _joint_index(effector, field, joint_index, num_joints)
+        kind = WIRE_TO_KIND.get(effector.type)
+        if kind is None:
+            raise RequestError(
+                f"{field}.type: {effector.type} is not an effector type "
+                "(EFFECTOR_TYPE_POSITION, EFFECTOR_TYPE_ROTATION or EFFECTOR_TYPE_LOOK_AT)"
+            )
+        kinds[i] = kind
+        if kind in (POSITION, LOOK_AT):
+            if not effector.HasField("target_position"):
+                raise RequestError(f"{field}.target_position: required for this effector type")
+            target = _vec3(effector.target_position)
+            _finite_vector(target, f"{field}.target_position")
+            data[i, :3] = target
+        if kind == ROTATION:
+            if not effector.HasField("rotation"):
+                raise RequestError(f"{field}.rotation: required for a rotation effector")
+            quaternion = _quat(effector.rotation)
+            _finite_vector(quaternion, f"{field}.rotation")
+            data[i] = quaternion_to_6d(*_unit(quaternion, f"{field}.rotation", "quaternion"))
+        if kind == LOOK_AT:
+            if not effector.HasField("look_at_direction"):
+                raise RequestError(f"{field}.look_at_direction: required for a look-at effector")
+            direction = _vec3(effector.look_at_direction)
+            _finite_vector(direction, f"{field}.look_at_direction")
+            data[i, 3:] = _unit(direction, f"{field}.look_at_direction", "look-at direction")
+        tolerance = float(effector.tolerance)
+        _finite_vector((tolerance,), f"{field}.tolerance")
+        if tolerance < 0:
+            raise RequestError(f"{field}.tolerance: {tolerance:g} is negative")
+        tolerances[i] = tolerance
+        if effector.HasField("weight"):
+            weight = float(effector.weight)
+            _finite_vector((weight,), f"{field}.weight")
+            if weight < 0:
+                raise RequestError(f"{field}.weight: {weight:g} is negative")
+            weights[i] = weight
+    if not (weights > 0).any():
+        raise RequestError("effectors: every weight is 0; at least one effector must count")
+
+    batch = EffectorBatch(
+        joint_ids=torch.from_numpy(joint_ids).unsqueeze(0),
+        types=torch.from_numpy(kinds).unsqueeze(0),
+        data=torch.from_numpy(data.astype(np.float32)).unsqueeze(0),
+        tolerances=torch.from_numpy(tolerances.astype(np.float32)).unsqueeze(0),
+        weights=torch.from_numpy(weights.astype(np.float32)).unsqueeze(0),
+    )
+    return ValidRequest(int(request.sequence), batch, bool(options.return_global), refine)
