@@ -30,11 +30,11 @@ KIND_TO_WIRE = {
 
 
 def skeleton_to_message(skeleton: Skeleton) -> "pb.Skeleton":
-    """The wire form of ``skeleton`` (offsets as float32 metres, pairs flattened)."""
+    """The wire form of ``skeleton`` (offsets as float64 metres, pairs flattened)."""
     message = pb.Skeleton()
     message.joint_names.extend(skeleton.names)
     message.parents.extend(skeleton.parents)
-    message.rest_offsets.extend(np.asarray(skeleton.offsets, dtype=np.float32).ravel().tolist())
+    message.rest_offsets.extend(np.asarray(skeleton.offsets, dtype=np.float64).ravel().tolist())
     message.mirror_pairs.extend([index for pair in skeleton.mirror_pairs for index in pair])
     return message
 

@@ -22,10 +22,9 @@ import grpc
 
 from ..errors import ProtoresError
 from ..v1 import protores_pb2 as pb
-from ..v1 import protores_pb2_grpc as pb_grpc
 from . import SERVICE_NAME
 from .batching import Batcher
-from .servicer import PoseServicer, TokenInterceptor
+from .servicer import PoseServicer, TokenInterceptor, pose_service_handler
 
 __all__ = ["configure_parser", "run", "ServiceConfig", "RunningServer", "start_server",
            "DEFAULT_HOST", "DEFAULT_PORT", "DEFAULT_REFINE_ITERATIONS"]
@@ -204,7 +203,7 @@ def start_server(config: ServiceConfig, solver=None) -> RunningServer:
         ],
         maximum_concurrent_rpcs=config.workers,
     )
-    pb_grpc.add_PoseServiceServicer_to_server(servicer, server)
+    server.add_generic_rpc_handlers((pose_service_handler(servicer),))
     health = _add_optional_services(server, [SERVICE_NAME])
     address = _format_address(config.host, config.port)
     try:

@@ -17,14 +17,54 @@ from .. import __version__
 from ..errors import ProtoresError
 from ..v1 import protores_pb2 as pb
 from ..v1 import protores_pb2_grpc as pb_grpc
-from . import PROTOCOL_MAJOR, PROTOCOL_VERSION
+from . import PROTOCOL_MAJOR, PROTOCOL_VERSION, SERVICE_NAME
 from .batching import Batcher, SolveJob
 from .conversion import fill_response, skeleton_to_message
 from .validation import RequestError, ValidRequest, validate_request
 
-__all__ = ["PoseServicer", "StreamSession", "TokenInterceptor"]
+__all__ = ["PoseServicer", "StreamSession", "TokenInterceptor", "Undecodable", "pose_service_handler"]
 
 log = logging.getLogger("protores.service")
+
+
+class Undecodable:
+    """Stands in for a request whose bytes are not a valid message (see below)."""
+
+    def __init__(self, type_name: str, error: Exception):
+        self.message = f"request: not a valid {type_name} ({type(error).__name__})"
+
+
+def _lenient_parser(message_class):
+    """A request deserializer that never raises.
+
+    gRPC answers a deserializer's exception with INTERNAL; garbage from a client is the
+    client's error, so it becomes an :class:`Undecodable` the handler turns into
+    INVALID_ARGUMENT.
+    """
+    type_name = message_class.DESCRIPTOR.full_name
+
+    def parse(data: bytes):
+        try:
+            return message_class.FromString(data)
+        except Exception as exc:  # DecodeError, or anything the parser raises
+            return Undecodable(type_name, exc)
+
+    return parse
+
+
+def pose_service_handler(servicer: "PoseServicer") -> grpc.GenericRpcHandler:
+    """The ``protores.v1.PoseService`` method table, with lenient request parsing."""
+    methods = {
+        "GetInfo": grpc.unary_unary_rpc_method_handler(
+            servicer.GetInfo, _lenient_parser(pb.GetInfoRequest), pb.ServerInfo.SerializeToString),
+        "GetSkeleton": grpc.unary_unary_rpc_method_handler(
+            servicer.GetSkeleton, _lenient_parser(pb.GetSkeletonRequest), pb.Skeleton.SerializeToString),
+        "Solve": grpc.unary_unary_rpc_method_handler(
+            servicer.Solve, _lenient_parser(pb.SolveRequest), pb.SolveResponse.SerializeToString),
+        "SolveStream": grpc.stream_stream_rpc_method_handler(
+            servicer.SolveStream, _lenient_parser(pb.SolveRequest), pb.SolveResponse.SerializeToString),
+    }
+    return grpc.method_handlers_generic_handler(SERVICE_NAME, methods)
 
 
 class PoseServicer(pb_grpc.PoseServiceServicer):
@@ -65,6 +105,8 @@ class PoseServicer(pb_grpc.PoseServiceServicer):
     # ------------------------------------------------------------ helpers
     def make_job(self, request) -> SolveJob:
         """Validate ``request``; raises :class:`RequestError` naming the bad field."""
+        if isinstance(request, Undecodable):
+            raise RequestError(request.message)
         valid: ValidRequest = validate_request(request, self.joint_index, self.max_effectors)
         refine = valid.refine_iterations
         iterations = self.default_refine_iterations if refine == 0 else max(refine, 0)
@@ -148,7 +190,8 @@ class StreamSession:
                 try:
                     job = self._servicer.make_job(request)
                 except RequestError as exc:
-                    self._fail(f"request sequence {request.sequence}: {exc}")
+                    sequence = getattr(request, "sequence", "?")
+                    self._fail(f"request sequence {sequence}: {exc}")
                     return
                 self._offer(job)
         except Exception:  # the client went away (cancelled, deadline): just end
