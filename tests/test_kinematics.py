@@ -1,0 +1,130 @@
+"""protores.kinematics: FK against a plain loop, and its symmetries on real poses."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from protores.kinematics import forward_kinematics, mirror_pose, mirror_positions, rotate_pose_about_vertical
+from protores.rotations import quaternion_to_matrix
+from protores.skeleton import Skeleton
+from protores_training.dataset import load_split
+
+
+def random_pose(skeleton: Skeleton, batch: int, seed: int = 0):
+    generator = torch.Generator().manual_seed(seed)
+    q = torch.randn(batch, skeleton.num_joints, 4, generator=generator, dtype=torch.float64)
+    root = torch.randn(batch, 3, generator=generator, dtype=torch.float64)
+    return quaternion_to_matrix(q), root
+
+
+def fk_by_homogeneous_matrices(local_rotations, root, skeleton):
+    """Reference FK: one 4x4 matrix product per joint and pose (plain numpy loop)."""
+    out = np.zeros(local_rotations.shape[:2] + (3,))
+    for b in range(local_rotations.shape[0]):
+        world = []
+        for j, parent in enumerate(skeleton.parents):
+            local = np.eye(4)
+            local[:3, :3] = local_rotations[b, j]
+            local[:3, 3] = root[b] if parent < 0 else skeleton.offsets[j]
+            world.append(local if parent < 0 else world[parent] @ local)
+            out[b, j] = world[j][:3, 3]
+    return out
+
+
+@pytest.fixture(scope="module")
+def cmu_poses(cmu_small_data):
+    split = load_split(cmu_small_data, "train")
+    rotations = quaternion_to_matrix(torch.from_numpy(split.local_rotations[::5]).double())
+    return split.skeleton, rotations, torch.from_numpy(split.root_positions[::5]).double()
+
+
+def test_fk_matches_homogeneous_matrix_loop(cmu_skeleton):
+    rotations, root = random_pose(cmu_skeleton, 16, seed=1)
+    global_rotations, positions = forward_kinematics(rotations, root, cmu_skeleton.offsets, cmu_skeleton.parents)
+    expected = fk_by_homogeneous_matrices(rotations.numpy(), root.numpy(), cmu_skeleton)
+    assert np.allclose(positions.numpy(), expected, atol=1e-12)
+    # a child's world rotation is its parent's times its local one
+    for j, parent in enumerate(cmu_skeleton.parents[1:], start=1):
+        assert torch.allclose(global_rotations[:, j], global_rotations[:, parent] @ rotations[:, j])
+
+
+def test_fk_identity_pose_places_joints_at_summed_offsets(cmu_skeleton):
+    rotations = torch.eye(3, dtype=torch.float64).expand(1, cmu_skeleton.num_joints, 3, 3)
+    root = torch.tensor([[0.5, 1.0, -2.0]], dtype=torch.float64)
+    _, positions = forward_kinematics(rotations, root, cmu_skeleton.offsets, cmu_skeleton.parents)
+    expected = np.zeros((cmu_skeleton.num_joints, 3))
+    expected[0] = root[0].numpy()
+    for j, parent in enumerate(cmu_skeleton.parents[1:], start=1):
+        expected[j] = expected[parent] + cmu_skeleton.offsets[j]
+    assert np.allclose(positions[0].numpy(), expected, atol=1e-12)
+
+
+def test_fk_keeps_bone_lengths_and_batch_shape(cmu_skeleton):
+    rotations, root = random_pose(cmu_skeleton, 12, seed=2)
+    rotations, root = rotations.reshape(3, 4, cmu_skeleton.num_joints, 3, 3), root.reshape(3, 4, 3)
+    global_rotations, positions = forward_kinematics(rotations, root, cmu_skeleton.offsets, cmu_skeleton.parents)
+    assert positions.shape == (3, 4, cmu_skeleton.num_joints, 3)
+    assert global_rotations.shape == (3, 4, cmu_skeleton.num_joints, 3, 3)
+    parents = cmu_skeleton.parents
+    lengths = (positions[..., 1:, :] - positions[..., parents[1:], :]).norm(dim=-1)
+    assert torch.allclose(lengths, torch.from_numpy(cmu_skeleton.bone_lengths()[1:]).expand_as(lengths), atol=1e-12)
+
+
+def test_fk_rejects_mismatched_skeleton(cmu_skeleton):
+    rotations, root = random_pose(cmu_skeleton, 2)
+    with pytest.raises(ValueError, match="joints"):
+        forward_kinematics(rotations[:, :-1], root, cmu_skeleton.offsets, cmu_skeleton.parents)
+
+
+def test_mirroring_twice_is_identity(cmu_poses):
+    skeleton, rotations, root = cmu_poses
+    once = mirror_pose(rotations, root, skeleton)
+    twice = mirror_pose(*once, skeleton)
+    assert not torch.allclose(once[0], rotations)
+    assert torch.allclose(twice[0], rotations, atol=1e-12) and torch.allclose(twice[1], root)
+
+
+def test_fk_commutes_with_mirroring(cmu_poses):
+    skeleton, rotations, root = cmu_poses
+    global_rotations, positions = forward_kinematics(rotations, root, skeleton.offsets, skeleton.parents)
+    mirrored_skeleton = skeleton.mirrored()
+    m_rotations, m_root = mirror_pose(rotations, root, skeleton)
+    m_global, m_positions = forward_kinematics(m_rotations, m_root, mirrored_skeleton.offsets, mirrored_skeleton.parents)
+    assert torch.allclose(m_positions, mirror_positions(positions, skeleton), atol=1e-10)
+    s = torch.diag(torch.tensor([-1.0, 1.0, 1.0], dtype=torch.float64))
+    perm = torch.as_tensor(skeleton.mirror_index)
+    assert torch.allclose(m_global, s @ global_rotations[:, perm] @ s, atol=1e-10)
+
+
+def test_mirrored_positions_swap_hands(cmu_poses):
+    skeleton, rotations, root = cmu_poses
+    _, positions = forward_kinematics(rotations, root, skeleton.offsets, skeleton.parents)
+    mirrored = mirror_positions(positions, skeleton)
+    left, right = skeleton.index("lHand"), skeleton.index("rHand")
+    assert torch.allclose(mirrored[:, left, 0], -positions[:, right, 0])
+    assert torch.allclose(mirrored[:, left, 1:], positions[:, right, 1:])
+
+
+@pytest.mark.parametrize("angle", [0.3, -2.0, math.pi])
+def test_fk_commutes_with_vertical_rotation(cmu_poses, angle):
+    skeleton, rotations, root = cmu_poses
+    global_rotations, positions = forward_kinematics(rotations, root, skeleton.offsets, skeleton.parents)
+    r_rotations, r_root = rotate_pose_about_vertical(rotations, root, torch.tensor(angle, dtype=torch.float64))
+    r_global, r_positions = forward_kinematics(r_rotations, r_root, skeleton.offsets, skeleton.parents)
+    c, s = math.cos(angle), math.sin(angle)
+    ry = torch.tensor([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]], dtype=torch.float64)
+    assert torch.allclose(r_positions, positions @ ry.T, atol=1e-10)
+    assert torch.allclose(r_global, ry @ global_rotations, atol=1e-10)
+    # heights do not change under a turn about Y
+    assert torch.allclose(r_positions[..., 1], positions[..., 1], atol=1e-12)
+
+
+def test_vertical_rotation_per_pose_angles(cmu_poses):
+    skeleton, rotations, root = cmu_poses
+    angles = torch.linspace(-3.0, 3.0, rotations.shape[0], dtype=torch.float64)
+    r_rotations, r_root = rotate_pose_about_vertical(rotations, root, angles)
+    back_rotations, back_root = rotate_pose_about_vertical(r_rotations, r_root, -angles)
+    assert torch.allclose(back_rotations, rotations, atol=1e-12) and torch.allclose(back_root, root, atol=1e-12)
