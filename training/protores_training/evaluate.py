@@ -1,0 +1,385 @@
+"""``protores eval``: score checkpoints and the classic IK baseline on frozen benchmarks.
+
+Every method solves the same requests from :mod:`protores_training.benchmark_files`
+folders and is scored with :mod:`protores_training.metrics`. The output is laid out like
+Table 1 of the ProtoRes paper — methods as rows, datasets × metrics as columns, plus
+parameter count, per-solve time at batch 1 on this machine and the training budget —
+as markdown (printed and written to ``results.md``), JSON (``results.json``) and a PNG
+chart (``results.png``).
+
+Benchmark groups: ``random`` pools the files ``random-06`` … ``random-12`` (as the
+paper does); ``five-point``, ``six-point`` and ``look-at`` are single files. The classic
+IK solver handles positional effectors only, so it is scored on the 5- and 6-point files.
+
+Learned models run through :class:`protores.solver.Solver` (the deployed path); with
+``--refine N`` each ProtoRes checkpoint gets a second row solved with ``N`` refinement
+iterations.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+import torch
+
+from protores.effectors import EffectorBatch
+from protores.errors import ProtoresError
+from protores.rotations import quaternion_to_matrix
+from protores.skeleton import Skeleton
+
+from .benchmark_files import BenchmarkFile, file_sha256, load_benchmark, skeleton_sha256
+from .metrics import METRIC_KEYS, MetricAccumulator, pose_metric_samples, summarize
+
+__all__ = ["SolvedPoses", "Method", "evaluate", "render_markdown", "configure_parser", "run", "GROUPS"]
+
+ARCHITECTURE_LABELS = {"protores": "ProtoRes", "transformer": "Transformer", "masked_fcr": "Masked-FCR"}
+GROUPS = ("random", "five-point", "six-point", "look-at")
+GROUP_TITLES = {
+    "random": "Random 6–12 effectors (pooled)",
+    "five-point": "5-point (chest, hands, feet; FinalIK setup)",
+    "six-point": "6-point (hips, neck, hands, feet)",
+    "look-at": "Look-at (hips, hands, feet positions + head look-at)",
+}
+CHUNK = 256  # poses per forward pass
+
+
+def _group_of(file: BenchmarkFile) -> str:
+    return "random" if file.header.get("kind") == "random" else file.name
+
+
+@dataclass
+class SolvedPoses:
+    """Solved poses as matrices (float64): the inputs :func:`pose_metric_samples` needs."""
+
+    root_positions: torch.Tensor
+    local_rotations: torch.Tensor
+    global_rotations: torch.Tensor
+    global_positions: torch.Tensor
+
+
+@dataclass
+class Method:
+    """One row of the table: a name and a batched ``solve(EffectorBatch) -> SolvedPoses``."""
+
+    label: str
+    solve: Callable[[EffectorBatch], SolvedPoses]
+    skeleton: Skeleton
+    parameters: Optional[int]
+    budget: str
+    groups: Optional[Sequence[str]] = None  # None: every group
+    details: Dict = field(default_factory=dict)
+
+
+def _slice(batch: EffectorBatch, start: int, stop: int) -> EffectorBatch:
+    return EffectorBatch(*(getattr(batch, n)[start:stop] for n in ("joint_ids", "types", "data", "tolerances", "weights")))
+
+
+def _learned_method(path: str, label: Optional[str], refine: int) -> Method:
+    from protores.model import count_parameters
+    from protores.solver import Solver
+
+    solver = Solver.load(path)
+    meta = solver.metadata
+    arch = meta.get("architecture", "?")
+    steps, batch = meta.get("steps"), meta.get("batch_size")
+    budget = f"{steps} × {batch}" if steps is not None and batch is not None else "unknown"
+
+    def solve(effectors: EffectorBatch) -> SolvedPoses:
+        result = solver.solve(effectors, refine_iterations=refine)
+        return SolvedPoses(
+            result.root_positions.double(),
+            quaternion_to_matrix(result.local_rotations.double()),
+            quaternion_to_matrix(result.global_rotations.double()),
+            result.global_positions.double(),
+        )
+
+    name = label or ARCHITECTURE_LABELS.get(arch, arch)
+    if refine > 0:
+        name = f"{name} + refine {refine}"
+    return Method(name, solve, solver.skeleton, count_parameters(solver.model), budget,
+                  details={"checkpoint": str(path), "architecture": arch, "model_id": solver.model_id,
+                           "steps": steps, "batch_size": batch, "refine_iterations": refine,
+                           "training_command": meta.get("training_command")})
+
+
+def _classic_ik_method(data_dir: str, iterations: int) -> Method:
+    from .baselines.classic_ik import ClassicIK
+    from .dataset import load_split
+
+    split = load_split(data_dir, "train")
+    ik = ClassicIK.from_split(split, iterations=iterations)
+
+    def solve(effectors: EffectorBatch) -> SolvedPoses:
+        r = ik.solve(effectors)
+        return SolvedPoses(r.root_positions, r.local_rotations, r.global_rotations, r.global_positions)
+
+    return Method("Classic IK (CCD)", solve, split.skeleton, 0, "none (mean pose of train)",
+                  groups=("five-point", "six-point"),
+                  details={"data": str(data_dir), "iterations": iterations, "start": "mean train pose"})
+
+
+def _score_file(method: Method, file: BenchmarkFile):
+    parts = []
+    for start in range(0, file.num_poses, CHUNK):
+        stop = min(start + CHUNK, file.num_poses)
+        batch = _slice(file.effectors, start, stop)
+        solved = method.solve(batch)
+        parts.append(
+            pose_metric_samples(
+                batch,
+                solved.root_positions,
+                solved.local_rotations,
+                solved.global_rotations,
+                solved.global_positions,
+                torch.from_numpy(file.root_positions[start:stop]).double(),
+                quaternion_to_matrix(torch.from_numpy(file.local_rotations[start:stop]).double()),
+                torch.from_numpy(file.global_positions[start:stop]).double(),
+            )
+        )
+    acc = MetricAccumulator(parts)
+    return acc.pooled()
+
+
+def _time_per_solve_ms(method: Method, file: BenchmarkFile, count: int) -> float:
+    """Median wall time (ms) of single-request solves (batch 1), after two warm-ups."""
+    count = max(1, min(count, file.num_poses))
+    for i in range(min(2, file.num_poses)):
+        method.solve(_slice(file.effectors, i, i + 1))
+    times = []
+    for i in range(count):
+        batch = _slice(file.effectors, i, i + 1)
+        start = time.perf_counter()
+        method.solve(batch)
+        times.append(time.perf_counter() - start)
+    return 1000.0 * statistics.median(times)
+
+
+def evaluate(methods: Sequence[Method], benches: Sequence[Tuple[str, Dict, Skeleton, List[BenchmarkFile]]],
+             timing_solves: int = 30, progress: bool = True) -> Dict:
+    """Score every method on every benchmark whose skeleton it shares.
+
+    ``benches`` are ``(dataset name, index, skeleton, files)``. Returns the JSON-ready
+    results: ``{"datasets": {name: {"benchmark": ..., "methods": {label: ...}}}}``.
+    """
+    results: Dict = {"datasets": {}}
+    jobs = []
+    for dataset, index, skeleton, files in benches:
+        for method in methods:
+            if skeleton_sha256(method.skeleton) == index["skeleton_sha256"]:
+                jobs.append((dataset, index, files, method))
+    iterator = jobs
+    if progress:
+        from tqdm import tqdm
+
+        iterator = tqdm(jobs, desc="eval", unit="method")
+    for dataset, index, files, method in iterator:
+        entry = results["datasets"].setdefault(dataset, {
+            "benchmark": {k: index.get(k) for k in ("seed", "split", "num_poses", "skeleton_sha256", "source_manifest_sha256")},
+            "methods": {},
+        })
+        chosen = [f for f in files if method.groups is None or _group_of(f) in method.groups]
+        per_file, per_group = {}, {}
+        accumulators: Dict[str, MetricAccumulator] = {}
+        for file in chosen:
+            samples = _score_file(method, file)
+            per_file[file.name] = summarize(samples)
+            accumulators.setdefault(_group_of(file), MetricAccumulator()).add(samples)
+        for group, acc in accumulators.items():
+            per_group[group] = acc.summary()
+        timing_file = next((f for f in chosen if f.name == "random-09"), None) or (chosen[0] if chosen else None)
+        ms = _time_per_solve_ms(method, timing_file, timing_solves) if timing_file is not None else None
+        entry["methods"][method.label] = {
+            "parameters": method.parameters,
+            "budget": method.budget,
+            "ms_per_solve_batch1": ms,
+            "timing_file": timing_file.name if timing_file is not None else None,
+            "groups": per_group,
+            "files": per_file,
+            "details": method.details,
+        }
+    return results
+
+
+# ---------------------------------------------------------------- rendering
+def _fmt(value: Optional[float], scale: float = 1.0, digits: int = 2) -> str:
+    return "—" if value is None else f"{value * scale:.{digits}f}"
+
+
+def render_markdown(results: Dict, threads: int) -> str:
+    """The Table-1-style markdown for ``results`` (see :func:`evaluate`)."""
+    datasets = list(results["datasets"])
+    labels: List[str] = []
+    for d in datasets:
+        for label in results["datasets"][d]["methods"]:
+            if label not in labels:
+                labels.append(label)
+    lines = []
+    for group in GROUPS:
+        present = [d for d in datasets
+                   if any(group in m["groups"] for m in results["datasets"][d]["methods"].values())]
+        if not present:
+            continue
+        lines.append(f"### {GROUP_TITLES[group]}")
+        lines.append("")
+        header = ["Method"]
+        for d in present:
+            header += [f"{d} L_gpd ×10⁻³", f"{d} L_ikd ×10⁻³", f"{d} L_loc-geo"]
+        lines.append("| " + " | ".join(header) + " |")
+        lines.append("|" + "---|" * len(header))
+        for label in labels:
+            cells = [label]
+            seen = False
+            for d in present:
+                m = results["datasets"][d]["methods"].get(label, {}).get("groups", {}).get(group)
+                seen |= m is not None
+                m = m or {}
+                cells += [_fmt(m.get("root_mse"), 1e3), _fmt(m.get("fk_mse"), 1e3), _fmt(m.get("local_geodesic"), 1, 3)]
+            if seen:
+                lines.append("| " + " | ".join(cells) + " |")
+        lines.append("")
+    lines.append("### Effector errors (what an animator sees)")
+    lines.append("")
+    lines.append("| Dataset | Method | Benchmark | position mm (mean) | position mm (p95) | rotation ° (mean) | look-at ° (mean) |")
+    lines.append("|---|---|---|---|---|---|---|")
+    for d in datasets:
+        for label, m in results["datasets"][d]["methods"].items():
+            for group in GROUPS:
+                s = m["groups"].get(group)
+                if s is None:
+                    continue
+                lines.append(f"| {d} | {label} | {group} | {_fmt(s['position_effector_mm_mean'], 1, 1)} | "
+                             f"{_fmt(s['position_effector_mm_p95'], 1, 1)} | {_fmt(s['rotation_effector_deg_mean'], 1, 1)} | "
+                             f"{_fmt(s['look_at_deg_mean'], 1, 1)} |")
+    lines.append("")
+    lines.append(f"### Cost (per-solve time at batch 1, this CPU, {threads} thread(s))")
+    lines.append("")
+    lines.append("| Dataset | Method | parameters | ms / solve | timed on | training budget (steps × batch) |")
+    lines.append("|---|---|---|---|---|---|")
+    for d in datasets:
+        for label, m in results["datasets"][d]["methods"].items():
+            params = "—" if m["parameters"] is None else f"{m['parameters'] / 1e6:.2f} M"
+            lines.append(f"| {d} | {label} | {params} | {_fmt(m['ms_per_solve_batch1'], 1, 1)} | {m['timing_file']} | {m['budget']} |")
+    lines.append("")
+    lines.append("L_gpd: root-position MSE (m²); L_ikd: FK joint-position MSE over all joints (m²); "
+                 "L_loc-geo: mean local geodesic angle (rad). Lower is better everywhere.")
+    return "\n".join(lines) + "\n"
+
+
+def render_chart(results: Dict, path: Path) -> None:
+    """Bar chart of L_ikd per benchmark group, one panel per dataset (PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    datasets = list(results["datasets"])
+    fig, axes = plt.subplots(1, max(1, len(datasets)), figsize=(6.5 * max(1, len(datasets)), 4.2), squeeze=False)
+    for ax, d in zip(axes[0], datasets):
+        methods = results["datasets"][d]["methods"]
+        width = 0.8 / max(1, len(methods))
+        for k, (label, m) in enumerate(methods.items()):
+            xs, ys = [], []
+            for g, group in enumerate(GROUPS):
+                s = m["groups"].get(group)
+                if s is not None and s.get("fk_mse") is not None:
+                    xs.append(g + k * width)
+                    ys.append(s["fk_mse"] * 1e3)
+            ax.bar(xs, ys, width=width, label=label)
+        ax.set_xticks([g + 0.4 - width / 2 for g in range(len(GROUPS))])
+        ax.set_xticklabels(GROUPS)
+        ax.set_yscale("log")
+        ax.set_ylabel("L_ikd: FK position MSE ×10⁻³ m² (log)")
+        ax.set_title(d)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+# ---------------------------------------------------------------- CLI
+def configure_parser(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--checkpoint", nargs="*", default=[], metavar="FILE",
+                        help="checkpoints to score (FILE.pt/.json); each is scored on the benchmarks with its skeleton")
+    parser.add_argument("--label", nargs="*", default=None, metavar="NAME",
+                        help="table names for the checkpoints, in order (default: the architecture's name)")
+    parser.add_argument("--bench", nargs="+", required=True, metavar="DIR", help="benchmark folders ('protores bench make')")
+    parser.add_argument("--dataset-name", nargs="*", default=None, metavar="NAME",
+                        help="column names for the benchmark folders, in order (default: the folder's dataset name)")
+    parser.add_argument("--classic-ik", action="store_true", help="also score the classic CCD IK (5-/6-point files)")
+    parser.add_argument("--data", nargs="*", default=[], metavar="DIR",
+                        help="dataset folders the benchmarks came from (classic IK starts from their mean train pose); "
+                             "matched to benchmarks by manifest sha256")
+    parser.add_argument("--ik-iterations", type=int, default=500, help="classic IK sweep limit (default 500)")
+    parser.add_argument("--refine", type=int, default=0, metavar="N",
+                        help="also score each ProtoRes checkpoint with N refinement iterations")
+    parser.add_argument("--max-poses", type=int, default=None, help="score only the first N poses of each file")
+    parser.add_argument("--timing-solves", type=int, default=30, help="batch-1 solves timed per method (default 30)")
+    parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
+    parser.add_argument("--out", default=None, metavar="DIR", help="write results.md, results.json and results.png here")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.threads < 1:
+        raise ProtoresError(f"--threads must be >= 1, got {args.threads}")
+    torch.set_num_threads(args.threads)
+    if args.label is not None and len(args.label) != len(args.checkpoint):
+        raise ProtoresError(f"--label gives {len(args.label)} names for {len(args.checkpoint)} checkpoints")
+    if args.dataset_name is not None and len(args.dataset_name) != len(args.bench):
+        raise ProtoresError(f"--dataset-name gives {len(args.dataset_name)} names for {len(args.bench)} benchmark folders")
+    if args.refine < 0:
+        raise ProtoresError(f"--refine must be >= 0, got {args.refine}")
+    if not args.checkpoint and not args.classic_ik:
+        raise ProtoresError("nothing to score: give --checkpoint FILE... and/or --classic-ik")
+
+    benches = []
+    for k, bench_dir in enumerate(args.bench):
+        index, skeleton, files = load_benchmark(bench_dir)
+        if args.max_poses is not None:
+            files = [f.subset(args.max_poses) for f in files]
+        name = args.dataset_name[k] if args.dataset_name else index.get("dataset") or Path(bench_dir).name
+        benches.append((name, index, skeleton, files))
+
+    methods: List[Method] = []
+    for k, path in enumerate(args.checkpoint):
+        label = args.label[k] if args.label else None
+        methods.append(_learned_method(path, label, 0))
+        if args.refine > 0 and methods[-1].details["architecture"] == "protores":
+            methods.append(_learned_method(path, label, args.refine))
+    if args.classic_ik:
+        if not args.data:
+            raise ProtoresError("--classic-ik needs --data DIR (the dataset the benchmark was made from)")
+        by_sha = {index["source_manifest_sha256"]: name for name, index, _, _ in benches}
+        for data_dir in args.data:
+            manifest = Path(data_dir) / "manifest.json"
+            if not manifest.is_file():
+                raise ProtoresError(f"{manifest}: missing (is {data_dir} a dataset folder?)")
+            if file_sha256(manifest) not in by_sha:
+                raise ProtoresError(f"{manifest}: no benchmark folder was made from this dataset "
+                                    "(its manifest sha256 matches none of --bench)")
+            methods.append(_classic_ik_method(data_dir, args.ik_iterations))
+
+    unmatched = [m.label for m in methods
+                 if not any(skeleton_sha256(m.skeleton) == index["skeleton_sha256"] for _, index, _, _ in benches)]
+    if unmatched:
+        raise ProtoresError(f"no benchmark folder has the skeleton of: {', '.join(unmatched)}")
+
+    results = evaluate(methods, benches, timing_solves=args.timing_solves, progress=not args.no_progress)
+    results["threads"] = args.threads
+    results["max_poses"] = args.max_poses
+    markdown = render_markdown(results, args.threads)
+    print(markdown)
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "results.md").write_text(markdown)
+        (out / "results.json").write_text(json.dumps(results, indent=2, sort_keys=False) + "\n")
+        render_chart(results, out / "results.png")
+        print(f"wrote {out / 'results.md'}, {out / 'results.json'}, {out / 'results.png'}")
+    return 0
