@@ -1,0 +1,78 @@
+"""Starting and stopping ``protores serve``: the listening line, errors, graceful SIGTERM."""
+from __future__ import annotations
+
+import signal
+import socket
+import time
+
+import grpc
+import pytest
+
+from protores.cli import main
+from protores.client import PoseClient, ServiceError, position
+
+from service_support import ServerProcess, shipped_checkpoint
+
+pytestmark = pytest.mark.service
+
+
+def _serve(capsys, *args):
+    """``protores serve ARGS`` in this process (the errors come before any serving)."""
+    code = main(["serve", *args])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_sigterm_drains_open_work_and_exits_zero():
+    proc = ServerProcess(["--port", "0", "--threads", "1", "--checkpoint", str(shipped_checkpoint()),
+                          "--grace", "10"])
+    assert proc.stdout_lines == [f"protores: listening on 127.0.0.1:{proc.port}\n"]
+    client = PoseClient(proc.address)
+    drag = client.stream(return_global=False)
+    first = drag.wait(drag.send([position(0, (0.0, 1.0, 0.0))]), timeout=20)
+    assert first.sequence == 1
+    started = time.monotonic()
+    proc.process.send_signal(signal.SIGTERM)
+    time.sleep(0.5)
+    # the open stream is in-flight work: it is still answered during the grace period
+    second = drag.wait(drag.send([position(0, (0.0, 1.1, 0.0))]), timeout=20)
+    assert second.sequence == 2
+    # while new calls are refused
+    with pytest.raises(ServiceError):
+        PoseClient(proc.address, timeout=1).solve([position(0, (0.0, 1.0, 0.0))])
+    drag.close()
+    assert proc.process.wait(20) == 0
+    assert time.monotonic() - started < 10, "with nothing left in flight it must not wait out the grace"
+    assert "stopped" in proc.stderr_text()
+    client.close()
+
+
+def test_sigint_exits_zero():
+    proc = ServerProcess(["--port", "0", "--threads", "1", "--checkpoint", str(shipped_checkpoint())])
+    proc.process.send_signal(signal.SIGINT)
+    assert proc.process.wait(20) == 0
+
+
+def test_a_busy_port_is_a_clear_error(capsys):
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        sock.listen()
+        port = sock.getsockname()[1]
+        code, out, err = _serve(capsys, "--port", str(port), "--checkpoint", str(shipped_checkpoint()))
+    assert code == 2
+    assert f"cannot listen on 127.0.0.1:{port}" in err
+    assert "Traceback" not in err and out == ""
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--checkpoint", "/nonexistent/model.pt"], "/nonexistent/model"),
+    (["--port", "70000"], "--port must be 0..65535"),
+    (["--max-batch", "0"], "--max-batch must be >= 1"),
+    (["--tls-cert", "x.pem"], "--tls-cert and --tls-key go together"),
+])
+def test_bad_options_are_clear_errors(capsys, args, message):
+    if "--checkpoint" not in args:
+        args = args + ["--checkpoint", str(shipped_checkpoint())]
+    code, out, err = _serve(capsys, "--port", "0", *args)
+    assert code == 2 and out == ""
+    assert message in err and "Traceback" not in err
