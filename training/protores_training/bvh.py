@@ -47,6 +47,7 @@ __all__ = [
 ]
 
 _CHANNEL_RE = re.compile(r"^([XYZ])(position|rotation)$", re.IGNORECASE)
+_KEYWORDS = {"JOINT", "END", "OFFSET", "CHANNELS", "{", "}", "MOTION", "ROOT"}
 
 
 class BvhError(ProtoresError):
@@ -200,12 +201,19 @@ class _HeaderParser:
                     raise self.error(f"CHANNELS of {name!r}: count {count_token!r} is not an integer", count_line)
                 count = int(count_token)
                 names = []
-                while self.pos < len(self.tokens) and _CHANNEL_RE.match(self.tokens[self.pos][0]):
+                # Channel names run until the count is reached or the next keyword.
+                while (
+                    len(names) < count
+                    and self.pos < len(self.tokens)
+                    and self.tokens[self.pos][0].upper() not in _KEYWORDS
+                ):
                     names.append(self.take("channel name")[0])
-                if len(names) != count:
-                    raise self.error(
-                        f"CHANNELS of {name!r} says {count} channels but lists {len(names)}", count_line
-                    )
+                extra = 0  # channel names beyond the count, so the message can say how many
+                while self.pos + extra < len(self.tokens) and _CHANNEL_RE.match(self.tokens[self.pos + extra][0]):
+                    extra += 1
+                listed = len(names) + extra
+                if listed != count:
+                    raise self.error(f"CHANNELS of {name!r} says {count} channels but lists {listed}", count_line)
                 node.channels = [self._channel_name(n, name, count_line) for n in names]
                 if len(set(c.lower() for c in node.channels)) != len(node.channels):
                     raise self.error(f"CHANNELS of {name!r} repeats a channel", count_line)
@@ -328,10 +336,13 @@ def _parse_motion(block_bytes: bytes, frames: int, channels: int, first_line: in
         )
     text = block_bytes.decode("latin-1")
     with warnings.catch_warnings():
-        # numpy warns (DeprecationWarning) when it stops at a non-numeric token; the
-        # count check below turns that into an error with a line number.
+        # At a non-numeric token numpy 1.x warns and stops, numpy 2.x raises; either way
+        # the slow path below finds the line to report.
         warnings.simplefilter("ignore")
-        values = np.fromstring(text, dtype=np.float64, sep=" ") if frames else np.zeros(0)
+        try:
+            values = np.fromstring(text, dtype=np.float64, sep=" ") if frames else np.zeros(0)
+        except ValueError:
+            values = np.zeros(0)
     if values.size != frames * channels or not np.all(np.isfinite(values)):
         # Slow path, only on error: find the first line with a bad token.
         for index in data_lines:
