@@ -174,6 +174,7 @@ def effector_from_dict(entry: Mapping, where: str = "effector") -> "pb.Effector"
 
 def effectors_from_json(data, where: str = "effectors") -> List["pb.Effector"]:
     """The effector list of a parsed effector JSON document (``{"effectors": [...]}``)."""
+    # other top-level keys (e.g. "comment") are ignored
     if not isinstance(data, Mapping) or not isinstance(data.get("effectors"), list):
         raise ProtoresError(f"{where}: expected an object with an 'effectors' list")
     return [effector_from_dict(e, f"{where}: effectors[{i}]") for i, e in enumerate(data["effectors"])]

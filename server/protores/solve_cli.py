@@ -1,0 +1,143 @@
+"""``protores solve``: effectors from a JSON file → a server → pose.json or pose.bvh.
+
+The effector file (see the README's "Effector JSON" and ``examples/effectors.json``)::
+
+    {"effectors": [
+        {"joint": "lHand", "type": "position", "position": [0.3, 1.3, 0.3]},
+        {"joint": "head", "type": "look_at", "target": [0, 1.6, 2], "direction": [0, 0, 1]},
+        {"joint": "hip", "type": "rotation", "rotation": [0, 0.2588, 0, 0.9659], "weight": 0.5}
+    ]}
+
+Output ``.json``: the pose (``protores.pose/1``: skeleton, root position, local and
+global rotations as ``(x, y, z, w)``, global positions, all in metres) plus the
+effectors, which ``protores render`` draws. Output ``.bvh``: one frame, the skeleton's
+hierarchy, offsets and root position in centimetres (the unit of the source motion
+capture), rotations as ``Zrotation Xrotation Yrotation`` Euler angles in degrees.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Dict, List, Sequence
+
+import numpy as np
+import torch
+
+from .errors import ProtoresError
+from .rotations import matrix_to_euler, quaternion_to_matrix
+from .skeleton import Skeleton
+
+__all__ = ["configure_parser", "run", "read_effector_file", "pose_document", "pose_to_bvh",
+           "POSE_FORMAT", "BVH_SCALE", "BVH_ORDER"]
+
+POSE_FORMAT = "protores.pose/1"
+BVH_SCALE = 100.0  # metres -> centimetres
+BVH_ORDER = "ZXY"  # channels Zrotation Xrotation Yrotation: R = Rz @ Rx @ Ry
+
+
+def configure_parser(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--server", default="127.0.0.1:50051", help="HOST:PORT of a protores server")
+    parser.add_argument("--effectors", required=True, help="effector JSON file (see README)")
+    parser.add_argument("--out", required=True, help="pose.json or pose.bvh")
+    parser.add_argument("--refine", type=int, default=0,
+                        help="refinement iterations: 0 = the server's default, -1 = off, N > 0 = N")
+    parser.add_argument("--token", default=None, help="token of a server started with --token")
+    parser.add_argument("--tls-cert", default=None, help="CA/server certificate (PEM) of a TLS server")
+    parser.add_argument("--timeout", type=float, default=10.0, help="seconds to connect and solve (default 10)")
+
+
+def read_effector_file(path: Path) -> Dict:
+    """Parse ``path`` as JSON; errors name the file, line and column."""
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ProtoresError(f"{path}: cannot read ({exc.strerror})") from None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ProtoresError(f"{path}: line {exc.lineno} column {exc.colno}: not valid JSON ({exc.msg})") from None
+
+
+def pose_document(skeleton: Skeleton, pose, effectors: List, model_id: str) -> Dict:
+    """The ``protores.pose/1`` JSON document of a solved pose."""
+    return {
+        "format": POSE_FORMAT,
+        "units": "metres",
+        "convention": "right-handed, Y up; quaternions (x, y, z, w); local rotations in the parent frame",
+        "model_id": model_id,
+        "skeleton": skeleton.to_dict(),
+        "root_position": [float(v) for v in pose.root_position],
+        "local_rotations": np.asarray(pose.local_rotations, dtype=float).round(7).tolist(),
+        "global_positions": np.asarray(pose.global_positions, dtype=float).round(7).tolist(),
+        "global_rotations": np.asarray(pose.global_rotations, dtype=float).round(7).tolist(),
+        "effectors": effectors,
+    }
+
+
+def _fmt(values: Sequence[float]) -> str:
+    return " ".join(f"{float(v):.6f}" for v in values)
+
+
+def pose_to_bvh(skeleton: Skeleton, root_position: Sequence[float], local_rotations: np.ndarray,
+                frame_time: float = 1.0 / 30.0) -> str:
+    """One-frame BVH text of a pose (centimetres, ``ZXY`` Euler degrees).
+
+    ``local_rotations`` ``(J, 4)`` quaternions ``(x, y, z, w)``; leaves get a zero-length
+    End Site. Joints are written depth first, and the motion line follows that order.
+    """
+    angles = matrix_to_euler(quaternion_to_matrix(torch.as_tensor(np.asarray(local_rotations, dtype=np.float64))),
+                             BVH_ORDER, degrees=True).numpy()
+    channels = " ".join(f"{axis}rotation" for axis in BVH_ORDER)
+    lines: List[str] = ["HIERARCHY"]
+    motion: List[float] = [v * BVH_SCALE for v in root_position]
+
+    def write(joint: int, depth: int) -> None:
+        pad = "  " * depth
+        is_root = joint == 0
+        lines.append(f"{pad}{'ROOT' if is_root else 'JOINT'} {skeleton.names[joint]}")
+        lines.append(f"{pad}{{")
+        offset = (0.0, 0.0, 0.0) if is_root else skeleton.offsets[joint] * BVH_SCALE
+        lines.append(f"{pad}  OFFSET {_fmt(offset)}")
+        if is_root:
+            lines.append(f"{pad}  CHANNELS 6 Xposition Yposition Zposition {channels}")
+        else:
+            lines.append(f"{pad}  CHANNELS 3 {channels}")
+        motion.extend(angles[joint])
+        children = skeleton.children(joint)
+        for child in children:
+            write(child, depth + 1)
+        if not children:
+            lines.extend([f"{pad}  End Site", f"{pad}  {{", f"{pad}    OFFSET 0.000000 0.000000 0.000000",
+                          f"{pad}  }}"])
+        lines.append(f"{pad}}}")
+
+    write(0, 0)
+    lines += ["MOTION", "Frames: 1", f"Frame Time: {frame_time:.7f}", _fmt(motion)]
+    return "\n".join(lines) + "\n"
+
+
+def run(args: argparse.Namespace) -> int:
+    from .client import PoseClient, ServiceError, effectors_from_json  # grpc only when used
+
+    effector_path, out = Path(args.effectors), Path(args.out)
+    if out.suffix.lower() not in (".json", ".bvh"):
+        raise ProtoresError(f"--out {out}: the file name must end in .json or .bvh")
+    if args.refine < -1:
+        raise ProtoresError(f"--refine {args.refine}: use -1 (off), 0 (server default) or N > 0")
+    document = read_effector_file(effector_path)
+    effectors = effectors_from_json(document, str(effector_path))
+    try:
+        with PoseClient(args.server, token=args.token, tls_root_cert=args.tls_cert, timeout=args.timeout) as client:
+            skeleton = client.skeleton
+            pose = client.solve(effectors, return_global=True, refine_iterations=args.refine)
+    except ServiceError as exc:
+        raise ProtoresError(f"{effector_path}: {exc}") from None
+    out.parent.mkdir(parents=True, exist_ok=True)
+    if out.suffix.lower() == ".bvh":
+        out.write_text(pose_to_bvh(skeleton, pose.root_position, pose.local_rotations))
+    else:
+        out.write_text(json.dumps(pose_document(skeleton, pose, document["effectors"], pose.model_id), indent=1) + "\n")
+    print(f"protores solve: {len(effectors)} effectors -> {out} (model {pose.model_id}, "
+          f"{pose.solve_seconds * 1000:.1f} ms solve, {pose.refine_iterations} refinement iterations)")
+    return 0

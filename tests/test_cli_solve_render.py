@@ -1,0 +1,121 @@
+"""``protores solve`` (JSON and BVH out) and ``protores render`` against a real server."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from protores.cli import main
+from protores.kinematics import forward_kinematics
+from protores.rotations import quaternion_to_matrix
+from protores.skeleton import Skeleton
+
+from service_support import REPO, ServerProcess, shipped_checkpoint
+
+EXAMPLE = REPO / "examples" / "effectors.json"
+
+
+@pytest.fixture(scope="module")
+def server():
+    proc = ServerProcess(["--port", "0", "--threads", "1", "--checkpoint", str(shipped_checkpoint())])
+    yield proc
+    assert proc.stop() == 0
+
+
+def _solve(capsys, server, *args):
+    code = main(["solve", "--server", server.address, *args])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.mark.service
+def test_solve_writes_a_consistent_pose_json(server, capsys, tmp_path):
+    out = tmp_path / "pose.json"
+    code, stdout, err = _solve(capsys, server, "--effectors", str(EXAMPLE), "--out", str(out))
+    assert code == 0, err
+    assert "6 effectors" in stdout
+    pose = json.loads(out.read_text())
+    assert pose["format"] == "protores.pose/1"
+    skeleton = Skeleton.from_dict(pose["skeleton"])
+    local = quaternion_to_matrix(torch.tensor(pose["local_rotations"], dtype=torch.float64))
+    _, positions = forward_kinematics(local, torch.tensor(pose["root_position"], dtype=torch.float64),
+                                      skeleton.offsets, skeleton.parents)
+    np.testing.assert_allclose(positions.numpy(), pose["global_positions"], atol=1e-4)
+    assert pose["effectors"] == json.loads(EXAMPLE.read_text())["effectors"]
+
+
+@pytest.mark.service
+def test_solve_writes_a_bvh_that_reads_back_to_the_same_pose(server, capsys, tmp_path):
+    bvh = pytest.importorskip("protores_training.bvh")
+    code, _, err = _solve(capsys, server, "--effectors", str(EXAMPLE), "--out", str(tmp_path / "pose.json"))
+    assert code == 0, err
+    code, _, err = _solve(capsys, server, "--effectors", str(EXAMPLE), "--out", str(tmp_path / "pose.bvh"))
+    assert code == 0, err
+    pose = json.loads((tmp_path / "pose.json").read_text())
+    motion = bvh.read_bvh(tmp_path / "pose.bvh")
+    joints = [i for i, n in enumerate(motion.nodes) if not n.is_end_site]
+    names = [motion.nodes[i].name for i in joints]
+    assert sorted(names) == sorted(pose["skeleton"]["names"]) and motion.num_frames == 1
+    translations = torch.from_numpy(bvh.local_translations(motion, scale=0.01)[0])
+    rotations = bvh.local_rotation_matrices(motion)[0]
+    _, positions = forward_kinematics(rotations, translations[0], translations.numpy(), motion.parents)
+    by_name = {motion.nodes[i].name: positions[i].numpy() for i in joints}
+    for name, expected in zip(pose["skeleton"]["names"], pose["global_positions"]):
+        np.testing.assert_allclose(by_name[name], expected, atol=1e-4)
+
+
+@pytest.mark.service
+@pytest.mark.parametrize("content, message", [
+    ('{"effectors": [}', "line 1 column 16: not valid JSON"),
+    ('{"effectors": [{"joint": "lHand", "type": "position", "position": [1, 2]}]}',
+     "effectors[0].position: expected 3 numbers"),
+    ('{"effectors": [{"joint": "lHand", "type": "teleport"}]}', "effectors[0].type"),
+    ('{"effectors": [{"joint": "tail", "type": "position", "position": [1, 2, 3]}]}',
+     "effectors[0].joint_name: unknown joint 'tail'"),
+    ('{"effectors": [{"joint": "head", "type": "rotation", "rotation": [0, 0, 0, 0]}]}',
+     "effectors[0].rotation: zero quaternion"),
+    ('{"effectors": []}', "effectors: empty"),
+])
+def test_bad_effector_files_are_clear_errors(server, capsys, tmp_path, content, message):
+    path = tmp_path / "bad.json"
+    path.write_text(content)
+    code, _, err = _solve(capsys, server, "--effectors", str(path), "--out", str(tmp_path / "pose.json"))
+    assert code == 2
+    assert str(path) in err and message in err and "Traceback" not in err
+    assert not (tmp_path / "pose.json").exists()
+
+
+@pytest.mark.service
+def test_unreachable_server_is_a_clear_error(capsys, tmp_path):
+    code = main(["solve", "--server", "127.0.0.1:1", "--effectors", str(EXAMPLE), "--out",
+                 str(tmp_path / "p.json"), "--timeout", "1"])
+    err = capsys.readouterr().err
+    assert code == 2 and "cannot reach a pose server at 127.0.0.1:1" in err
+
+
+def test_render_draws_a_png(server, capsys, tmp_path):
+    pytest.importorskip("matplotlib")
+    code, _, err = _solve(capsys, server, "--effectors", str(EXAMPLE), "--out", str(tmp_path / "pose.json"))
+    assert code == 0, err
+    png = tmp_path / "pose.png"
+    assert main(["render", str(tmp_path / "pose.json"), "-o", str(png)]) == 0
+    data = png.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
+    import matplotlib.image
+
+    image = matplotlib.image.imread(str(png))
+    red = (image[..., 0] > 0.8) & (image[..., 1] < 0.3) & (image[..., 2] < 0.3)
+    assert red.sum() > 50, "position effector targets are drawn in red"
+    dark = image[..., :3].mean(axis=-1) < 0.5
+    assert dark.sum() > 500, "bones are drawn"
+
+
+def test_render_rejects_a_file_that_is_not_a_pose(capsys, tmp_path):
+    pytest.importorskip("matplotlib")
+    path = tmp_path / "x.json"
+    path.write_text('{"format": "something else"}')
+    assert main(["render", str(path), "-o", str(tmp_path / "x.png")]) == 2
+    assert "not a protores pose" in capsys.readouterr().err
