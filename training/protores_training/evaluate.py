@@ -315,7 +315,7 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--data", nargs="*", default=[], metavar="DIR",
                         help="dataset folders the benchmarks came from (classic IK starts from their mean train pose); "
                              "matched to benchmarks by manifest sha256")
-    parser.add_argument("--ik-iterations", type=int, default=500, help="classic IK sweep limit (default 500)")
+    parser.add_argument("--ik-iterations", type=int, default=30, help="classic IK: CCD sweeps before polishing (default 30)")
     parser.add_argument("--refine", type=int, default=0, metavar="N",
                         help="also score each ProtoRes checkpoint with N refinement iterations")
     parser.add_argument("--max-poses", type=int, default=None, help="score only the first N poses of each file")

@@ -1,4 +1,5 @@
-"""A classic, non-learned IK solver: multi-effector CCD on the whole skeleton tree.
+"""A classic, non-learned IK solver: multi-effector CCD on the whole skeleton tree,
+finished with damped least squares.
 
 It plays FinalIK's role in the paper's comparison: positional effectors only (the
 5-point and 6-point benchmark files), starting from the dataset's mean pose.
@@ -17,7 +18,10 @@ Algorithm (batched over requests, float64):
    A tiny identity term in the covariance picks the smallest rotation when one effector
    leaves the twist free. Sweeps repeat until every target is within ``tolerance``
    or ``iterations`` is reached.
-4. **Output.** Local rotations are read back from the world rotations, re-projected onto
+4. **Polish.** CCD crawls once the chains pull against each other (a spine between
+   pinned hips and neck), so a few damped least-squares (Levenberg–Marquardt) steps on
+   all joint rotations and the root translation finish the job.
+5. **Output.** Local rotations are read back from the world rotations, re-projected onto
    SO(3), and FK recomputes the positions — so bone lengths are those of the skeleton,
    exactly.
 
@@ -33,7 +37,7 @@ import torch
 
 from protores.effectors import POSITION, EffectorBatch
 from protores.kinematics import forward_kinematics
-from protores.rotations import quaternion_to_matrix
+from protores.rotations import axis_angle_to_matrix, quaternion_to_matrix
 from protores.skeleton import Skeleton
 
 __all__ = ["project_to_rotation", "mean_pose", "ClassicIK", "ClassicIKResult"]
@@ -76,13 +80,15 @@ def _yaw(angle: torch.Tensor) -> torch.Tensor:
 @dataclass
 class ClassicIKResult:
     """Solved poses, float64: ``local_rotations (B, J, 3, 3)``, ``root_positions (B, 3)``,
-    ``global_rotations (B, J, 3, 3)``, ``global_positions (B, J, 3)``; ``iterations`` run."""
+    ``global_rotations (B, J, 3, 3)``, ``global_positions (B, J, 3)``; the CCD sweeps and
+    polishing steps run."""
 
     local_rotations: torch.Tensor
     root_positions: torch.Tensor
     global_rotations: torch.Tensor
     global_positions: torch.Tensor
     iterations: int
+    polish_iterations: int = 0
 
 
 class ClassicIK:
@@ -92,12 +98,15 @@ class ClassicIK:
         skeleton: the rig.
         start_local_rotations: ``(J, 3, 3)`` start pose (normally :func:`mean_pose`).
         start_root_position: ``(3,)`` metres.
-        iterations: maximum number of sweeps (each visits every joint once).
+        iterations: maximum number of CCD sweeps (each visits every joint once).
         tolerance: stop once every positional target is this close (metres).
+        polish_iterations: maximum number of damped least-squares steps after CCD.
+        damping: the Levenberg–Marquardt damping (m² per rad²).
     """
 
     def __init__(self, skeleton: Skeleton, start_local_rotations: torch.Tensor, start_root_position: torch.Tensor,
-                 iterations: int = 500, tolerance: float = 1e-4):
+                 iterations: int = 30, tolerance: float = 1e-4, polish_iterations: int = 30,
+                 damping: float = 1e-4):
         self.skeleton = skeleton
         self.parents = list(skeleton.parents)
         self.offsets = torch.as_tensor(skeleton.offsets, dtype=torch.float64)
@@ -105,6 +114,8 @@ class ClassicIK:
         self.start_root = torch.as_tensor(start_root_position, dtype=torch.float64)
         self.iterations = int(iterations)
         self.tolerance = float(tolerance)
+        self.polish_iterations = int(polish_iterations)
+        self.damping = float(damping)
         j = skeleton.num_joints
         # subtree[a, b]: joint b is a or below a.
         subtree = torch.eye(j, dtype=torch.bool)
@@ -187,6 +198,47 @@ class ClassicIK:
         positions = (rotation @ (positions - pivot).unsqueeze(-1)).squeeze(-1) + pivot
         return rotation @ global_rot, positions
 
+    def _polish(self, global_rot, positions, targets, joint_ids, weights):
+        """One damped least-squares (Levenberg–Marquardt) step on all joints at once.
+
+        Unknowns: a world-frame rotation increment ``ω_j`` about every joint (turning its
+        subtree) and the root translation. ``∂p_k/∂ω_j = −[p_k − p_j]×`` when ``k`` is in
+        ``j``'s subtree. The damping keeps unconstrained joints still. Increments are
+        applied deepest level first, so each turns about its joint's current position.
+        """
+        b, n = joint_ids.shape
+        j = self.skeleton.num_joints
+        batch = torch.arange(b).unsqueeze(-1)
+        effector_pos = positions[batch, joint_ids]  # (B, N, 3)
+        lever = effector_pos.unsqueeze(2) - positions.unsqueeze(1)  # (B, N, J, 3)
+        inside = self.subtree[:, joint_ids].permute(1, 2, 0).to(positions.dtype)  # (B, N, J)
+        zero = torch.zeros_like(lever[..., 0])
+        x, y, z = lever.unbind(-1)
+        # −[d]× as a matrix acting on ω: ω × d = −d × ω.
+        neg_skew = torch.stack((zero, z, -y, -z, zero, x, y, -x, zero), dim=-1).reshape(lever.shape + (3,))
+        jac_rot = (neg_skew * inside[..., None, None]).permute(0, 1, 3, 2, 4).reshape(b, 3 * n, 3 * j)
+        jac_trans = torch.eye(3, dtype=positions.dtype).repeat(n, 1).expand(b, -1, -1)
+        jac = torch.cat((jac_rot, jac_trans), dim=-1)  # (B, 3N, 3J + 3)
+        sqrt_w = weights.sqrt().repeat_interleave(3, dim=1)  # (B, 3N)
+        jac = jac * sqrt_w.unsqueeze(-1)
+        residual = ((targets - effector_pos).reshape(b, 3 * n)) * sqrt_w
+        normal = jac.transpose(1, 2) @ jac
+        normal = normal + self.damping * torch.eye(normal.shape[-1], dtype=normal.dtype)
+        step = torch.linalg.solve(normal, (jac.transpose(1, 2) @ residual.unsqueeze(-1))).squeeze(-1)
+        omega = step[:, : 3 * j].reshape(b, j, 3)
+        for level in range(len(self.levels) - 1, -1, -1):
+            joints = self.levels[level]
+            rotation = axis_angle_to_matrix(omega[:, joints])  # (B, K, 3, 3)
+            pivot = positions[:, joints]
+            rotation = torch.cat((rotation, torch.eye(3, dtype=rotation.dtype).expand(b, 1, 3, 3)), dim=1)
+            pivot = torch.cat((pivot, pivot.new_zeros(b, 1, 3)), dim=1)
+            owner = self.level_owner[level]
+            rotation, pivot = rotation[:, owner], pivot[:, owner]
+            positions = (rotation @ (positions - pivot).unsqueeze(-1)).squeeze(-1) + pivot
+            global_rot = rotation @ global_rot
+        positions = positions + step[:, 3 * j:].unsqueeze(1)
+        return global_rot, positions
+
     def _max_error(self, positions, targets, joint_ids, weights) -> float:
         batch = torch.arange(positions.shape[0]).unsqueeze(-1)
         error = (positions[batch, joint_ids] - targets).norm(dim=-1) * (weights > 0)
@@ -212,6 +264,12 @@ class ClassicIK:
                                                            targets, joint_ids)
             if self._max_error(positions, targets, joint_ids, weights) < self.tolerance:
                 break
+        polished = 0
+        if self._max_error(positions, targets, joint_ids, weights) >= self.tolerance:
+            for polished in range(1, self.polish_iterations + 1):
+                global_rot, positions = self._polish(global_rot, positions, targets, joint_ids, weights)
+                if self._max_error(positions, targets, joint_ids, weights) < self.tolerance:
+                    break
         # Back to local rotations, then FK: positions come from the exact bone offsets.
         parent_rot = global_rot[:, [max(p, 0) for p in self.parents]]
         local = parent_rot.transpose(-1, -2) @ global_rot
@@ -219,4 +277,4 @@ class ClassicIK:
         local = project_to_rotation(local)
         root = positions[:, 0]
         final_rot, final_pos = forward_kinematics(local, root, self.offsets, self.parents)
-        return ClassicIKResult(local, root, final_rot, final_pos, done)
+        return ClassicIKResult(local, root, final_rot, final_pos, done, polished)
