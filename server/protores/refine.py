@@ -1,0 +1,576 @@
+"""Exact effectors: a few Levenberg–Marquardt iterations that land a network pose on them.
+
+The network's pose is natural but only approximates its effectors (a few centimetres).
+:func:`refine_pose` moves it the least amount needed to satisfy them, honouring each
+effector's tolerance, and never changes a bone length (only rotations and the root
+translation are unknowns).
+
+The problem, per pose (batched over ``B`` poses, all in torch, float64 inside):
+
+* **Unknowns** ``x = (δ_0 … δ_{J−1}, t)``: an axis-angle delta per joint applied in the
+  joint's own frame, ``R_j = R⁰_j · exp(δ_j)``, and a root translation ``t`` added to the
+  network's root position. ``R⁰`` is the network's answer, so ``x = 0`` is that answer.
+* **Effector residuals** (world frame, right-handed, Y up, metres and radians):
+
+  - position: ``p_e − target`` (metres);
+  - rotation: the chordal residual ``(G_e − G_target) / √2`` over the 9 matrix entries,
+    whose norm ``2 sin(θ/2)`` is the rotation angle ``θ`` for small errors and whose only
+    minimum is ``θ = 0`` (no logarithm needed, smooth everywhere);
+  - look-at: ``G_e·d − (target − p_e)/|target − p_e|``, whose norm ``2 sin(θ/2)`` is again
+    about the aiming angle ``θ``. A target closer than 0.1 mm to its joint is ignored.
+
+  Effector ``i`` enters the cost as ``w_i · |r_i|² / (σ_i + σ_floor)²`` with ``w_i`` its
+  blend weight and ``σ_i`` its tolerance — the Gaussian reading of the tolerance the
+  network was trained with (the noise std, metres for positions, radians for
+  rotations and look-at). ``σ_floor = 1e-3`` (1 mm / 1 mrad) is the training loss's own
+  weight cap (``W = min(1000, 1/σ)``): tolerance 0 is *strict* (weight 10⁶), a tolerance
+  of 5 cm pulls 2500 times less, and weight 0 (padding) is ignored.
+* **Staying natural**: a Gaussian prior ``|δ_j|² / σ_rot² + |t|² / σ_root²`` keeps the
+  pose near the network's answer (``σ_rot`` = 0.2 rad per joint, ``σ_root`` = 0.1 m by
+  default). A joint with no effector below it therefore never moves, an exact pose is a
+  fixed point (zero residual, zero gradient), and a strict effector wins over the prior
+  by orders of magnitude, so it is met to well under a millimetre.
+
+Each iteration forms the Gauss–Newton normal equations ``(JᵀWJ + P)`` with the
+**analytic** geometric Jacobian — for joint ``j`` above effector joint ``e`` and world
+axis ``a`` of ``δ_j``: ``∂p_e = a × (p_e − p_j)``, ``∂(G_e column k) = a × column k``,
+``∂(aim) = a × (G_e d)``; the root translation moves every position by the identity —
+then takes a Levenberg–Marquardt step (Marquardt's diagonal scaling, a per-joint step
+clamp) and keeps it only if the cost went down (the damping adapts per pose). The cost
+therefore never increases: unreachable targets converge to the closest reachable pose
+(the chain straight towards the target) without NaN.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import List, NamedTuple, Optional, Sequence, Tuple
+
+import torch
+
+from .effectors import LOOK_AT, POSITION, ROTATION, EffectorBatch
+from .rotations import rotation_6d_to_matrix
+
+__all__ = [
+    "DEFAULT_REFINE_ITERATIONS",
+    "RefineSettings",
+    "refine_pose",
+    "refine_pose_with_report",
+    "RefineReport",
+    "effector_errors",
+]
+
+# Chosen by measurement (benchmarks/bench_refine.py, README "Exact effectors"): the
+# smallest count that lands strict positional effectors within 1 mm at p95 on the CMU
+# benchmarks while staying under the 3 ms latency budget at batch 1.
+DEFAULT_REFINE_ITERATIONS = 4
+
+
+@dataclass(frozen=True)
+class RefineSettings:
+    """Knobs of :func:`refine_pose` (the defaults are the documented behaviour).
+
+    Attributes:
+        tolerance_floor: added to every tolerance before weighting (metres / radians);
+            a strict effector's weight is ``1 / tolerance_floor²``.
+        rotation_prior_std: radians; std of the prior on each joint's rotation delta.
+        root_prior_std: metres; std of the prior on the root translation delta.
+        robust_threshold: Huber threshold ``k`` on an effector's scaled error
+            ``ρ = |r| / (σ + σ_floor)``: beyond ``k`` (3 mm for a strict position) the
+            pull stops growing, so an unreachable target cannot drag effectors that are
+            met. ``math.inf`` gives plain least squares.
+        min_improvement: a step is kept only if it lowers the objective by more than
+            this (``1e-6`` ≈ the square of 1 µm on one strict position), so float32
+            rounding in exact targets never moves a pose.
+        initial_damping: Marquardt's ``λ`` at the first iteration.
+        max_joint_step: radians; the largest rotation change of one joint per iteration.
+        max_root_step: metres; the largest root move per iteration.
+        chunk_size: poses refined together (bounds memory for large evaluation batches).
+    """
+
+    tolerance_floor: float = 1e-3
+    rotation_prior_std: float = 0.2
+    root_prior_std: float = 0.1
+    robust_threshold: float = 3.0
+    min_improvement: float = 1e-6
+    initial_damping: float = 1e-3
+    max_joint_step: float = 0.5
+    max_root_step: float = 0.25
+    chunk_size: int = 256
+
+
+class RefineReport(NamedTuple):
+    """What :func:`refine_pose_with_report` returns besides the pose.
+
+    ``initial_cost`` and ``final_cost`` are ``(B,)`` values of the objective (see the
+    module docstring); ``accepted_steps`` ``(B,)`` counts iterations whose step was kept.
+    """
+
+    local_rotations: torch.Tensor
+    root_positions: torch.Tensor
+    initial_cost: torch.Tensor
+    final_cost: torch.Tensor
+    accepted_steps: torch.Tensor
+
+
+# --------------------------------------------------------------------- skeleton tables
+class _SkeletonTables(NamedTuple):
+    """Constant index tables derived from ``parents`` (cached per skeleton).
+
+    Inside the solver joints are kept in *depth order* (root, then every joint of depth
+    1, then 2, …) so each tree level is a contiguous slice and FK is one batched product
+    per level.
+    """
+
+    order: torch.Tensor  # (J,) joint at each depth-ordered slot
+    slot_of_joint: torch.Tensor  # (J,) depth-ordered slot of each joint
+    level_sizes: List[int]  # joints per depth, root first (sizes of the contiguous slices)
+    level_parents: List[torch.Tensor]  # per depth >= 1: each joint's parent slot within the previous level
+    chains: torch.Tensor  # (J, C) slots at or above each slot, padded with the slot itself
+    chain_mask: torch.Tensor  # (J, C) float64, 0 on padding
+
+
+@lru_cache(maxsize=16)
+def _skeleton_tables(parents: Tuple[int, ...]) -> _SkeletonTables:
+    num_joints = len(parents)
+    depth = [0] * num_joints
+    for j in range(1, num_joints):
+        depth[j] = depth[parents[j]] + 1
+    order = sorted(range(num_joints), key=lambda j: (depth[j], j))
+    slot = {joint: s for s, joint in enumerate(order)}
+    levels = []
+    start = 1
+    for d in range(1, max(depth) + 1):
+        members = [j for j in order if depth[j] == d]
+        previous_start = start - len([j for j in order if depth[j] == d - 1])
+        parent_slots = torch.tensor([slot[parents[j]] - previous_start for j in members], dtype=torch.long)
+        levels.append((start, start + len(members), parent_slots))
+        start += len(members)
+    chain_length = max(depth) + 1
+    chains = torch.zeros(num_joints, chain_length, dtype=torch.long)
+    chain_mask = torch.zeros(num_joints, chain_length, dtype=torch.float64)
+    for joint in range(num_joints):
+        s, up, c = slot[joint], joint, 0
+        while up >= 0:
+            chains[s, c], chain_mask[s, c] = slot[up], 1.0
+            up, c = parents[up], c + 1
+        chains[s, c:] = s  # padding repeats the slot; its mask is 0
+    return _SkeletonTables(torch.tensor(order, dtype=torch.long),
+                           torch.tensor([slot[j] for j in range(num_joints)], dtype=torch.long),
+                           [1] + [end - begin for begin, end, _ in levels], [p for _, _, p in levels],
+                           chains, chain_mask)
+
+
+# --------------------------------------------------------------------- small pieces
+# Maps an axis-angle row vector δ to its cross-product matrix, flattened: skew(δ) = (δ @ _SKEW).view(3, 3).
+_SKEW = torch.tensor([
+    [0, 0, 0, 0, 0, -1, 0, 1, 0],
+    [0, 0, 1, 0, 0, 0, -1, 0, 0],
+    [0, -1, 0, 1, 0, 0, 0, 0, 0],
+], dtype=torch.float64)
+
+
+class _Constants(NamedTuple):
+    """Per skeleton, settings and device: tensors every call would otherwise rebuild."""
+
+    offset_frames: torch.Tensor  # (J, 4, 4) depth-ordered; zero except [:3, 3] = offset, [3, 3] = 1
+    prior_precision: torch.Tensor  # (P,) 1/σ² per unknown
+    step_limits: torch.Tensor  # (J + 1, 1) largest step norm per joint (radians) and for the root (metres)
+    skew: torch.Tensor  # (3, 9)
+    eye: torch.Tensor  # (3, 3)
+    chains: torch.Tensor  # tables.chains on the device
+    chain_mask: torch.Tensor
+    slot_of_joint: torch.Tensor
+    order: torch.Tensor
+    axis_index: torch.Tensor  # (3,) 0, 1, 2
+    root_columns: torch.Tensor  # (3,) the root translation's parameter indices
+
+
+_CONSTANTS_CACHE: dict = {}
+
+
+def _constants(tables: _SkeletonTables, offsets, settings: "RefineSettings", device) -> _Constants:
+    offsets = torch.as_tensor(offsets)
+    key = (tables.order.tolist().__repr__(), tuple(offsets.reshape(-1).tolist()), settings, str(device))
+    found = _CONSTANTS_CACHE.get(key)
+    if found is not None:
+        return found
+    dtype = torch.float64
+    num_joints = tables.order.shape[0]
+    order = tables.order.to(device)
+    offset_frames = torch.zeros(num_joints, 4, 4, dtype=dtype, device=device)
+    offset_frames[:, :3, 3] = offsets.to(device=device, dtype=dtype).index_select(0, order)
+    offset_frames[:, 3, 3] = 1.0
+    prior = torch.tensor([1.0 / settings.rotation_prior_std ** 2] * (3 * num_joints)
+                         + [1.0 / settings.root_prior_std ** 2] * 3, dtype=dtype, device=device)
+    limits = torch.tensor([settings.max_joint_step] * num_joints + [settings.max_root_step],
+                          dtype=dtype, device=device)[:, None]
+    found = _Constants(offset_frames, prior, limits, _SKEW.to(device), torch.eye(3, dtype=dtype, device=device),
+                       tables.chains.to(device), tables.chain_mask.to(device), tables.slot_of_joint.to(device),
+                       order, torch.arange(3, device=device),
+                       torch.arange(3 * num_joints, 3 * num_joints + 3, device=device))
+    if len(_CONSTANTS_CACHE) > 32:
+        _CONSTANTS_CACHE.clear()
+    _CONSTANTS_CACHE[key] = found
+    return found
+
+
+def _exp_and_right_jacobian(delta: torch.Tensor, constants: _Constants, with_jacobian: bool = True
+                            ) -> Tuple[torch.Tensor, Optional[torch.Tensor]]:
+    """``exp(δ)`` and (optionally) the right Jacobian ``J_r(δ)`` of axis-angle ``δ`` ``(..., 3)``.
+
+    ``exp(δ) = I + (sin θ/θ) K + ((1−cos θ)/θ²) K²`` and
+    ``J_r(δ) = I − ((1−cos θ)/θ²) K + ((θ−sin θ)/θ³) K²`` with ``K = skew(δ)``, so that
+    ``R⁰ exp(δ + ε) ≈ R⁰ exp(δ) exp(J_r(δ) ε)``. ``1 − cos θ`` is written
+    ``2 sin²(θ/2)`` (no cancellation); the last coefficient loses digits for tiny θ but
+    multiplies ``K² ~ θ²``, and ``δ = 0`` gives exactly the identity for both.
+    """
+    theta = delta.norm(dim=-1).clamp_min(1e-12)[..., None, None]
+    sin = torch.sin(theta)
+    half = torch.sin(0.5 * theta) / theta
+    b = 2.0 * half * half
+    k = (delta @ constants.skew).view(delta.shape + (3,))
+    k2 = k @ k
+    exp = constants.eye + (sin / theta) * k + b * k2
+    if not with_jacobian:
+        return exp, None
+    return exp, constants.eye - b * k + ((theta - sin) / theta ** 3) * k2
+
+
+def _forward_kinematics_3x4(local_rotations: torch.Tensor, root_positions: torch.Tensor,
+                            offset_frames: torch.Tensor, tables: _SkeletonTables) -> torch.Tensor:
+    """World transforms ``[G_j | p_j]`` ``(B, J, 3, 4)`` of a depth-ordered pose.
+
+    Same result as :func:`protores.kinematics.forward_kinematics` (``G_j = G_parent ·
+    [R_j | offset_j]``), restructured as one batched 3×4 · 4×4 product per tree level so
+    the refinement's inner loop costs a handful of tensor operations, not several per
+    joint. ``offset_frames`` ``(J, 4, 4)`` is zero except ``[:3, 3] = offset`` and
+    ``[3, 3] = 1``.
+    """
+    local = torch.nn.functional.pad(local_rotations, (0, 1, 0, 1)) + offset_frames  # (B, J, 4, 4)
+    pieces = local.split(tables.level_sizes, dim=1)
+    levels = [torch.cat((local_rotations[:, :1], root_positions[:, None, :, None]), dim=-1)]
+    for piece, parent_slots in zip(pieces[1:], tables.level_parents):
+        levels.append(levels[-1].index_select(1, parent_slots) @ piece)
+    return torch.cat(levels, dim=1)
+
+
+# --------------------------------------------------------------------- the objective
+class _Problem(NamedTuple):
+    """Per-call tensors (float64, depth-ordered joints) for the ``K = B·N`` effector rows.
+
+    Padding rows (weight 0) stay in place with zero weight, so pose ``b`` owns rows
+    ``b·N … b·N + N − 1`` and sums over a pose are plain reshapes.
+    """
+
+    start_rotations: torch.Tensor  # (B, J, 3, 3)
+    start_root: torch.Tensor  # (B, 3)
+    constants: _Constants
+    tables: _SkeletonTables
+    effector_rows: torch.Tensor  # (K,) row of the effector's joint in world.view(B·J, 3, 4)
+    chain_rows: torch.Tensor  # (K, C) rows of the joints at or above it (padded)
+    chain_mask: torch.Tensor  # (K, C, 1, 1)
+    row_scale: torch.Tensor  # (K, R) residual row weights (0 for rows of other kinds)
+    kinds: Tuple[bool, bool, bool]  # which of the position / rotation / look-at blocks exist
+    targets: torch.Tensor  # (K, 3) position or look-at target
+    rotation_targets: Optional[torch.Tensor]  # (K, 3, 3) target columns as rows
+    look_at_directions: Optional[torch.Tensor]  # (K, 3, 1) unit, local frame
+    root_rows: torch.Tensor  # (K, R', 3) ∂r/∂t of the position and rotation rows
+    hessian_index: torch.Tensor  # (K·Q·Q,) flat index into (B, P, P) of each per-row entry
+    gradient_index: torch.Tensor  # (K·Q,) flat index into (B, P)
+    robust_threshold: float  # Huber threshold on each effector's scaled error
+
+
+class _State(NamedTuple):
+    """The objective at one point ``x`` (and, when asked, its Gauss–Newton model)."""
+
+    x: torch.Tensor  # (B, P)
+    local_rotations: torch.Tensor  # (B, J, 3, 3) depth-ordered
+    cost: torch.Tensor  # (B,)
+    hessian: Optional[torch.Tensor]  # (B, P, P) JᵀJ of the effector rows
+    gradient: Optional[torch.Tensor]  # (B, P) Jᵀr of the effector rows
+
+
+def _make_problem(local_rotations, root_positions, effectors: EffectorBatch, offsets, parents,
+                  settings: RefineSettings) -> Optional[_Problem]:
+    """Weights, targets and index tables of the effector rows; ``None`` if none is real."""
+    dtype, device = torch.float64, local_rotations.device
+    tables = _skeleton_tables(tuple(int(p) for p in parents))
+    constants = _constants(tables, offsets, settings, device)
+    b, num_joints = local_rotations.shape[:2]
+    n = effectors.joint_ids.shape[1]
+    k = b * n
+    num_params = 3 * num_joints + 3
+    weights = effectors.weights.to(device=device, dtype=dtype).reshape(k)
+    types = effectors.types.to(device).reshape(k)
+    present = set(types[weights > 0].unique().tolist())
+    has = (POSITION in present, ROTATION in present, LOOK_AT in present)
+    if not present:
+        return None
+    scale = weights.clamp_min(0.0).sqrt() / (
+        effectors.tolerances.to(device=device, dtype=dtype).reshape(k).clamp_min(0.0) + settings.tolerance_floor)
+    data = effectors.data.to(device=device, dtype=dtype).reshape(k, 6)
+    joint_slot = constants.slot_of_joint[effectors.joint_ids.to(device).reshape(k)]
+    chain = constants.chains[joint_slot]  # (K, C)
+    batch_index = torch.arange(b, device=device).repeat_interleave(n)
+
+    blocks, root_blocks = [], []
+    rotation_targets = directions = None
+    if has[0]:
+        blocks.append((scale * (types == POSITION)).unsqueeze(1).expand(k, 3))
+        root_blocks.append(constants.eye.expand(k, 3, 3))
+    if has[1]:
+        blocks.append((scale * (types == ROTATION) * (1.0 / math.sqrt(2.0))).unsqueeze(1).expand(k, 9))
+        root_blocks.append(data.new_zeros(k, 9, 3))
+        rotation_targets = rotation_6d_to_matrix(data).transpose(-1, -2)
+    if has[2]:
+        norm = data[:, 3:].norm(dim=-1, keepdim=True)
+        blocks.append((scale * (types == LOOK_AT) * (norm.squeeze(-1) > 1e-9)).unsqueeze(1).expand(k, 3))
+        directions = (data[:, 3:] / norm.clamp_min(1e-9)).unsqueeze(-1)
+
+    columns = torch.cat(((3 * chain[:, :, None] + constants.axis_index).reshape(k, -1),
+                         constants.root_columns.expand(k, 3)), dim=1)  # (K, Q)
+    base = (batch_index * num_params)[:, None]
+    gradient_index = base + columns
+    hessian_index = (gradient_index * num_params)[:, :, None] + columns[:, None, :]
+    return _Problem(
+        start_rotations=local_rotations.to(dtype).index_select(1, constants.order),
+        start_root=root_positions.to(dtype),
+        constants=constants,
+        tables=tables,
+        effector_rows=batch_index * num_joints + joint_slot,
+        chain_rows=(batch_index * num_joints)[:, None] + chain,
+        chain_mask=constants.chain_mask[joint_slot][..., None, None],
+        row_scale=torch.cat(blocks, dim=1),
+        kinds=has,
+        targets=data[:, :3],
+        rotation_targets=rotation_targets,
+        look_at_directions=directions,
+        root_rows=torch.cat(root_blocks, dim=1) if root_blocks else data.new_zeros(k, 0, 3),
+        hessian_index=hessian_index.reshape(-1),
+        gradient_index=gradient_index.reshape(-1),
+        robust_threshold=float(settings.robust_threshold),
+    )
+
+
+def _evaluate(problem: _Problem, x: torch.Tensor, with_model: bool) -> _State:
+    """Pose and cost at ``x``; with ``with_model`` also ``JᵀJ`` and ``Jᵀr`` (effector rows).
+
+    Residual rows per effector: ``[position (3)] [rotation (9)] [look-at (3)]`` — only the
+    blocks of kinds present in the batch, weighted 0 for effectors of another kind.
+    """
+    b, num_joints = problem.start_rotations.shape[:2]
+    num_params = x.shape[1]
+    constants = problem.constants
+    unknowns = x.view(b, num_joints + 1, 3)
+    exp_delta, right_jacobian = _exp_and_right_jacobian(unknowns[:, :num_joints], constants, with_model)
+    local = problem.start_rotations @ exp_delta
+    world = _forward_kinematics_3x4(local, problem.start_root + unknowns[:, num_joints],
+                                    constants.offset_frames, problem.tables)  # (B, J, 3, 4)
+    flat_world = world.view(b * num_joints, 3, 4)
+    transform = flat_world[problem.effector_rows]  # (K, 3, 4)
+    point, rotation = transform[:, :, 3], transform[:, :, :3]
+    has_position, has_rotation, has_look_at = problem.kinds
+    residuals = []
+    if has_position:
+        residuals.append(point - problem.targets)
+    if has_rotation:
+        columns = rotation.transpose(1, 2)  # (K, 3 column, 3 xyz)
+        residuals.append((columns - problem.rotation_targets).flatten(1))
+    if has_look_at:
+        aim = (rotation @ problem.look_at_directions).squeeze(-1)
+        to_target = problem.targets - point
+        distance = to_target.norm(dim=-1, keepdim=True).clamp_min(1e-4)  # on the joint: no direction
+        view = to_target / distance
+        residuals.append(aim - view)
+    residual = (residuals[0] if len(residuals) == 1 else torch.cat(residuals, dim=1)) * problem.row_scale
+    # Huber on each effector's scaled error ρ: ρ² up to the threshold, then 2kρ − k² (a
+    # constant pull), so an unreachable target cannot drag effectors that are met.
+    squared = (residual * residual).sum(dim=1)  # (K,) ρ²
+    norm = squared.sqrt()
+    threshold = problem.robust_threshold
+    beyond = norm > threshold
+    effector_cost = torch.where(beyond, (2.0 * threshold) * norm - threshold * threshold, squared)
+    cost = (x * x * constants.prior_precision).sum(dim=1) + effector_cost.view(b, -1).sum(dim=1)
+    if not with_model:
+        return _State(x, local, cost, None, None)
+    # Iteratively reweighted rows: weight k/ρ beyond the threshold (the Huber gradient).
+    row_weight = torch.where(beyond, (threshold / norm.clamp_min(1e-300)).sqrt(), torch.ones_like(norm))[:, None]
+    residual = residual * row_weight
+
+    # Row i of (G_j J_r(δ_j))ᵀ is the world axis that δ_j's i-th component turns about.
+    axes = (world[..., :3] @ right_jacobian).transpose(-1, -2).reshape(b * num_joints, 3, 3)
+    chain_axes = axes[problem.chain_rows]  # (K, C, 3 axis, 3 xyz)
+    lever = point[:, None, :] - flat_world[problem.chain_rows][..., 3]  # (K, C, 3)
+    # ∂p_e/∂δ_(j,i) = a_(j,i) × (p_e − p_j) for j at or above e (zero for j = e).
+    d_point = torch.linalg.cross(chain_axes, lever[:, :, None, :], dim=-1) * problem.chain_mask
+    blocks, root_rows = [], problem.root_rows
+    if has_position:
+        blocks.append(d_point)
+    if has_rotation:
+        # ∂c_k/∂δ_(j,i) = a_(j,i) × c_k, for j at or above e (e included).
+        d_columns = torch.linalg.cross(chain_axes[:, :, :, None, :], columns[:, None, None], dim=-1)
+        blocks.append((d_columns * problem.chain_mask[..., None]).flatten(-2))
+    if has_look_at:
+        # r = aim − v with v = (q − p_e)/ρ: ∂aim = a × aim and ∂v = −(I − v vᵀ) ∂p_e / ρ.
+        projector = (constants.eye - view[:, :, None] * view[:, None, :]) / distance[..., None]
+        d_aim = torch.linalg.cross(chain_axes, aim[:, None, None, :], dim=-1) * problem.chain_mask
+        blocks.append(d_aim + d_point @ projector[:, None])  # the projector is symmetric
+        root_rows = torch.cat((root_rows, projector), dim=1)
+    k, chain_length = d_point.shape[:2]
+    angles = (blocks[0] if len(blocks) == 1 else torch.cat(blocks, dim=-1))
+    angles = angles.permute(0, 3, 1, 2).reshape(k, -1, 3 * chain_length)
+    jacobian = torch.cat((angles, root_rows), dim=-1) * (problem.row_scale * row_weight)[..., None]  # (K, R, Q)
+    jacobian_t = jacobian.transpose(1, 2)
+    hessian = x.new_zeros(b * num_params * num_params).index_add_(
+        0, problem.hessian_index, (jacobian_t @ jacobian).view(-1)).view(b, num_params, num_params)
+    gradient = x.new_zeros(b * num_params).index_add_(
+        0, problem.gradient_index, (jacobian_t @ residual[..., None]).view(-1)).view(b, num_params)
+    return _State(x, local, cost, hessian, gradient)
+
+
+def _lm_step(problem: _Problem, state: _State, damping: torch.Tensor) -> torch.Tensor:
+    """Levenberg–Marquardt step ``(JᵀJ + P + λ diag(JᵀJ + P)) Δ = −(Jᵀr + P x)``, clamped.
+
+    A failed factorisation gives a non-finite step, whose candidate the caller rejects
+    (NaN never compares smaller), so no pose ever takes it.
+    """
+    b, num_params = state.x.shape
+    precision = problem.constants.prior_precision
+    diagonal = torch.diagonal(state.hessian, dim1=1, dim2=2) + precision
+    hessian = state.hessian + torch.diag_embed(precision + damping[:, None] * diagonal)
+    factor, _ = torch.linalg.cholesky_ex(hessian)
+    step = torch.cholesky_solve((state.gradient + precision * state.x)[..., None], factor)
+    # Per joint (and for the root) shrink the step to its limit: a trust region in plain units.
+    step = step.view(b, num_params // 3, 3)
+    limits = problem.constants.step_limits
+    step = step * (limits / torch.maximum(step.norm(dim=-1, keepdim=True), limits))
+    return state.x - step.view(b, num_params)
+
+
+def _select(accept: torch.Tensor, new: _State, old: _State) -> _State:
+    """Per pose, ``new`` where ``accept`` else ``old`` (a missing model keeps ``old``'s)."""
+    if bool(accept.all()):
+        return new if new.hessian is not None else new._replace(hessian=old.hessian, gradient=old.gradient)
+    if not bool(accept.any()):
+        return old
+
+    def pick(a, o):
+        if a is None or o is None:
+            return o if a is None else a
+        return torch.where(accept.view((-1,) + (1,) * (a.dim() - 1)), a, o)
+
+    return _State(*(pick(a, o) for a, o in zip(new, old)))
+
+
+def _refine_chunk(local_rotations, root_positions, effectors, offsets, parents, iterations,
+                  settings: RefineSettings) -> RefineReport:
+    b, num_joints = local_rotations.shape[:2]
+    problem = _make_problem(local_rotations, root_positions, effectors, offsets, parents, settings)
+    if problem is None:  # no effector: the prior alone keeps the pose where it is
+        zero = torch.zeros(b, dtype=torch.float64, device=local_rotations.device)
+        return RefineReport(local_rotations, root_positions, zero, zero, zero.long())
+    x = torch.zeros(b, 3 * num_joints + 3, dtype=torch.float64, device=local_rotations.device)
+    state = _evaluate(problem, x, with_model=iterations > 0)
+    initial_cost = state.cost
+    damping = torch.full((b,), settings.initial_damping, dtype=torch.float64, device=x.device)
+    accepted_steps = torch.zeros(b, dtype=torch.long, device=x.device)
+    for iteration in range(iterations):
+        candidate = _evaluate(problem, _lm_step(problem, state, damping),
+                              with_model=iteration < iterations - 1)
+        accept = candidate.cost < state.cost - settings.min_improvement
+        accepted_steps = accepted_steps + accept
+        damping = torch.where(accept, damping * 0.3, damping * 10.0).clamp(1e-9, 1e9)
+        state = _select(accept, candidate, state)
+    local = state.local_rotations.index_select(1, problem.constants.slot_of_joint)
+    root = problem.start_root + state.x[:, 3 * num_joints:]
+    return RefineReport(local, root, initial_cost, state.cost, accepted_steps)
+
+
+# --------------------------------------------------------------------- public API
+def refine_pose_with_report(local_rotations: torch.Tensor, root_positions: torch.Tensor,
+                            effectors: EffectorBatch, offsets, parents: Sequence[int],
+                            iterations: int = DEFAULT_REFINE_ITERATIONS,
+                            settings: Optional[RefineSettings] = None) -> RefineReport:
+    """:func:`refine_pose`, also returning the objective before and after (float64)."""
+    settings = settings or RefineSettings()
+    if local_rotations.dim() != 4 or local_rotations.shape[-2:] != (3, 3):
+        raise ValueError(f"local_rotations must be (B, J, 3, 3), got {tuple(local_rotations.shape)}")
+    if root_positions.shape != (local_rotations.shape[0], 3):
+        raise ValueError(f"root_positions must be (B, 3), got {tuple(root_positions.shape)}")
+    if len(parents) != local_rotations.shape[1]:
+        raise ValueError(f"{len(parents)} parents for {local_rotations.shape[1]} joints")
+    if effectors.batch_size != local_rotations.shape[0]:
+        raise ValueError(f"{effectors.batch_size} effector sets for {local_rotations.shape[0]} poses")
+    iterations = max(0, int(iterations))
+    dtype = local_rotations.dtype
+    if local_rotations.shape[0] == 0:
+        empty = local_rotations.new_zeros(0, dtype=torch.float64)
+        return RefineReport(local_rotations, root_positions, empty, empty, empty.long())
+    with torch.no_grad():
+        parts = []
+        b = local_rotations.shape[0]
+        for start in range(0, b, settings.chunk_size):
+            end = min(b, start + settings.chunk_size)
+            chunk_effectors = EffectorBatch(*(getattr(effectors, name)[start:end] for name in
+                                              ("joint_ids", "types", "data", "tolerances", "weights")))
+            parts.append(_refine_chunk(local_rotations[start:end], root_positions[start:end], chunk_effectors,
+                                       offsets, parents, iterations, settings))
+        report = RefineReport(*(torch.cat(field_parts) for field_parts in zip(*parts)))
+    return report._replace(local_rotations=report.local_rotations.to(dtype),
+                           root_positions=report.root_positions.to(dtype))
+
+
+def refine_pose(local_rotations: torch.Tensor, root_positions: torch.Tensor, effectors: EffectorBatch,
+                offsets, parents: Sequence[int], iterations: int = DEFAULT_REFINE_ITERATIONS,
+                settings: Optional[RefineSettings] = None) -> Tuple[torch.Tensor, torch.Tensor]:
+    """Move a pose the least amount needed to meet its effectors (see the module docstring).
+
+    Args:
+        local_rotations: ``(B, J, 3, 3)`` the network's local rotations (root: world).
+        root_positions: ``(B, 3)`` metres.
+        effectors: the request's :class:`~protores.effectors.EffectorBatch` (``B`` sets);
+            tolerance 0 = strict, larger = pulls less, weight 0 = ignored.
+        offsets: ``(J, 3)`` rest offsets in metres (tensor or array).
+        parents: ``J`` parent indices, topological, ``parents[0] == -1``.
+        iterations: Levenberg–Marquardt iterations (0 returns the input unchanged).
+        settings: :class:`RefineSettings` (``None``: the documented defaults).
+
+    Returns:
+        ``(local_rotations (B, J, 3, 3), root_positions (B, 3))`` in the input dtype; bone
+        lengths are unchanged by construction and the cost never increases.
+    """
+    report = refine_pose_with_report(local_rotations, root_positions, effectors, offsets, parents,
+                                     iterations, settings)
+    return report.local_rotations, report.root_positions
+
+
+def effector_errors(global_rotations: torch.Tensor, global_positions: torch.Tensor,
+                    effectors: EffectorBatch) -> torch.Tensor:
+    """``(B, N)`` per-effector error of a solved pose: metres or radians, NaN for padding.
+
+    Position effectors: distance to the target (metres). Rotation: geodesic angle to the
+    target (radians). Look-at: angle between the aim ``G_e d`` and the direction to the
+    target (radians). ``global_rotations (B, J, 3, 3)``, ``global_positions (B, J, 3)``.
+    """
+    dtype = torch.float64
+    b = global_positions.shape[0]
+    index = torch.arange(b, device=global_positions.device).unsqueeze(1)
+    rotations = global_rotations.to(dtype)[index, effectors.joint_ids]
+    positions = global_positions.to(dtype)[index, effectors.joint_ids]
+    data = effectors.data.to(dtype)
+    position_error = (positions - data[..., :3]).norm(dim=-1)
+    targets = effectors.rotation_matrices.to(dtype)
+    relative = targets.transpose(-1, -2) @ rotations
+    cos = ((relative[..., 0, 0] + relative[..., 1, 1] + relative[..., 2, 2] - 1.0) / 2.0).clamp(-1.0, 1.0)
+    rotation_error = torch.acos(cos)
+    direction = data[..., 3:] / data[..., 3:].norm(dim=-1, keepdim=True).clamp_min(1e-12)
+    aim = (rotations @ direction[..., None]).squeeze(-1)
+    to_target = data[..., :3] - positions
+    to_target = to_target / to_target.norm(dim=-1, keepdim=True).clamp_min(1e-12)
+    look_error = torch.acos((aim * to_target).sum(-1).clamp(-1.0, 1.0))
+    types = effectors.types
+    error = torch.where(types == POSITION, position_error,
+                        torch.where(types == ROTATION, rotation_error, look_error))
+    return torch.where(effectors.weights > 0, error, torch.full_like(error, float("nan")))

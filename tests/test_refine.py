@@ -1,0 +1,267 @@
+"""Refinement (protores.refine): exact effectors on real CMU poses.
+
+The skeleton and poses come from a real CMU clip (09/09_02, 19 joints) read in place
+from ../shared/mocap by the project's importer; targets are taken from the FK of real
+frames, and refinement starts from a perturbed version of the pose (or from the exact
+pose, or from an unreachable request).
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+import torch
+
+from protores.effectors import LOOK_AT, POSITION, ROTATION, Effector, EffectorBatch
+from protores.kinematics import forward_kinematics
+from protores.refine import (
+    DEFAULT_REFINE_ITERATIONS,
+    RefineSettings,
+    _evaluate,
+    _forward_kinematics_3x4,
+    _make_problem,
+    effector_errors,
+    refine_pose,
+    refine_pose_with_report,
+)
+from protores.rotations import axis_angle_to_matrix, matrix_to_quaternion
+
+REPO = Path(__file__).resolve().parents[1]
+CLIP = REPO.parent / "shared" / "mocap" / "cmu-daz" / "09" / "09_02.bvh"
+CMU_JOINTS = REPO / "training" / "protores_training" / "configs" / "cmu.json"
+FRAMES = [3, 11, 19, 27]
+
+
+@pytest.fixture(scope="module")
+def clip():
+    """Skeleton, local rotations (F, J, 3, 3) and roots (F, 3) of a real CMU clip, float64."""
+    if not CLIP.is_file():
+        pytest.skip(f"{CLIP} is missing")
+    from protores_training.dataset import import_clip
+    from protores_training.joints import load_selection
+
+    imported = import_clip(CLIP, load_selection(CMU_JOINTS), target_fps=30)
+    return imported.skeleton, imported.local_rotations, imported.root_positions
+
+
+def _fk(skeleton, local, root):
+    return forward_kinematics(local.double(), root.double(), torch.as_tensor(skeleton.offsets), skeleton.parents)
+
+
+def _perturb(local, root, angle_std=0.12, root_std=0.03, seed=0):
+    generator = torch.Generator().manual_seed(seed)
+    noise = angle_std * torch.randn(local.shape[:-1], generator=generator, dtype=torch.float64)
+    shifted = root + root_std * torch.randn(root.shape, generator=generator, dtype=torch.float64)
+    return local @ axis_angle_to_matrix(noise), shifted
+
+
+def _request(skeleton, rotations, positions, frame):
+    """Strict position effectors on hips, both hands and feet, a head rotation, a look-at."""
+    names = skeleton.names
+    effectors = [Effector(names.index(n), POSITION, position=positions[frame, names.index(n)].tolist())
+                 for n in ("hip", "rHand", "lHand", "rFoot", "lFoot", "chest")]
+    head = names.index("head")
+    effectors.append(Effector(head, ROTATION, rotation=matrix_to_quaternion(rotations[frame, head]).tolist()))
+    hand = names.index("lHand")
+    direction = torch.tensor([0.3, 0.2, 0.93], dtype=torch.float64)
+    direction = direction / direction.norm()
+    target = positions[frame, hand] + 0.8 * (rotations[frame, hand] @ direction)
+    effectors.append(Effector(hand, LOOK_AT, target=target.tolist(), direction=direction.tolist()))
+    return effectors
+
+
+def _errors(skeleton, local, root, batch):
+    rotations, positions = _fk(skeleton, local, root)
+    return effector_errors(rotations, positions, batch)
+
+
+def test_level_forward_kinematics_matches_kinematics_module(clip):
+    skeleton, local, root = clip
+    problem = _make_problem(local, root, EffectorBatch.from_effectors([[Effector(0, POSITION, position=[0, 0, 0])]]
+                                                                      * local.shape[0]),
+                            skeleton.offsets, skeleton.parents, RefineSettings())
+    world = _forward_kinematics_3x4(problem.start_rotations, problem.start_root,
+                                    problem.constants.offset_frames, problem.tables)
+    world = world.index_select(1, problem.constants.slot_of_joint)
+    rotations, positions = _fk(skeleton, local, root)
+    assert torch.allclose(world[..., :3], rotations, atol=1e-12)
+    assert torch.allclose(world[..., 3], positions, atol=1e-12)
+
+
+def test_analytic_gradient_matches_finite_differences(clip):
+    """Jᵀr + P x (the analytic Jacobian, J_r included) equals half the cost's numeric gradient."""
+    skeleton, local, root = clip
+    rotations, positions = _fk(skeleton, local, root)
+    batch = EffectorBatch.from_effectors([_request(skeleton, rotations, positions, 5)], dtype=torch.float64)
+    start, start_root = _perturb(local[5:6], root[5:6])
+    problem = _make_problem(start, start_root, batch, skeleton.offsets, skeleton.parents, RefineSettings())
+    generator = torch.Generator().manual_seed(1)
+    x = 0.3 * torch.randn(1, 3 * skeleton.num_joints + 3, generator=generator, dtype=torch.float64)
+    state = _evaluate(problem, x, with_model=True)
+    analytic = state.gradient + problem.constants.prior_precision * x
+    eps = 1e-6
+    numeric = torch.zeros_like(x)
+    for i in range(x.shape[1]):
+        step = torch.zeros_like(x)
+        step[0, i] = eps
+        numeric[0, i] = (_evaluate(problem, x + step, False).cost - _evaluate(problem, x - step, False).cost) / (4 * eps)
+    scale = numeric.abs().max()
+    assert scale > 1.0  # the perturbed pose is far from its targets: a real test
+    assert torch.allclose(analytic, numeric, atol=1e-5 * float(scale), rtol=1e-5)
+
+
+def test_strict_reachable_targets_are_met(clip):
+    skeleton, local, root = clip
+    rotations, positions = _fk(skeleton, local, root)
+    batch = EffectorBatch.from_effectors([_request(skeleton, rotations, positions, f) for f in FRAMES])
+    start, start_root = _perturb(local[FRAMES], root[FRAMES])
+    before = _errors(skeleton, start, start_root, batch)
+    refined, refined_root = refine_pose(start.float(), start_root.float(), batch,
+                                        torch.as_tensor(skeleton.offsets, dtype=torch.float32), skeleton.parents, 12)
+    assert refined.dtype == torch.float32 and refined.shape == start.shape
+    after = _errors(skeleton, refined, refined_root, batch)
+    positional = batch.types == POSITION
+    assert before[positional].max() > 0.05  # the start misses by centimetres
+    assert after[positional].max() < 1e-3  # strict positions: within 1 mm
+    assert torch.rad2deg(after[batch.types == ROTATION]).max() < 0.5
+    assert torch.rad2deg(after[batch.types == LOOK_AT]).max() < 0.5
+    # rotations stay rotations (bone lengths are exact by construction)
+    eye = torch.eye(3, dtype=torch.float64)
+    assert torch.allclose(refined.double().transpose(-1, -2) @ refined.double(), eye.expand_as(refined), atol=1e-5)
+
+
+def test_default_iterations_land_strict_effectors_from_a_near_pose(clip):
+    """From a pose a few centimetres off (the network's typical error) the default suffices."""
+    skeleton, local, root = clip
+    rotations, positions = _fk(skeleton, local, root)
+    batch = EffectorBatch.from_effectors([_request(skeleton, rotations, positions, f) for f in FRAMES])
+    start, start_root = _perturb(local[FRAMES], root[FRAMES], angle_std=0.05, root_std=0.02, seed=3)
+    before = _errors(skeleton, start, start_root, batch)
+    refined, refined_root = refine_pose(start.float(), start_root.float(), batch, skeleton.offsets,
+                                        skeleton.parents, DEFAULT_REFINE_ITERATIONS)
+    after = _errors(skeleton, refined, refined_root, batch)
+    positional = batch.types == POSITION
+    assert before[positional].max() > 0.02
+    assert after[positional].max() < 1e-3
+    assert torch.rad2deg(after[~positional]).max() < 0.5
+
+
+def test_large_tolerance_moves_the_pose_less_than_strict(clip):
+    skeleton, local, root = clip
+    frame = FRAMES[1]
+    rotations, positions = _fk(skeleton, local[frame:frame + 1], root[frame:frame + 1])
+    hand = skeleton.index("rHand")
+    target = (positions[0, hand] + torch.tensor([0.0, 0.06, 0.04], dtype=torch.float64)).tolist()
+    pins = [Effector(skeleton.index(n), POSITION, position=positions[0, skeleton.index(n)].tolist())
+            for n in ("hip", "lFoot", "rFoot")]
+
+    def moved(tolerance):
+        batch = EffectorBatch.from_effectors([pins + [Effector(hand, POSITION, position=target, tolerance=tolerance)]])
+        refined, refined_root = refine_pose(local[frame:frame + 1], root[frame:frame + 1], batch,
+                                            skeleton.offsets, skeleton.parents, 8)
+        _, new_positions = _fk(skeleton, refined, refined_root)
+        return (new_positions[0, hand] - positions[0, hand]).norm().item()
+
+    strict, tolerant = moved(0.0), moved(0.1)
+    assert strict == pytest.approx(math.hypot(0.06, 0.04), abs=1e-3)  # lands on the target
+    assert tolerant < 0.5 * strict  # a 10 cm tolerance barely pulls
+    assert tolerant > 1e-4  # ... but it does pull
+
+
+def test_unreachable_target_straightens_the_arm_without_nan(clip):
+    skeleton, local, root = clip
+    frame = FRAMES[2]
+    rotations, positions = _fk(skeleton, local[frame:frame + 1], root[frame:frame + 1])
+    shoulder, elbow, hand = (skeleton.index(n) for n in ("rShldr", "rForeArm", "rHand"))
+    reach = float(skeleton.bone_lengths()[[elbow, hand]].sum())
+    target = positions[0, shoulder] + torch.tensor([-1.0, 0.4, 0.6], dtype=torch.float64) / math.sqrt(1.52) * 2.0
+    pins = [Effector(skeleton.index(n), POSITION, position=positions[0, skeleton.index(n)].tolist())
+            for n in ("hip", "lFoot", "rFoot", "chest")]
+    batch = EffectorBatch.from_effectors([pins + [Effector(hand, POSITION, position=target.tolist())]])
+    report = refine_pose_with_report(local[frame:frame + 1], root[frame:frame + 1], batch,
+                                     skeleton.offsets, skeleton.parents, 40)
+    assert torch.isfinite(report.local_rotations).all() and torch.isfinite(report.root_positions).all()
+    assert report.final_cost.item() < report.initial_cost.item()
+    _, new_positions = _fk(skeleton, report.local_rotations, report.root_positions)
+    p = new_positions[0]
+    # The closest reach from the pinned chest: chest → shoulder → hand all pointing at the target.
+    chest = skeleton.index("chest")
+    closest = (target - positions[0, chest]).norm().item() - float(skeleton.bone_lengths()[shoulder]) - reach
+    assert closest > 0.5  # really out of reach
+    assert (p[hand] - target).norm().item() == pytest.approx(closest, abs=2e-3)
+    arm, to_target = p[hand] - p[shoulder], target - p[shoulder]
+    angle = torch.rad2deg(torch.acos((arm @ to_target) / (arm.norm() * to_target.norm()))).item()
+    assert angle < 2.0  # the arm points straight at the target ...
+    assert arm.norm().item() > 0.995 * reach  # ... fully extended
+    # the pinned effectors hold (the unreachable one's pull is bounded)
+    pinned = [skeleton.index(n) for n in ("hip", "lFoot", "rFoot", "chest")]
+    assert (p[pinned] - positions[0, pinned]).norm(dim=-1).max().item() < 5e-3
+    # converged: more iterations barely change the answer
+    more = refine_pose_with_report(local[frame:frame + 1], root[frame:frame + 1], batch, skeleton.offsets,
+                                   skeleton.parents, 80)
+    _, more_positions = _fk(skeleton, more.local_rotations, more.root_positions)
+    more_gap = (more_positions[0, hand] - target).norm().item()
+    assert more_gap == pytest.approx((p[hand] - target).norm().item(), abs=5e-4)
+    assert more.final_cost.item() > 0.99 * report.final_cost.item()
+
+
+def test_exact_pose_is_left_unchanged(clip):
+    skeleton, local, root = clip
+    local32, root32 = local[FRAMES].float(), root[FRAMES].float()
+    offsets32 = torch.as_tensor(skeleton.offsets, dtype=torch.float32)
+    rotations, positions = forward_kinematics(local32, root32, offsets32, skeleton.parents)
+    batch = EffectorBatch.from_effectors([_request(skeleton, rotations.double(), positions.double(), i)
+                                          for i in range(len(FRAMES))])
+    refined, refined_root = refine_pose(local32, root32, batch, offsets32, skeleton.parents,
+                                        DEFAULT_REFINE_ITERATIONS)
+    assert (refined - local32).abs().max().item() < 1e-6
+    assert (refined_root - root32).abs().max().item() < 1e-6
+
+
+def test_padding_and_batching_do_not_change_answers(clip):
+    skeleton, local, root = clip
+    rotations, positions = _fk(skeleton, local, root)
+    requests = [_request(skeleton, rotations, positions, f) for f in FRAMES[:2]]
+    requests[1] = requests[1][:3]  # different effector counts → padding rows in the batch
+    start, start_root = _perturb(local[FRAMES[:2]], root[FRAMES[:2]])
+    together = refine_pose(start, start_root, EffectorBatch.from_effectors(requests), skeleton.offsets,
+                           skeleton.parents, 3)
+    for i, request in enumerate(requests):
+        garbage = Effector(4, ROTATION, rotation=[0.3, 0.1, 0.2, 0.9], weight=0.0)
+        alone = refine_pose(start[i:i + 1], start_root[i:i + 1], EffectorBatch.from_effectors([request + [garbage]]),
+                            skeleton.offsets, skeleton.parents, 3)
+        assert torch.allclose(together[0][i], alone[0][0], atol=1e-9)
+        assert torch.allclose(together[1][i], alone[1][0], atol=1e-9)
+
+
+def test_no_effectors_or_no_iterations_return_the_input(clip):
+    skeleton, local, root = clip
+    start, start_root = _perturb(local[:2], root[:2])
+    empty = EffectorBatch.from_effectors([[Effector(3, POSITION, position=[1, 2, 3], weight=0.0)]] * 2)
+    same = refine_pose(start, start_root, empty, skeleton.offsets, skeleton.parents, 5)
+    assert torch.equal(same[0], start) and torch.equal(same[1], start_root)
+    rotations, positions = _fk(skeleton, local, root)
+    batch = EffectorBatch.from_effectors([_request(skeleton, rotations, positions, f) for f in (0, 1)])
+    same = refine_pose(start, start_root, batch, skeleton.offsets, skeleton.parents, 0)
+    assert torch.equal(same[0], start) and torch.equal(same[1], start_root)
+
+
+def test_effector_errors_measure_each_kind(clip):
+    skeleton, local, root = clip
+    rotations, positions = _fk(skeleton, local[:1], root[:1])
+    hand = skeleton.index("rHand")
+    turn = axis_angle_to_matrix(torch.tensor([0.0, math.radians(10.0), 0.0], dtype=torch.float64))
+    batch = EffectorBatch.from_effectors([[
+        Effector(hand, POSITION, position=(positions[0, hand] + torch.tensor([0.0, 0.0, 0.02],
+                                                                              dtype=torch.float64)).tolist()),
+        Effector(hand, ROTATION, rotation=matrix_to_quaternion(turn @ rotations[0, hand]).tolist()),
+        Effector(hand, LOOK_AT, target=(positions[0, hand] + rotations[0, hand] @ (turn @ torch.tensor(
+            [0.0, 0.0, 1.0], dtype=torch.float64))).tolist(), direction=[0.0, 0.0, 1.0]),
+        Effector(hand, POSITION, position=[9.0, 9.0, 9.0], weight=0.0),
+    ]], dtype=torch.float64)
+    errors = effector_errors(rotations, positions, batch)[0]
+    assert errors[0].item() == pytest.approx(0.02, abs=1e-9)
+    assert math.degrees(errors[1].item()) == pytest.approx(10.0, abs=1e-6)
+    assert math.degrees(errors[2].item()) == pytest.approx(10.0, abs=1e-6)
+    assert math.isnan(errors[3].item())
