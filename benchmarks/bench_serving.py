@@ -1,0 +1,269 @@
+"""Serving benchmark: in-process solve, gRPC round trip, a 120 Hz drag stream, throughput.
+
+    python benchmarks/bench_serving.py [--checkpoint FILE] [--threads 1] [--quick]
+
+Prints one table. Every server is a real ``protores serve`` subprocess on loopback
+(``--port 0``); clients run in this process. Rows:
+
+* in-process ``Solver.solve`` at batch 1 (p50/p99), without and with refinement;
+* gRPC unary ``Solve`` round trip from one client (p50/p99);
+* a 120 Hz ``SolveStream`` for a few seconds: p99 latency from send to the answer of
+  each answered request, and how many requests were skipped (latest wins);
+* aggregate solves/s with 1, 4, 16 and 64 concurrent closed-loop clients (each keeps one
+  call outstanding), with batching on (``--max-batch 64``) and off (``--max-batch 1``).
+
+Targets (issue 5, shipped model, the project's 2-core machine): unary p50 <= 5 ms;
+120 Hz stream p99 <= 20 ms; 16 clients >= 3x one client with batching on. The table
+says whether each was met. Other work on the machine changes every figure: note it.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+LISTENING = re.compile(r"^protores: listening on (\S+)$")
+
+
+def _percentiles(seconds):
+    values = np.asarray(seconds) * 1000.0
+    return float(np.percentile(values, 50)), float(np.percentile(values, 99))
+
+
+def _request_effectors():
+    from protores.client import effectors_from_json
+
+    return effectors_from_json(json.loads((REPO / "examples" / "effectors.json").read_text()))
+
+
+def _varied(effectors, k):
+    """A copy of the example with the first position target moved a little (a drag)."""
+    from protores.v1 import protores_pb2 as pb
+
+    out = [pb.Effector() for _ in effectors]
+    for o, e in zip(out, effectors):
+        o.CopyFrom(e)
+    out[2].target_position.x += 0.002 * (k % 100)
+    return out
+
+
+class Server:
+    def __init__(self, args):
+        env = dict(os.environ, PYTHONUNBUFFERED="1")
+        self.process = subprocess.Popen([sys.executable, "-m", "protores.cli", "serve", "--port", "0", *args],
+                                        stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+                                        env=env, cwd=str(REPO))
+        line = self.process.stdout.readline().strip()
+        match = LISTENING.match(line)
+        if not match:
+            self.process.kill()
+            raise SystemExit(f"server did not start (first line {line!r})")
+        self.address = match.group(1)
+
+    def stop(self):
+        self.process.terminate()
+        self.process.wait(30)
+
+
+def bench_in_process(checkpoint, threads, refine, count):
+    import torch
+
+    from protores.service.validation import validate_request
+    from protores.solver import Solver
+    from protores.v1 import protores_pb2 as pb
+
+    solver = Solver.load(checkpoint, threads=threads)
+    index = {n: i for i, n in enumerate(solver.skeleton.names)}
+    batch = validate_request(pb.SolveRequest(effectors=_request_effectors()), index, solver.max_effectors).batch
+    rows = []
+    for iterations in (0, refine):
+        if iterations == 0 and rows:
+            continue
+        try:
+            for _ in range(10):
+                solver.solve(batch, refine_iterations=iterations)
+        except ImportError as exc:
+            rows.append((f"in-process solve, batch 1, refine {iterations}", "n/a", f"({exc})", ""))
+            continue
+        times = []
+        for _ in range(count):
+            start = time.perf_counter()
+            solver.solve(batch, refine_iterations=iterations)
+            times.append(time.perf_counter() - start)
+        p50, p99 = _percentiles(times)
+        rows.append((f"in-process solve, batch 1, refine {iterations}", f"p50 {p50:.2f} ms", f"p99 {p99:.2f} ms", ""))
+    del torch
+    return solver.model_id, rows
+
+
+def bench_unary(address, count):
+    from protores.client import PoseClient
+
+    effectors = _request_effectors()
+    with PoseClient(address) as client:
+        for k in range(20):
+            client.solve(_varied(effectors, k))
+        times = []
+        for k in range(count):
+            start = time.perf_counter()
+            client.solve(_varied(effectors, k))
+            times.append(time.perf_counter() - start)
+    p50, p99 = _percentiles(times)
+    return p50, p99
+
+
+def bench_stream(address, seconds, rate=120.0):
+    from protores.client import PoseClient
+
+    effectors = _request_effectors()
+    sent_at = {}
+    latencies = []
+    with PoseClient(address) as client:
+        drag = client.stream(return_global=True)
+        done = threading.Event()
+
+        def read():
+            for pose in drag:
+                latencies.append(time.perf_counter() - sent_at[pose.sequence])
+            done.set()
+
+        reader = threading.Thread(target=read, daemon=True)
+        reader.start()
+        period = 1.0 / rate
+        start = time.perf_counter()
+        k = 0
+        while time.perf_counter() - start < seconds:
+            k += 1
+            sent_at[k] = time.perf_counter()
+            drag.send(_varied(effectors, k))
+            next_time = start + k * period
+            time.sleep(max(0.0, next_time - time.perf_counter()))
+        drag.close()
+        done.wait(30)
+    p50, p99 = _percentiles(latencies)
+    return k, len(latencies), drag.skipped, p50, p99
+
+
+def bench_throughput(address, clients, seconds):
+    """Closed loop: ``clients`` calls outstanding at all times; returns solves per second."""
+    import grpc
+
+    from protores.client import _request
+    from protores.v1 import protores_pb2_grpc as pb_grpc
+
+    effectors = _request_effectors()
+    requests = [_request(_varied(effectors, k), k, True, 0) for k in range(clients)]
+    channels = [grpc.insecure_channel(address) for _ in range(min(clients, 8))]
+    stubs = [pb_grpc.PoseServiceStub(c) for c in channels]
+    lock = threading.Lock()
+    state = {"done": 0, "errors": 0, "open": 0}
+    finished = threading.Event()
+    deadline = [0.0]
+
+    def issue(k):
+        future = stubs[k % len(stubs)].Solve.future(requests[k], timeout=30)
+        future.add_done_callback(lambda f, k=k: on_done(k, f))
+
+    def on_done(k, future):
+        with lock:
+            if future.exception() is None:
+                state["done"] += 1
+            else:
+                state["errors"] += 1
+            again = time.perf_counter() < deadline[0]
+            if not again:
+                state["open"] -= 1
+                if state["open"] == 0:
+                    finished.set()
+        if again:
+            issue(k)
+
+    # warm up, then measure
+    deadline[0] = time.perf_counter() + 0.5
+    state["open"] = clients
+    for k in range(clients):
+        issue(k)
+    finished.wait(60)
+    finished.clear()
+    state.update(done=0, errors=0, open=clients)
+    start = time.perf_counter()
+    deadline[0] = start + seconds
+    for k in range(clients):
+        issue(k)
+    finished.wait(60 + seconds)
+    elapsed = time.perf_counter() - start
+    for c in channels:
+        c.close()
+    return state["done"] / elapsed, state["errors"]
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--checkpoint", default=None, help="checkpoint (default: the shipped model)")
+    parser.add_argument("--threads", type=int, default=1, help="torch threads of the solver/server (default 1)")
+    parser.add_argument("--refine", type=int, default=4, help="refinement iterations for the refined row (default 4)")
+    parser.add_argument("--quick", action="store_true", help="fewer requests and shorter runs")
+    args = parser.parse_args()
+    sys.path.insert(0, str(REPO / "server"))
+    from protores.checkpoint import DEFAULT_CHECKPOINT
+
+    checkpoint = args.checkpoint or str(DEFAULT_CHECKPOINT)
+    count = 100 if args.quick else 400
+    seconds = 1.5 if args.quick else 3.0
+    model_id, rows = bench_in_process(checkpoint, args.threads, args.refine, count)
+
+    common = ["--checkpoint", checkpoint, "--threads", str(args.threads)]
+    throughput = {}
+    server = Server(common + ["--max-batch", "64"])
+    try:
+        p50, p99 = bench_unary(server.address, count)
+        rows.append(("gRPC unary Solve round trip, 1 client", f"p50 {p50:.2f} ms", f"p99 {p99:.2f} ms",
+                     "target p50 <= 5 ms: " + ("met" if p50 <= 5.0 else "NOT met")))
+        sent, answered, skipped, s50, s99 = bench_stream(server.address, 2.0 if args.quick else 5.0)
+        rows.append((f"120 Hz SolveStream, {sent} sent, {answered} answered", f"p99 {s99:.2f} ms",
+                     f"skipped {skipped}", "target p99 <= 20 ms: " + ("met" if s99 <= 20.0 else "NOT met")))
+        for clients in (1, 4, 16, 64):
+            throughput[("on", clients)] = bench_throughput(server.address, clients, seconds)
+    finally:
+        server.stop()
+    server = Server(common + ["--max-batch", "1"])
+    try:
+        for clients in (1, 4, 16, 64):
+            throughput[("off", clients)] = bench_throughput(server.address, clients, seconds)
+    finally:
+        server.stop()
+    for clients in (1, 4, 16, 64):
+        on, on_err = throughput[("on", clients)]
+        off, off_err = throughput[("off", clients)]
+        note = ""
+        if clients == 16:
+            ratio = on / throughput[("on", 1)][0]
+            note = f"{ratio:.1f}x 1 client; target >= 3x: " + ("met" if ratio >= 3.0 else "NOT met")
+        errors = on_err + off_err
+        rows.append((f"{clients} concurrent clients, solves/s", f"batching on {on:.0f}", f"off {off:.0f}",
+                     note + (f" ({errors} errors)" if errors else "")))
+
+    print(f"model {model_id}; torch threads {args.threads}; cpu count {os.cpu_count()}; "
+          f"load average {os.getloadavg()[0]:.2f} at the end")
+    widths = [max(len(str(r[i])) for r in rows) for i in range(4)]
+    header = ("measurement", "value", "value", "note")
+    widths = [max(w, len(h)) for w, h in zip(widths, header)]
+    line = "| " + " | ".join(h.ljust(w) for h, w in zip(header, widths)) + " |"
+    print(line)
+    print("|" + "|".join("-" * (w + 2) for w in widths) + "|")
+    for row in rows:
+        print("| " + " | ".join(str(c).ljust(w) for c, w in zip(row, widths)) + " |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
