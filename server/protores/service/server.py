@@ -176,8 +176,12 @@ def start_server(config: ServiceConfig, solver=None) -> RunningServer:
     """Load the model (unless ``solver`` is given), bind, start; return the handle."""
     _check_config(config)
     if solver is None:
+        import torch
+
         from ..solver import Solver
 
+        if config.device == "cuda" and not torch.cuda.is_available():
+            raise ProtoresError("--device cuda: no CUDA device is available to torch here")
         solver = Solver.load(config.checkpoint, device=config.device, threads=config.threads,
                              default_refine_iterations=config.refine_iterations)
     batcher = Batcher(solver, config.max_batch, config.batch_window_ms / 1000.0).start()
