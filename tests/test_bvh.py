@@ -89,7 +89,7 @@ def test_reads_bandai_six_channels_everywhere(bandai_motion):
     assert all(len(n.channels) == 6 for n in joints)
     translations = local_translations(bandai_motion, 0.01)
     hips = bandai_motion.joint_index("Hips")
-    # position channels replace the OFFSET: Hips' OFFSET z is -452 cm but it moves near z = 0
+    # position channels replace the OFFSET: Hips' OFFSET z is -452 cm, its channels differ
     assert bandai_motion.nodes[hips].offset[2] == pytest.approx(-452.225)
     hips_columns = bandai_motion.channel_columns()[hips]
     assert np.allclose(translations[:, hips], bandai_motion.values[:, hips_columns][:, :3] * 0.01)
@@ -336,9 +336,16 @@ def test_keeping_every_joint_changes_nothing(cmu_motion):
     assert np.allclose(folded.skeleton.offsets[1:], np.stack([cmu_motion.nodes[i].offset for i in kept[1:]]) * 0.01)
 
 
+def test_all_joints_default_drops_a_static_root(bandai_motion):
+    selection = all_joints_selection(bandai_motion, scale=0.01)
+    assert selection.joints[0] == "Hips" and len(selection.joints) == 21
+    folded = fold_motion(bandai_motion, selection)
+    assert folded.offset_deviation_m < 1e-6
+
+
 def test_a_kept_joint_with_moving_position_channels_is_refused(bandai_motion):
     # Keeping Bandai's static joint_Root makes Hips a child whose offset moves.
-    selection = all_joints_selection(bandai_motion, scale=0.01)
+    selection = JointSelection(joints=["joint_Root", "Hips", "Spine"], scale=0.01, source="sel.json")
     with pytest.raises(ProtoresError, match=r"joint 'Hips' cannot be kept exactly: its offset from 'joint_Root' \(position channels\) varies"):
         fold_motion(bandai_motion, selection)
 

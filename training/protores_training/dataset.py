@@ -48,6 +48,7 @@ __all__ = [
     "split_clips",
     "slerp_quaternions",
     "resample_plan",
+    "nominal_fps",
     "write_npz_deterministic",
 ]
 
@@ -193,21 +194,28 @@ class ImportedClip:
     canonicalised: Dict[str, float] = field(default_factory=dict)
 
 
+def nominal_fps(fps: float) -> float:
+    """The frame rate a file means: BVH frame times are written rounded (``0.0333333``),
+    so a rate within 0.01 % of a whole number is taken as that whole number."""
+    nearest = round(fps)
+    return float(nearest) if nearest >= 1 and abs(fps - nearest) <= 1e-4 * fps else float(fps)
+
+
 def resample_plan(num_frames: int, source_fps: float, target_fps: Optional[float], skip: int = 0) -> Tuple[Optional[int], np.ndarray]:
     """Which source frames make the resampled clip.
 
     Returns ``(step, times)``: ``times`` are the (fractional) source frame indices of the
-    output frames, starting at frame ``skip``. When the rate ratio is an integer (within
-    1e-4, e.g. 120 → 30 fps with the files' rounded frame times) ``step`` is that integer
-    and ``times`` are whole frames ``skip, skip + step, ...``; otherwise ``step`` is None
-    and the frames are interpolated (slerp rotations, lerp root) at multiples of
-    ``source_fps / target_fps``.
+    output frames, starting at frame ``skip``. Rates are first made nominal
+    (:func:`nominal_fps`). When the rate ratio is an integer (e.g. 120 → 30 fps) ``step``
+    is that integer and ``times`` are whole frames ``skip, skip + step, ...``; otherwise
+    ``step`` is None and the frames are interpolated (slerp rotations, lerp root) at
+    multiples of ``source_fps / target_fps``, up to the last source frame.
     """
     if num_frames <= skip:
         return 1, np.zeros(0)
     if target_fps is None:
         return 1, np.arange(skip, num_frames, dtype=np.float64)
-    ratio = source_fps / target_fps
+    ratio = nominal_fps(source_fps) / target_fps
     nearest = round(ratio)
     if nearest >= 1 and abs(ratio - nearest) <= 1e-4 * nearest:
         return int(nearest), np.arange(skip, num_frames, int(nearest), dtype=np.float64)
@@ -584,7 +592,7 @@ def build_dataset(options: BuildOptions, command: Optional[str] = None) -> Dict:
 def _describe_resampling(fps: Optional[float], source_fps: Sequence[float]) -> str:
     if fps is None:
         return "none (source frame rate kept)"
-    ratios = [s / fps for s in source_fps]
+    ratios = [nominal_fps(s) / fps for s in source_fps]
     if all(abs(r - round(r)) <= 1e-4 * max(1, round(r)) and round(r) >= 1 for r in ratios):
         steps = sorted({int(round(r)) for r in ratios})
         return f"every {'/'.join(map(str, steps))}-th source frame ({'/'.join(map(str, source_fps))} fps -> {fps:g} fps)"

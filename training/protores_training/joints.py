@@ -117,8 +117,20 @@ def load_selection(path: Union[str, Path]) -> JointSelection:
 
 
 def all_joints_selection(motion: BvhMotion, scale: float = 1.0) -> JointSelection:
-    """A selection keeping every joint of ``motion`` (End Sites dropped)."""
-    names = [n.name for n in motion.nodes if not n.is_end_site]
+    """A selection keeping every joint of ``motion`` (End Sites dropped).
+
+    A static root (all its channels constant, like Bandai's ``joint_Root``) with a single
+    child joint is dropped too, so that child becomes the root: otherwise the child's
+    moving position channels could not be a rest offset.
+    """
+    joints = [i for i, n in enumerate(motion.nodes) if not n.is_end_site]
+    root_columns = motion.channel_columns()[0]
+    root_values = motion.values[:, root_columns]
+    children = [i for i in joints if motion.nodes[i].parent == 0]
+    static_root = root_values.size == 0 or bool(np.all(root_values == root_values[:1]))
+    if static_root and len(children) == 1:
+        joints = joints[1:]
+    names = [motion.nodes[i].name for i in joints]
     return JointSelection(joints=names, scale=scale, name="all", source="<all joints>")
 
 
@@ -245,8 +257,12 @@ def fold_motion(motion: BvhMotion, selection: JointSelection) -> FoldedPose:
             raise ProtoresError(
                 f"{motion.source}: joint {selection.joints[k]!r} cannot be kept exactly:"
                 f" {what} varies by {deviation:.3g} m over the frames (tolerance"
-                f" {selection.fold_tolerance_m:g} m, chain {names}); keep the moving joint"
-                f" in {selection.source}"
+                f" {selection.fold_tolerance_m:g} m, chain {names}); "
+                + (
+                    "choose the joints to keep with a selection config (--joints)"
+                    if selection.source.startswith("<")
+                    else f"keep the moving joint in {selection.source}"
+                )
             )
         worst = max(worst, deviation)
         offsets[k] = reference.numpy()
