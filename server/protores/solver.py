@@ -141,14 +141,16 @@ class Solver:
         with torch.inference_mode():
             out = self.model(batch)
             local, root = out.local_rotations, out.root_positions
+            global_rot, global_pos = out.global_rotations, out.global_positions
         if refine_iterations and refine_iterations > 0:
             from .refine import refine_pose  # needs autograd; imported only when used
 
             local, root = refine_pose(local.clone(), root.clone(), batch, self._offsets,
                                       self._parents, int(refine_iterations))
             local, root = local.detach(), root.detach()
+            with torch.inference_mode():
+                global_rot, global_pos = forward_kinematics(local, root, self._offsets, self._parents)
         with torch.inference_mode():
-            global_rot, global_pos = forward_kinematics(local, root, self._offsets, self._parents)
             result = SolveResult(
                 root_positions=root.float(),
                 local_rotations=matrix_to_quaternion(local).float(),

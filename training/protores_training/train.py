@@ -227,11 +227,22 @@ def _weights_digest(model: torch.nn.Module) -> str:
 
 
 # ---------------------------------------------------------------- the run
-def _command_line() -> str:
-    argv = list(sys.argv)
-    if "train" in argv:
-        argv = argv[argv.index("train"):]
-    return "protores " + " ".join(shlex.quote(a) for a in argv)
+def _command_line(args: argparse.Namespace, world: int) -> str:
+    """The command that reproduces this run, rebuilt from the parsed options."""
+    parts = ["protores", "train", "--data", str(args.data), "--arch", args.arch]
+    if args.preset is not None:
+        parts += ["--preset", args.preset]
+    if args.config:
+        parts += ["--config", args.config]
+    parts += ["--out", str(args.out), "--steps", str(args.steps), "--batch-size", str(args.batch_size),
+              "--seed", str(args.seed), "--lr", f"{args.lr:g}", "--val-every", str(args.val_every),
+              "--val-size", str(args.val_size), "--device", args.device]
+    if args.threads is not None:
+        parts += ["--threads", str(args.threads)]
+    command = " ".join(shlex.quote(p) for p in parts)
+    if world > 1:
+        command = f"torchrun --nproc_per_node {world} -m protores.cli " + command[len("protores "):]
+    return command
 
 
 def _append_log(path: Path, record: Dict) -> None:
@@ -320,11 +331,14 @@ def _train(args: argparse.Namespace, rank: int, world: int, local_rank: int) -> 
     per_rank = args.batch_size // world
     val_batches = validation_batches(val_split, args.val_size, sampling) if rank == 0 else []
     manifest_sha = file_sha256(data_dir / "manifest.json")
+    # The trivial answer's pose (mean root-relative joint positions of the train split),
+    # kept in the metadata so accuracy checks can compare against it without the data.
+    mean_pose = (train_split.global_positions - train_split.root_positions[:, None]).mean(axis=0)
     if rank == 0:
         out_dir.mkdir(parents=True, exist_ok=True)
         run_info_path.write_text(json.dumps({
             "architecture": args.arch, "config": config, "data": str(data_dir),
-            "data_manifest_sha256": manifest_sha, "training_command": _command_line(),
+            "data_manifest_sha256": manifest_sha, "training_command": _command_line(args, world),
             "parameters": count_parameters(model), "world_size": world,
             "sampling": sampling.to_dict(), "loss_scales": scales.to_dict(),
         }, indent=2) + "\n")
@@ -334,11 +348,12 @@ def _train(args: argparse.Namespace, rank: int, world: int, local_rank: int) -> 
         meta = {
             "architecture": args.arch, "config": config, "skeleton": skeleton.to_dict(),
             "data_manifest_sha256": manifest_sha, "data": str(data_dir),
-            "training_command": _command_line(), "steps": step, "batch_size": args.batch_size,
+            "training_command": _command_line(args, world), "steps": step, "batch_size": args.batch_size,
             "lr": args.lr, "seed": args.seed, "world_size": world, "device": args.device,
             "threads": args.threads, "wall_time_s": round(elapsed, 1),
             "parameters": count_parameters(model), "metrics": {"val": val_metrics},
             "project_version": __version__, "torch_version": torch.__version__,
+            "mean_pose_root_relative": [[round(float(v), 6) for v in row] for row in mean_pose],
         }
         save_checkpoint(out_dir / "last", model, meta)
         metric = val_metrics.get("fk_mse", math.inf)

@@ -1,0 +1,133 @@
+"""Checkpoint files: round trip, metadata, and clear errors for bad files."""
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+from model_fixtures import small_cmu_dataset
+from protores.checkpoint import (CHECKPOINT_FORMAT, checkpoint_paths, load_checkpoint, read_metadata,
+                                 save_checkpoint)
+from protores.effectors import POSITION, Effector, EffectorBatch
+from protores.errors import ProtoresError
+from protores.model import ProtoRes, resolve_config
+from protores_training.dataset import load_split
+
+TINY = {"width": 32, "layers": 1, "encoder_blocks": 2, "gpd_blocks": 1, "ikd_blocks": 1}
+
+
+@pytest.fixture(scope="module")
+def skeleton():
+    return load_split(small_cmu_dataset(), "val").skeleton
+
+
+@pytest.fixture()
+def saved(tmp_path, skeleton):
+    torch.manual_seed(0)
+    model = ProtoRes(resolve_config(TINY), skeleton).eval()
+    save_checkpoint(tmp_path / "ck", model, {"architecture": "protores", "config": model.config,
+                                             "steps": 12, "metrics": {"val": {"fk_mse": 0.5}}})
+    return tmp_path / "ck", model
+
+
+def request():
+    return EffectorBatch.from_effectors([[Effector(7, POSITION, position=[0.3, 1.2, 0.1]),
+                                          Effector(13, POSITION, position=[0.1, 0.1, 0.0]),
+                                          Effector(2, POSITION, position=[0.0, 1.3, 0.0])]])
+
+
+def test_round_trip_gives_identical_outputs(saved, skeleton):
+    path, model = saved
+    loaded, meta = load_checkpoint(Path(str(path) + ".pt"))
+    assert not loaded.training
+    assert meta["format"] == CHECKPOINT_FORMAT and meta["architecture"] == "protores"
+    assert meta["steps"] == 12 and meta["skeleton"]["names"] == skeleton.names
+    assert loaded.skeleton == skeleton
+    torch.testing.assert_close(loaded(request()).global_positions, model(request()).global_positions, rtol=0, atol=0)
+
+
+def test_weights_file_is_a_plain_tensor_state_dict(saved):
+    path, model = saved
+    weights, meta_path = checkpoint_paths(path)
+    state = torch.load(weights, weights_only=True)
+    assert set(state) == set(model.state_dict()) and all(torch.is_tensor(v) for v in state.values())
+    meta = json.loads(meta_path.read_text())
+    assert len(meta["weights_sha256"]) == 64 and meta["project_version"]
+
+
+def test_missing_files(saved):
+    path, _ = saved
+    weights, meta = checkpoint_paths(path)
+    with pytest.raises(ProtoresError, match="not found"):
+        load_checkpoint(path.with_name("nope"))
+    weights.unlink()
+    with pytest.raises(ProtoresError, match=r"ck\.pt: checkpoint weights file not found"):
+        load_checkpoint(path)
+
+
+def test_truncated_weights(saved):
+    path, _ = saved
+    weights, meta_path = checkpoint_paths(path)
+    weights.write_bytes(weights.read_bytes()[:1000])
+    with pytest.raises(ProtoresError, match="sha256 differs"):
+        load_checkpoint(path)
+    # without the recorded hash the damage is still reported, as unreadable weights
+    meta = json.loads(meta_path.read_text())
+    del meta["weights_sha256"]
+    meta_path.write_text(json.dumps(meta))
+    with pytest.raises(ProtoresError, match="cannot read checkpoint weights"):
+        load_checkpoint(path)
+
+
+def test_mismatched_weights(saved, tmp_path, skeleton):
+    path, _ = saved
+    other = ProtoRes(resolve_config(dict(TINY, width=48)), skeleton)
+    save_checkpoint(tmp_path / "other", other, {"architecture": "protores", "config": other.config})
+    weights, meta_path = checkpoint_paths(path)
+    shutil.copy(tmp_path / "other.pt", weights)
+    meta = json.loads(meta_path.read_text())
+    del meta["weights_sha256"]
+    meta_path.write_text(json.dumps(meta))
+    with pytest.raises(ProtoresError, match="do not fit the model"):
+        load_checkpoint(path)
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda m: m.pop("architecture"), "missing field"),
+    (lambda m: m.update(architecture="nonsense"), "unknown architecture 'nonsense'"),
+    (lambda m: m.update(format="other/9"), "unsupported checkpoint format"),
+    (lambda m: m["config"].update(widht=3), "field 'config'"),
+    (lambda m: m["skeleton"].update(parents=[0]), "field 'skeleton'"),
+])
+def test_bad_metadata(saved, edit, message):
+    path, _ = saved
+    _, meta_path = checkpoint_paths(path)
+    meta = json.loads(meta_path.read_text())
+    edit(meta)
+    meta_path.write_text(json.dumps(meta))
+    with pytest.raises(ProtoresError, match=message):
+        load_checkpoint(path)
+
+
+def test_not_json(saved):
+    path, _ = saved
+    checkpoint_paths(path)[1].write_text("{ not json")
+    with pytest.raises(ProtoresError, match="not valid JSON"):
+        read_metadata(path)
+
+
+def test_pickled_code_is_refused(saved, tmp_path):
+    """A .pt holding a pickled object (not tensors) must not be executed or accepted."""
+    path, _ = saved
+    weights, meta_path = checkpoint_paths(path)
+    torch.save({"evil": Effector(0, 0, position=[0, 0, 0])}, weights)
+    meta = json.loads(meta_path.read_text())
+    del meta["weights_sha256"]
+    meta_path.write_text(json.dumps(meta))
+    with pytest.raises(ProtoresError, match="cannot read checkpoint weights"):
+        load_checkpoint(path)

@@ -1,0 +1,161 @@
+"""Contract tests of the ProtoRes network (protores.model), on the real CMU skeleton."""
+from __future__ import annotations
+
+import pytest
+import torch
+
+from model_fixtures import small_cmu_dataset
+from protores.effectors import LOOK_AT, POSITION, ROTATION, EffectorBatch
+from protores.kinematics import forward_kinematics
+from protores.model import (ARCHITECTURES, PRESETS, ModelOutput, ProtoRes, count_parameters,
+                            register_architecture, resolve_config, weighted_mean_rows)
+from protores.errors import ProtoresError
+from protores_training.dataset import load_split
+from protores_training.sampling import SamplingConfig, make_training_batch
+
+
+@pytest.fixture(scope="module")
+def split():
+    return load_split(small_cmu_dataset(), "test")
+
+
+@pytest.fixture(scope="module")
+def model(split):
+    torch.manual_seed(0)
+    return ProtoRes(resolve_config({"width": 64, "layers": 2, "encoder_blocks": 3}), split.skeleton).eval()
+
+
+def effectors_for(split, seed=0, n=8, batch=6, min_positions=3):
+    gen = torch.Generator().manual_seed(seed)
+    config = SamplingConfig(min_positions=min_positions)
+    idx = torch.arange(batch).numpy() * 3
+    return make_training_batch(split.local_rotations[idx], split.root_positions[idx], split.skeleton,
+                               gen, config, num_effectors=n).effectors
+
+
+def close(a: ModelOutput, b: ModelOutput, atol=1e-5):
+    for name in ("gpd_positions", "local_rotations", "root_positions", "global_rotations", "global_positions"):
+        torch.testing.assert_close(getattr(a, name), getattr(b, name), atol=atol, rtol=0)
+
+
+def test_output_shapes_and_fk(model, split):
+    e = effectors_for(split)
+    out = model(e)
+    j = split.skeleton.num_joints
+    assert out.gpd_positions.shape == (6, j, 3) and out.local_rotations.shape == (6, j, 3, 3)
+    assert out.root_positions.shape == (6, 3) and out.global_rotations.shape == (6, j, 3, 3)
+    g_rot, g_pos = forward_kinematics(out.local_rotations, out.root_positions, split.skeleton.offsets,
+                                      split.skeleton.parents)
+    torch.testing.assert_close(out.global_positions, g_pos)
+    torch.testing.assert_close(out.global_rotations, g_rot)
+    torch.testing.assert_close(out.root_positions, out.gpd_positions[:, 0])
+    eye = torch.eye(3).expand_as(out.local_rotations)
+    torch.testing.assert_close(out.local_rotations @ out.local_rotations.transpose(-1, -2), eye, atol=1e-5, rtol=0)
+
+
+def test_effector_order_does_not_matter(model, split):
+    e = effectors_for(split, n=10)
+    perm = torch.randperm(10, generator=torch.Generator().manual_seed(3))
+    shuffled = EffectorBatch(e.joint_ids[:, perm], e.types[:, perm], e.data[:, perm],
+                             e.tolerances[:, perm], e.weights[:, perm])
+    close(model(e), model(shuffled))
+    # a different set does change the answer (so the check above can fail)
+    fewer = EffectorBatch(e.joint_ids[:, :5], e.types[:, :5], e.data[:, :5], e.tolerances[:, :5], e.weights[:, :5])
+    assert (model(fewer).global_positions - model(e).global_positions).abs().max() > 1e-4
+
+
+def test_weight_zero_padding_changes_nothing(model, split):
+    e = effectors_for(split, n=5)
+    pad = 7
+    garbage = torch.randn(6, pad, 6, generator=torch.Generator().manual_seed(1)) * 10
+    padded = EffectorBatch(
+        torch.cat((e.joint_ids, torch.randint(0, split.skeleton.num_joints, (6, pad))), dim=1),
+        torch.cat((e.types, torch.randint(0, 3, (6, pad))), dim=1),
+        torch.cat((e.data, garbage), dim=1),
+        torch.cat((e.tolerances, torch.rand(6, pad)), dim=1),
+        torch.cat((e.weights, torch.zeros(6, pad)), dim=1),
+    )
+    close(model(e), model(padded))
+    # the same rows with weight 1 are not ignored
+    padded.weights[:, 5:] = 1.0
+    assert (model(padded).global_positions - model(e).global_positions).abs().max() > 1e-3
+
+
+def test_requests_of_different_sizes_batch_through_padding(model, split):
+    a, b = effectors_for(split, seed=1, n=4, batch=2), effectors_for(split, seed=2, n=9, batch=3)
+    joint = model(EffectorBatch.concatenate([a, b]))
+    close(ModelOutput(*(t[:2] for t in vars(joint).values())), model(a))
+    close(ModelOutput(*(t[2:] for t in vars(joint).values())), model(b))
+
+
+def test_translation_moves_the_pose_and_keeps_local_rotations(model, split):
+    torch.manual_seed(5)
+    e = effectors_for(split, seed=4, n=12, min_positions=3)
+    assert bool((e.types == LOOK_AT).any()) and bool((e.types == ROTATION).any())
+    shift = torch.tensor([0.7, -0.3, 2.5])
+    is_point = ((e.types == POSITION) | (e.types == LOOK_AT)).unsqueeze(-1).float()
+    moved_data = e.data.clone()
+    moved_data[..., :3] += shift * is_point
+    moved = EffectorBatch(e.joint_ids, e.types, moved_data, e.tolerances, e.weights)
+    out, out_moved = model(e), model(moved)
+    torch.testing.assert_close(out_moved.local_rotations, out.local_rotations, atol=1e-5, rtol=0)
+    torch.testing.assert_close(out_moved.global_positions, out.global_positions + shift, atol=1e-5, rtol=0)
+    torch.testing.assert_close(out_moved.root_positions, out.root_positions + shift, atol=1e-5, rtol=0)
+    torch.testing.assert_close(out_moved.gpd_positions, out.gpd_positions + shift, atol=1e-5, rtol=0)
+
+
+@pytest.mark.parametrize("kind", [ROTATION, LOOK_AT])
+def test_no_positional_effector_gives_finite_output(model, split, kind):
+    e = effectors_for(split, seed=6, n=6, min_positions=0)
+    e.types[:] = kind
+    if kind == LOOK_AT:
+        e.data[..., 3:] = torch.nn.functional.normalize(torch.randn(6, 6, 3), dim=-1)
+    out = model(e)
+    for value in vars(out).values():
+        assert bool(torch.isfinite(value).all())
+    # and gradients stay finite too (training can meet such a batch)
+    model.train()
+    try:
+        model(e).global_positions.sum().backward()
+    finally:
+        model.eval()
+    assert all(bool(torch.isfinite(p.grad).all()) for p in model.parameters() if p.grad is not None)
+    model.zero_grad()
+
+
+def test_all_weights_zero_is_finite(model, split):
+    e = effectors_for(split, n=4)
+    e.weights.zero_()
+    assert all(bool(torch.isfinite(v).all()) for v in vars(model(e)).values())
+
+
+def test_weighted_mean_rows_by_hand():
+    values = torch.tensor([[[1.0, 2.0], [3.0, 6.0], [100.0, 100.0]]])
+    weights = torch.tensor([[1.0, 3.0, 0.0]])
+    torch.testing.assert_close(weighted_mean_rows(values, weights), torch.tensor([[2.5, 5.0]]))
+    torch.testing.assert_close(weighted_mean_rows(values, torch.zeros(1, 3)), torch.zeros(1, 2))
+
+
+def test_paper_preset_has_about_41m_parameters(split):
+    model = ProtoRes(resolve_config(preset="paper"), split.skeleton)
+    n = count_parameters(model)
+    # The paper reports about 41 M; this reading of its blocks (no unused backcast on a
+    # stack's last block) gives 36.5 M on the 19-joint CMU rig.
+    assert 35e6 < n < 43e6, n
+    assert model.config["width"] == 1024 and model.config["encoder_blocks"] == 3 and model.config["layers"] == 3
+
+
+def test_presets_and_config_errors(split):
+    assert set(PRESETS) >= {"paper", "small", "tiny"}
+    sizes = [count_parameters(ProtoRes(resolve_config(preset=p), split.skeleton)) for p in ("tiny", "small", "medium")]
+    assert sizes == sorted(sizes)
+    with pytest.raises(ProtoresError, match="widht"):
+        resolve_config({"widht": 3})
+    with pytest.raises(ProtoresError, match="unknown preset"):
+        resolve_config(preset="huge")
+
+
+def test_registry():
+    assert ARCHITECTURES["protores"] is ProtoRes
+    with pytest.raises(ValueError):
+        register_architecture("protores", torch.nn.Linear)

@@ -1,0 +1,95 @@
+"""`protores train`: real short runs on real CMU clips (files, metadata, seeds, resume, errors)."""
+from __future__ import annotations
+
+import json
+
+import pytest
+import torch
+
+from model_fixtures import small_cmu_dataset
+from protores.checkpoint import file_sha256, load_checkpoint
+from protores.cli import main
+
+TINY = ["--preset", "tiny", "--batch-size", "16", "--threads", "1", "--no-progress", "--val-size", "32"]
+
+
+def train(out, *extra):
+    return main(["train", "--data", str(small_cmu_dataset()), "--out", str(out), *TINY, *extra])
+
+
+def weights(run_dir, name="checkpoint"):
+    return torch.load(run_dir / f"{name}.pt", weights_only=True)
+
+
+def records(run_dir):
+    return [json.loads(line) for line in (run_dir / "log.jsonl").read_text().splitlines()]
+
+
+def test_short_run_writes_checkpoints_and_log(tmp_path):
+    out = tmp_path / "run"
+    assert train(out, "--steps", "6", "--val-every", "3", "--log-every", "2") == 0
+    for name in ("checkpoint.pt", "checkpoint.json", "last.pt", "last.json", "resume.pt", "log.jsonl", "run.json"):
+        assert (out / name).is_file(), name
+    log = records(out)
+    train_records = [r for r in log if "total" in r]
+    val_records = [r for r in log if "val" in r]
+    assert [r["step"] for r in train_records] == [2, 4, 6] and [r["step"] for r in val_records] == [3, 6]
+    assert all(r["samples_per_s"] > 0 and r["total"] > 0 for r in train_records)
+    assert all(3 <= r["effectors"] <= 16 for r in train_records)
+    assert {"fk_mse", "root_mse", "local_geodesic", "loss"} <= set(val_records[0]["val"])
+    model, meta = load_checkpoint(out / "checkpoint")
+    assert meta["architecture"] == "protores" and meta["steps"] in (3, 6) and meta["batch_size"] == 16
+    assert meta["training_command"].startswith("protores train --data ") and "--steps 6" in meta["training_command"]
+    assert meta["data_manifest_sha256"] == file_sha256(small_cmu_dataset() / "manifest.json")
+    assert meta["metrics"]["val"]["fk_mse"] == min(r["val"]["fk_mse"] for r in val_records)
+    assert len(meta["mean_pose_root_relative"]) == model.skeleton.num_joints
+    _, last = load_checkpoint(out / "last")
+    assert last["steps"] == 6
+
+
+def test_same_seed_same_weights_other_seed_differs(tmp_path):
+    for name, seed in (("a", "3"), ("b", "3"), ("c", "4")):
+        assert train(tmp_path / name, "--steps", "3", "--val-every", "3", "--seed", seed) == 0
+    a, b, c = (weights(tmp_path / n, "last") for n in "abc")
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    assert any(not torch.equal(a[k], c[k]) for k in a)
+
+
+def test_resume_continues_exactly(tmp_path):
+    assert train(tmp_path / "straight", "--steps", "4", "--val-every", "2") == 0
+    assert train(tmp_path / "split", "--steps", "2", "--val-every", "2") == 0
+    assert train(tmp_path / "split", "--steps", "4", "--val-every", "2", "--resume") == 0
+    straight, split = weights(tmp_path / "straight", "last"), weights(tmp_path / "split", "last")
+    assert all(torch.equal(straight[k], split[k]) for k in straight)
+    steps = [r["step"] for r in records(tmp_path / "split") if "val" in r]
+    assert steps == [2, 4]
+
+
+def test_user_errors_exit_cleanly(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert train(out, "--steps", "1") == 0
+    assert train(out, "--steps", "2") == 2
+    assert "already holds a run; pass --resume" in capsys.readouterr().err
+    assert train(tmp_path / "fresh", "--steps", "2", "--resume") == 2
+    assert "nothing to resume" in capsys.readouterr().err
+    assert train(out, "--steps", "2", "--resume", "--config", '{"width": 99}') == 2
+    assert "must match to resume" in capsys.readouterr().err
+    assert main(["train", "--data", str(tmp_path / "missing"), "--out", str(tmp_path / "x")]) == 2
+    assert "no such dataset folder" in capsys.readouterr().err
+    assert train(tmp_path / "y", "--steps", "0") == 2
+    assert "--steps must be >= 1" in capsys.readouterr().err
+    assert train(tmp_path / "z", "--arch", "nonsense") == 2
+    assert "unknown architecture 'nonsense'" in capsys.readouterr().err
+    assert train(tmp_path / "w", "--config", "{bad") == 2
+    assert "--config: not valid JSON" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_training_learns(tmp_path):
+    """200 steps on ten clips cut the validation FK error well below its starting value."""
+    out = tmp_path / "run"
+    assert main(["train", "--data", str(small_cmu_dataset()), "--out", str(out), "--preset", "tiny",
+                 "--batch-size", "64", "--threads", "1", "--no-progress", "--steps", "200",
+                 "--val-every", "10", "--lr", "1e-3"]) == 0
+    val = [r["val"]["fk_mse"] for r in records(out) if "val" in r]
+    assert val[-1] < 0.5 * val[0], val
