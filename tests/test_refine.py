@@ -90,22 +90,29 @@ def test_level_forward_kinematics_matches_kinematics_module(clip):
 
 
 def test_analytic_gradient_matches_finite_differences(clip):
-    """Jᵀr + P x (the analytic Jacobian, J_r included) equals half the cost's numeric gradient."""
+    """Jᵀr + P x (the analytic geometric Jacobian) equals half the cost's numeric gradient."""
     skeleton, local, root = clip
     rotations, positions = _fk(skeleton, local, root)
     batch = EffectorBatch.from_effectors([_request(skeleton, rotations, positions, 5)], dtype=torch.float64)
     start, start_root = _perturb(local[5:6], root[5:6])
     problem = _make_problem(start, start_root, batch, skeleton.offsets, skeleton.parents, RefineSettings())
+    num_joints = skeleton.num_joints
     generator = torch.Generator().manual_seed(1)
-    x = 0.3 * torch.randn(1, 3 * skeleton.num_joints + 3, generator=generator, dtype=torch.float64)
-    state = _evaluate(problem, x, with_model=True)
+    x = 0.3 * torch.randn(1, 3 * num_joints + 3, generator=generator, dtype=torch.float64)
+    local0, root0 = problem.start_rotations, problem.start_root
+    state = _evaluate(problem, x, local0, root0, with_model=True)
     analytic = state.gradient + problem.constants.prior_precision * x
+
+    def cost(step):
+        turn = axis_angle_to_matrix(step[:, :3 * num_joints].view(1, num_joints, 3))
+        return _evaluate(problem, x + step, local0 @ turn, root0 + step[:, 3 * num_joints:], False).cost
+
     eps = 1e-6
     numeric = torch.zeros_like(x)
     for i in range(x.shape[1]):
         step = torch.zeros_like(x)
         step[0, i] = eps
-        numeric[0, i] = (_evaluate(problem, x + step, False).cost - _evaluate(problem, x - step, False).cost) / (4 * eps)
+        numeric[0, i] = (cost(step) - cost(-step)) / (4 * eps)
     scale = numeric.abs().max()
     assert scale > 1.0  # the perturbed pose is far from its targets: a real test
     assert torch.allclose(analytic, numeric, atol=1e-5 * float(scale), rtol=1e-5)

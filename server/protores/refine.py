@@ -5,11 +5,13 @@ The network's pose is natural but only approximates its effectors (a few centime
 effector's tolerance, and never changes a bone length (only rotations and the root
 translation are unknowns).
 
-The problem, per pose (batched over ``B`` poses, all in torch, float64 inside):
+The problem, per pose (batched over ``B`` poses, all in torch, float64 inside; joints
+are handled in depth order so FK is one batched product per tree level):
 
-* **Unknowns** ``x = (δ_0 … δ_{J−1}, t)``: an axis-angle delta per joint applied in the
-  joint's own frame, ``R_j = R⁰_j · exp(δ_j)``, and a root translation ``t`` added to the
-  network's root position. ``R⁰`` is the network's answer, so ``x = 0`` is that answer.
+* **Unknowns**, per iteration: a rotation step per joint, axis-angle ``Δ_j`` applied in
+  the joint's own frame (``R_j ← R_j · exp(Δ_j)``), and a root translation step.
+  Rotations stay rotations and bone lengths never change. The start is the network's
+  answer ``(R⁰, root⁰)``.
 * **Effector residuals** (world frame, right-handed, Y up, metres and radians):
 
   - position: ``p_e − target`` (metres);
@@ -25,20 +27,27 @@ The problem, per pose (batched over ``B`` poses, all in torch, float64 inside):
   rotations and look-at). ``σ_floor = 1e-3`` (1 mm / 1 mrad) is the training loss's own
   weight cap (``W = min(1000, 1/σ)``): tolerance 0 is *strict* (weight 10⁶), a tolerance
   of 5 cm pulls 2500 times less, and weight 0 (padding) is ignored.
-* **Staying natural**: a Gaussian prior ``|δ_j|² / σ_rot² + |t|² / σ_root²`` keeps the
-  pose near the network's answer (``σ_rot`` = 0.2 rad per joint, ``σ_root`` = 0.1 m by
-  default). A joint with no effector below it therefore never moves, an exact pose is a
-  fixed point (zero residual, zero gradient), and a strict effector wins over the prior
-  by orders of magnitude, so it is met to well under a millimetre.
+* **Staying natural**: a Gaussian prior ``|x_j|² / σ_rot² + |x_root|² / σ_root²`` on the
+  accumulated steps ``x = ΣΔ`` (the root's total move exactly, each joint's rotation
+  ``log(R⁰_jᵀ R_j)`` to first order) keeps the pose near the network's answer (``σ_rot``
+  = 0.2 rad per joint, ``σ_root`` = 0.1 m by default). A joint with no effector below it
+  therefore never moves, an exact pose is a fixed point (zero residual, zero gradient),
+  and a strict effector wins over the prior by orders of magnitude, so it is met to well
+  under a millimetre.
+* **Robust tail**: each effector's scaled error ``ρ = |r| / (σ + σ_floor)`` enters as
+  Huber's ``ρ²`` up to ``k = 3`` and ``2kρ − k²`` beyond, so a target that cannot be
+  reached pulls with a bounded force and cannot drag effectors that are met.
 
-Each iteration forms the Gauss–Newton normal equations ``(JᵀWJ + P)`` with the
-**analytic** geometric Jacobian — for joint ``j`` above effector joint ``e`` and world
-axis ``a`` of ``δ_j``: ``∂p_e = a × (p_e − p_j)``, ``∂(G_e column k) = a × column k``,
-``∂(aim) = a × (G_e d)``; the root translation moves every position by the identity —
-then takes a Levenberg–Marquardt step (Marquardt's diagonal scaling, a per-joint step
-clamp) and keeps it only if the cost went down (the damping adapts per pose). The cost
-therefore never increases: unreachable targets converge to the closest reachable pose
-(the chain straight towards the target) without NaN.
+Each iteration forms the Gauss–Newton normal equations ``(JᵀWJ + P)`` (Huber rows
+reweighted, IRLS) with the **analytic** geometric Jacobian — for joint ``j`` at or above
+effector joint ``e`` and world axis ``a`` (a column of ``G_j``): ``∂p_e = a × (p_e − p_j)``,
+``∂(G_e column k) = a × column k``, ``∂(aim) = a × (G_e d)``; the root translation moves
+every position by the identity — then takes a Levenberg–Marquardt step (Marquardt's
+diagonal scaling, a per-joint step clamp) and keeps it only if the cost went down (the
+damping adapts per pose). The cost therefore never increases: unreachable targets
+converge to the closest reachable pose (the chain straight towards the target) without
+NaN. Only the chain of joints above each effector enters its Jacobian, so the work per
+effector is small and the whole batch is a handful of tensor operations per iteration.
 """
 from __future__ import annotations
 
@@ -184,7 +193,7 @@ class _Constants(NamedTuple):
     slot_of_joint: torch.Tensor
     order: torch.Tensor
     axis_index: torch.Tensor  # (3,) 0, 1, 2
-    root_columns: torch.Tensor  # (3,) the root translation's parameter indices
+    extra_columns: torch.Tensor  # (4,) the root translation's parameter indices, then P (the residual)
 
 
 _CONSTANTS_CACHE: dict = {}
@@ -209,33 +218,25 @@ def _constants(tables: _SkeletonTables, offsets, settings: "RefineSettings", dev
     found = _Constants(offset_frames, prior, limits, _SKEW.to(device), torch.eye(3, dtype=dtype, device=device),
                        tables.chains.to(device), tables.chain_mask.to(device), tables.slot_of_joint.to(device),
                        order, torch.arange(3, device=device),
-                       torch.arange(3 * num_joints, 3 * num_joints + 3, device=device))
+                       torch.arange(3 * num_joints, 3 * num_joints + 4, device=device))
     if len(_CONSTANTS_CACHE) > 32:
         _CONSTANTS_CACHE.clear()
     _CONSTANTS_CACHE[key] = found
     return found
 
 
-def _exp_and_right_jacobian(delta: torch.Tensor, constants: _Constants, with_jacobian: bool = True
-                            ) -> Tuple[torch.Tensor, Optional[torch.Tensor]]:
-    """``exp(δ)`` and (optionally) the right Jacobian ``J_r(δ)`` of axis-angle ``δ`` ``(..., 3)``.
+def _exp(delta: torch.Tensor, constants: _Constants) -> torch.Tensor:
+    """Rotation matrices ``exp(δ)`` ``(..., 3, 3)`` of axis-angle ``δ`` ``(..., 3)`` (Rodrigues).
 
-    ``exp(δ) = I + (sin θ/θ) K + ((1−cos θ)/θ²) K²`` and
-    ``J_r(δ) = I − ((1−cos θ)/θ²) K + ((θ−sin θ)/θ³) K²`` with ``K = skew(δ)``, so that
-    ``R⁰ exp(δ + ε) ≈ R⁰ exp(δ) exp(J_r(δ) ε)``. ``1 − cos θ`` is written
-    ``2 sin²(θ/2)`` (no cancellation); the last coefficient loses digits for tiny θ but
-    multiplies ``K² ~ θ²``, and ``δ = 0`` gives exactly the identity for both.
+    ``exp(δ) = I + (sin θ/θ) K + ((1 − cos θ)/θ²) K²`` with ``K = skew(δ)``;
+    ``1 − cos θ`` is written ``2 sin²(θ/2)`` (no cancellation) and ``δ = 0`` gives
+    exactly the identity. The norm is written elementwise: on tiny tensors that is
+    cheaper than ``torch.norm``.
     """
-    theta = delta.norm(dim=-1).clamp_min(1e-12)[..., None, None]
-    sin = torch.sin(theta)
+    theta = (delta * delta).sum(dim=-1).sqrt().clamp_min(1e-12).view(delta.shape[:-1] + (1, 1))
     half = torch.sin(0.5 * theta) / theta
-    b = 2.0 * half * half
     k = (delta @ constants.skew).view(delta.shape + (3,))
-    k2 = k @ k
-    exp = constants.eye + (sin / theta) * k + b * k2
-    if not with_jacobian:
-        return exp, None
-    return exp, constants.eye - b * k + ((theta - sin) / theta ** 3) * k2
+    return constants.eye + (torch.sin(theta) / theta) * k + (2.0 * half * half) * (k @ k)
 
 
 def _forward_kinematics_3x4(local_rotations: torch.Tensor, root_positions: torch.Tensor,
@@ -277,16 +278,16 @@ class _Problem(NamedTuple):
     rotation_targets: Optional[torch.Tensor]  # (K, 3, 3) target columns as rows
     look_at_directions: Optional[torch.Tensor]  # (K, 3, 1) unit, local frame
     root_rows: torch.Tensor  # (K, R', 3) ∂r/∂t of the position and rotation rows
-    hessian_index: torch.Tensor  # (K·Q·Q,) flat index into (B, P, P) of each per-row entry
-    gradient_index: torch.Tensor  # (K·Q,) flat index into (B, P)
+    normal_index: torch.Tensor  # (K·(Q+1)²,) flat index into (B, P+1, P+1) of each [J | r]ᵀ[J | r] entry
     robust_threshold: float  # Huber threshold on each effector's scaled error
 
 
 class _State(NamedTuple):
-    """The objective at one point ``x`` (and, when asked, its Gauss–Newton model)."""
+    """The objective at one pose (and, when asked, its Gauss–Newton model)."""
 
-    x: torch.Tensor  # (B, P)
+    x: torch.Tensor  # (B, P) accumulated steps: the prior's measure of the distance moved
     local_rotations: torch.Tensor  # (B, J, 3, 3) depth-ordered
+    root_positions: torch.Tensor  # (B, 3)
     cost: torch.Tensor  # (B,)
     hessian: Optional[torch.Tensor]  # (B, P, P) JᵀJ of the effector rows
     gradient: Optional[torch.Tensor]  # (B, P) Jᵀr of the effector rows
@@ -329,11 +330,11 @@ def _make_problem(local_rotations, root_positions, effectors: EffectorBatch, off
         blocks.append((scale * (types == LOOK_AT) * (norm.squeeze(-1) > 1e-9)).unsqueeze(1).expand(k, 3))
         directions = (data[:, 3:] / norm.clamp_min(1e-9)).unsqueeze(-1)
 
+    # Columns of [J | r] in the pose's (P + 1)-square normal matrix; the last one is r.
     columns = torch.cat(((3 * chain[:, :, None] + constants.axis_index).reshape(k, -1),
-                         constants.root_columns.expand(k, 3)), dim=1)  # (K, Q)
-    base = (batch_index * num_params)[:, None]
-    gradient_index = base + columns
-    hessian_index = (gradient_index * num_params)[:, :, None] + columns[:, None, :]
+                         constants.extra_columns.expand(k, 4)), dim=1)  # (K, Q + 1)
+    side = num_params + 1
+    normal_index = ((batch_index * side)[:, None] + columns)[:, :, None] * side + columns[:, None, :]
     return _Problem(
         start_rotations=local_rotations.to(dtype).index_select(1, constants.order),
         start_root=root_positions.to(dtype),
@@ -348,26 +349,23 @@ def _make_problem(local_rotations, root_positions, effectors: EffectorBatch, off
         rotation_targets=rotation_targets,
         look_at_directions=directions,
         root_rows=torch.cat(root_blocks, dim=1) if root_blocks else data.new_zeros(k, 0, 3),
-        hessian_index=hessian_index.reshape(-1),
-        gradient_index=gradient_index.reshape(-1),
+        normal_index=normal_index.reshape(-1),
         robust_threshold=float(settings.robust_threshold),
     )
 
 
-def _evaluate(problem: _Problem, x: torch.Tensor, with_model: bool) -> _State:
-    """Pose and cost at ``x``; with ``with_model`` also ``JᵀJ`` and ``Jᵀr`` (effector rows).
+def _evaluate(problem: _Problem, x: torch.Tensor, local: torch.Tensor, root: torch.Tensor,
+              with_model: bool) -> _State:
+    """Cost of the pose ``(local, root)`` reached by steps ``x``; with ``with_model`` also
+    ``JᵀJ`` and ``Jᵀr`` of the effector rows with respect to a further step.
 
     Residual rows per effector: ``[position (3)] [rotation (9)] [look-at (3)]`` — only the
     blocks of kinds present in the batch, weighted 0 for effectors of another kind.
     """
-    b, num_joints = problem.start_rotations.shape[:2]
+    b, num_joints = local.shape[:2]
     num_params = x.shape[1]
     constants = problem.constants
-    unknowns = x.view(b, num_joints + 1, 3)
-    exp_delta, right_jacobian = _exp_and_right_jacobian(unknowns[:, :num_joints], constants, with_model)
-    local = problem.start_rotations @ exp_delta
-    world = _forward_kinematics_3x4(local, problem.start_root + unknowns[:, num_joints],
-                                    constants.offset_frames, problem.tables)  # (B, J, 3, 4)
+    world = _forward_kinematics_3x4(local, root, constants.offset_frames, problem.tables)  # (B, J, 3, 4)
     flat_world = world.view(b * num_joints, 3, 4)
     transform = flat_world[problem.effector_rows]  # (K, 3, 4)
     point, rotation = transform[:, :, 3], transform[:, :, :3]
@@ -381,28 +379,29 @@ def _evaluate(problem: _Problem, x: torch.Tensor, with_model: bool) -> _State:
     if has_look_at:
         aim = (rotation @ problem.look_at_directions).squeeze(-1)
         to_target = problem.targets - point
-        distance = to_target.norm(dim=-1, keepdim=True).clamp_min(1e-4)  # on the joint: no direction
+        distance = (to_target * to_target).sum(dim=-1, keepdim=True).sqrt().clamp_min(1e-4)  # on the joint: no aim
         view = to_target / distance
         residuals.append(aim - view)
-    residual = (residuals[0] if len(residuals) == 1 else torch.cat(residuals, dim=1)) * problem.row_scale
+    raw = residuals[0] if len(residuals) == 1 else torch.cat(residuals, dim=1)
+    residual = raw * problem.row_scale
     # Huber on each effector's scaled error ρ: ρ² up to the threshold, then 2kρ − k² (a
     # constant pull), so an unreachable target cannot drag effectors that are met.
+    # With m = max(ρ, k) that is ρ²·k/m + k·(m − k), and its Gauss–Newton (IRLS) row
+    # weight is sqrt(k/m): 1 inside the threshold.
     squared = (residual * residual).sum(dim=1)  # (K,) ρ²
-    norm = squared.sqrt()
     threshold = problem.robust_threshold
-    beyond = norm > threshold
-    effector_cost = torch.where(beyond, (2.0 * threshold) * norm - threshold * threshold, squared)
+    clipped = squared.sqrt().clamp_min(threshold)
+    ratio = threshold / clipped
+    effector_cost = squared * ratio + threshold * (clipped - threshold)
     cost = (x * x * constants.prior_precision).sum(dim=1) + effector_cost.view(b, -1).sum(dim=1)
     if not with_model:
-        return _State(x, local, cost, None, None)
-    # Iteratively reweighted rows: weight k/ρ beyond the threshold (the Huber gradient).
-    row_weight = torch.where(beyond, (threshold / norm.clamp_min(1e-300)).sqrt(), torch.ones_like(norm))[:, None]
-    residual = residual * row_weight
+        return _State(x, local, root, cost, None, None)
+    row_weight = ratio.sqrt()[:, None]
 
-    # Row i of (G_j J_r(δ_j))ᵀ is the world axis that δ_j's i-th component turns about.
-    axes = (world[..., :3] @ right_jacobian).transpose(-1, -2).reshape(b * num_joints, 3, 3)
-    chain_axes = axes[problem.chain_rows]  # (K, C, 3 axis, 3 xyz)
-    lever = point[:, None, :] - flat_world[problem.chain_rows][..., 3]  # (K, C, 3)
+    # A step Δ_j turns joint j by R_j ← R_j exp(Δ_j): about the world axes = columns of G_j.
+    chain = flat_world[problem.chain_rows]  # (K, C, 3, 4)
+    chain_axes = chain[..., :3].transpose(-1, -2)  # (K, C, 3 axis, 3 xyz)
+    lever = point[:, None, :] - chain[..., 3]  # (K, C, 3)
     # ∂p_e/∂δ_(j,i) = a_(j,i) × (p_e − p_j) for j at or above e (zero for j = e).
     d_point = torch.linalg.cross(chain_axes, lever[:, :, None, :], dim=-1) * problem.chain_mask
     blocks, root_rows = [], problem.root_rows
@@ -421,17 +420,17 @@ def _evaluate(problem: _Problem, x: torch.Tensor, with_model: bool) -> _State:
     k, chain_length = d_point.shape[:2]
     angles = (blocks[0] if len(blocks) == 1 else torch.cat(blocks, dim=-1))
     angles = angles.permute(0, 3, 1, 2).reshape(k, -1, 3 * chain_length)
-    jacobian = torch.cat((angles, root_rows), dim=-1) * (problem.row_scale * row_weight)[..., None]  # (K, R, Q)
-    jacobian_t = jacobian.transpose(1, 2)
-    hessian = x.new_zeros(b * num_params * num_params).index_add_(
-        0, problem.hessian_index, (jacobian_t @ jacobian).view(-1)).view(b, num_params, num_params)
-    gradient = x.new_zeros(b * num_params).index_add_(
-        0, problem.gradient_index, (jacobian_t @ residual[..., None]).view(-1)).view(b, num_params)
-    return _State(x, local, cost, hessian, gradient)
+    # One product gives JᵀJ and Jᵀr: [J | r]ᵀ [J | r], scattered into (B, P + 1, P + 1).
+    augmented = torch.cat((angles, root_rows, raw.unsqueeze(-1)), dim=-1) * (problem.row_scale * row_weight)[..., None]
+    normal = x.new_zeros(b * (num_params + 1) ** 2).index_add_(
+        0, problem.normal_index, (augmented.transpose(1, 2) @ augmented).view(-1)
+    ).view(b, num_params + 1, num_params + 1)
+    return _State(x, local, root, cost, normal[:, :num_params, :num_params], normal[:, :num_params, num_params])
 
 
 def _lm_step(problem: _Problem, state: _State, damping: torch.Tensor) -> torch.Tensor:
-    """Levenberg–Marquardt step ``(JᵀJ + P + λ diag(JᵀJ + P)) Δ = −(Jᵀr + P x)``, clamped.
+    """Levenberg–Marquardt step ``(JᵀJ + P + λ diag(JᵀJ + P)) Δ = −(Jᵀr + P x)``, clamped,
+    as ``(B, J + 1, 3)``: a rotation step per joint, then the root translation step.
 
     A failed factorisation gives a non-finite step, whose candidate the caller rejects
     (NaN never compares smaller), so no pose ever takes it.
@@ -445,8 +444,7 @@ def _lm_step(problem: _Problem, state: _State, damping: torch.Tensor) -> torch.T
     # Per joint (and for the root) shrink the step to its limit: a trust region in plain units.
     step = step.view(b, num_params // 3, 3)
     limits = problem.constants.step_limits
-    step = step * (limits / torch.maximum(step.norm(dim=-1, keepdim=True), limits))
-    return state.x - step.view(b, num_params)
+    return -step * (limits / torch.maximum((step * step).sum(dim=-1, keepdim=True).sqrt(), limits))
 
 
 def _select(accept: torch.Tensor, new: _State, old: _State) -> _State:
@@ -472,20 +470,21 @@ def _refine_chunk(local_rotations, root_positions, effectors, offsets, parents, 
         zero = torch.zeros(b, dtype=torch.float64, device=local_rotations.device)
         return RefineReport(local_rotations, root_positions, zero, zero, zero.long())
     x = torch.zeros(b, 3 * num_joints + 3, dtype=torch.float64, device=local_rotations.device)
-    state = _evaluate(problem, x, with_model=iterations > 0)
+    state = _evaluate(problem, x, problem.start_rotations, problem.start_root, with_model=iterations > 0)
     initial_cost = state.cost
     damping = torch.full((b,), settings.initial_damping, dtype=torch.float64, device=x.device)
     accepted_steps = torch.zeros(b, dtype=torch.long, device=x.device)
     for iteration in range(iterations):
-        candidate = _evaluate(problem, _lm_step(problem, state, damping),
-                              with_model=iteration < iterations - 1)
+        step = _lm_step(problem, state, damping)  # (B, J + 1, 3)
+        candidate = _evaluate(problem, state.x + step.view(b, -1),
+                              state.local_rotations @ _exp(step[:, :num_joints], problem.constants),
+                              state.root_positions + step[:, num_joints], with_model=iteration < iterations - 1)
         accept = candidate.cost < state.cost - settings.min_improvement
         accepted_steps = accepted_steps + accept
         damping = torch.where(accept, damping * 0.3, damping * 10.0).clamp(1e-9, 1e9)
         state = _select(accept, candidate, state)
     local = state.local_rotations.index_select(1, problem.constants.slot_of_joint)
-    root = problem.start_root + state.x[:, 3 * num_joints:]
-    return RefineReport(local, root, initial_cost, state.cost, accepted_steps)
+    return RefineReport(local, state.root_positions, initial_cost, state.cost, accepted_steps)
 
 
 # --------------------------------------------------------------------- public API
