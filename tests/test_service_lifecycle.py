@@ -47,12 +47,6 @@ def test_sigterm_drains_open_work_and_exits_zero():
     client.close()
 
 
-def test_sigint_exits_zero():
-    proc = ServerProcess(["--port", "0", "--threads", "1", "--checkpoint", str(shipped_checkpoint())])
-    proc.process.send_signal(signal.SIGINT)
-    assert proc.process.wait(20) == 0
-
-
 def test_a_busy_port_is_a_clear_error(capsys):
     with socket.socket() as sock:
         sock.bind(("127.0.0.1", 0))

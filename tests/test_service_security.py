@@ -1,6 +1,8 @@
 """Token and TLS paths of a real server process."""
 from __future__ import annotations
 
+import signal
+
 import grpc
 import pytest
 
@@ -20,7 +22,8 @@ def token_server():
     proc = ServerProcess(["--port", "0", "--threads", "1", "--checkpoint", str(shipped_checkpoint()),
                           "--token", TOKEN])
     yield proc
-    assert proc.stop() == 0
+    proc.process.send_signal(signal.SIGINT)  # Ctrl-C stops it as cleanly as SIGTERM
+    assert proc.process.wait(20) == 0
 
 
 def test_right_token_is_served(token_server):
