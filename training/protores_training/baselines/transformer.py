@@ -96,6 +96,12 @@ class EffectorTransformer(nn.Module):
         row_dim = 6 + 1 + int(cfg["joint_embedding_dim"]) + int(cfg["type_embedding_dim"])
         self.input_projection = nn.Linear(row_dim, d)
         self.joint_queries = nn.Embedding(j, d)
+        layer = nn.TransformerEncoderLayer(d, int(cfg["heads"]), int(cfg["feedforward"]),
+                                           float(cfg["dropout"]), batch_first=True)
+        # The nested-tensor fast path (eval only) would compute padded requests
+        # differently from training; the plain path keeps both the same.
+        encoder = nn.TransformerEncoder(layer, int(cfg["encoder_layers"]), nn.LayerNorm(d),
+                                        enable_nested_tensor=False)
         self.transformer = nn.Transformer(
             d_model=d,
             nhead=int(cfg["heads"]),
@@ -104,6 +110,7 @@ class EffectorTransformer(nn.Module):
             dim_feedforward=int(cfg["feedforward"]),
             dropout=float(cfg["dropout"]),
             batch_first=True,
+            custom_encoder=encoder,
         )
         self.head = nn.Linear(d, 3 + 6)
 
