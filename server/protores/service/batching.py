@@ -8,6 +8,11 @@ waits for company that is not coming) — up to ``max_batch``; it pads them to o
 ``Solver.solve`` once per distinct refinement setting. ``max_batch = 1`` solves one
 request at a time.
 
+A lone unary call takes a shortcut: when no pass is running, nothing is queued and the
+last pass was not shared, the calling thread solves its own job (one lock keeps passes
+one at a time), saving two thread hand-offs — which on a busy machine cost more than
+the bookkeeping of a pass.
+
 The queue needs no bound of its own: every unary call holds a server thread while it
 waits (the thread pool bounds those) and every stream has at most one job queued or in
 flight (see :mod:`.servicer`).
@@ -87,6 +92,7 @@ class Batcher:
         self._queue: "queue.Queue" = queue.Queue()
         self._thread = threading.Thread(target=self._run, name="protores-batcher", daemon=True)
         self._last_batch_size = 1
+        self._solving = threading.Lock()  # one forward pass at a time
         self.passes = 0  # forward passes run (for tests and the benchmark)
         self.solved = 0  # requests answered
 
@@ -104,7 +110,13 @@ class Batcher:
         return job
 
     def solve_now(self, job: SolveJob, timeout: Optional[float] = None) -> SolveJob:
-        """Submit ``job`` and wait for it (what a unary call does)."""
+        """Solve ``job`` and wait for it (what a unary call does); see the shortcut above."""
+        if self._last_batch_size == 1 and self._queue.empty() and self._solving.acquire(blocking=False):
+            try:
+                self._solve_group([job], job.refine_iterations)
+            finally:
+                self._solving.release()
+            return job
         self.submit(job)
         job.done.wait(timeout)
         return job
@@ -131,13 +143,14 @@ class Batcher:
             first = self._queue.get()
             if first is _STOP:
                 return
-            jobs, stopping = self._gather(first)
-            self._last_batch_size = len(jobs)
-            groups: Dict[int, List[SolveJob]] = {}
-            for job in jobs:
-                groups.setdefault(job.refine_iterations, []).append(job)
-            for iterations, group in groups.items():
-                self._solve_group(group, iterations)
+            with self._solving:
+                jobs, stopping = self._gather(first)
+                self._last_batch_size = len(jobs)
+                groups: Dict[int, List[SolveJob]] = {}
+                for job in jobs:
+                    groups.setdefault(job.refine_iterations, []).append(job)
+                for iterations, group in groups.items():
+                    self._solve_group(group, iterations)
             if stopping:
                 # drain what arrived before the stop so no caller waits forever
                 while True:
