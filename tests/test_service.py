@@ -383,3 +383,19 @@ def test_missing_health_and_reflection_is_said_in_one_line(server):
         assert len(lines) == 1, text
     else:
         assert "starting without" not in text
+
+
+def test_refinement_option_is_carried_to_the_solver(client, solver):
+    runtime, wire = _example(solver)
+    strict = [wire[0], wire[2]]  # a strict hand target and the head look-at
+    target = np.asarray(runtime[0].position)
+    joint = runtime[0].joint
+    default = client.solve(strict)  # 0 = the server's default, which is off
+    off = client.solve(strict, refine_iterations=-1)
+    refined = client.solve(strict, refine_iterations=8)
+    assert client.info.default_refine_iterations == 0
+    assert default.refine_iterations == 0 and off.refine_iterations == 0 and refined.refine_iterations == 8
+    np.testing.assert_allclose(default.global_positions, off.global_positions, atol=1e-6)
+    before = np.linalg.norm(off.global_positions[joint] - target)
+    after = np.linalg.norm(refined.global_positions[joint] - target)
+    assert after < 0.01 and after < before / 5, (before, after)  # refinement ran (its accuracy: refine tests)

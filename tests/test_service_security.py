@@ -20,7 +20,7 @@ TOKEN = "s3cret-token"
 @pytest.fixture(scope="module")
 def token_server():
     proc = ServerProcess(["--port", "0", "--threads", "1", "--checkpoint", str(shipped_checkpoint()),
-                          "--token", TOKEN])
+                          "--token", TOKEN, "--refine-iterations", "2"])
     yield proc
     proc.process.send_signal(signal.SIGINT)  # Ctrl-C stops it as cleanly as SIGTERM
     assert proc.process.wait(20) == 0
@@ -30,6 +30,9 @@ def test_right_token_is_served(token_server):
     with PoseClient(token_server.address, token=TOKEN) as client:
         pose = client.solve([position(0, (0.0, 1.0, 0.0))])
         assert pose.local_rotations.shape[1] == 4
+        # this server was started with --refine-iterations 2: that is what 0 means here
+        assert client.info.default_refine_iterations == 2 and pose.refine_iterations == 2
+        assert client.solve([position(0, (0.0, 1.0, 0.0))], refine_iterations=-1).refine_iterations == 0
 
 
 @pytest.mark.parametrize("token", [None, "wrong", TOKEN + "x"])
