@@ -36,6 +36,7 @@ class ServerProcess:
     def __init__(self, args: List[str], startup_timeout: float = 60.0):
         env = dict(os.environ, PYTHONUNBUFFERED="1")
         env.setdefault("OMP_NUM_THREADS", "1")
+        env.pop("PROTORES_TOKEN", None)  # tests pass --token themselves
         self.process = subprocess.Popen(
             [sys.executable, "-m", "protores.cli", "serve", *args],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=str(REPO),

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 from pathlib import Path
 from typing import Dict, List, Sequence
 
@@ -42,7 +43,8 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", required=True, help="pose.json or pose.bvh")
     parser.add_argument("--refine", type=int, default=0,
                         help="refinement iterations: 0 = the server's default, -1 = off, N > 0 = N")
-    parser.add_argument("--token", default=None, help="token of a server started with --token")
+    parser.add_argument("--token", default=os.environ.get("PROTORES_TOKEN") or None,
+                        help="token of a server started with --token (default: $PROTORES_TOKEN)")
     parser.add_argument("--tls-cert", default=None, help="CA/server certificate (PEM) of a TLS server")
     parser.add_argument("--timeout", type=float, default=10.0, help="seconds to connect and solve (default 10)")
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import signal
 import sys
 import threading
@@ -77,8 +78,9 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--refine-iterations", type=int, default=DEFAULT_REFINE_ITERATIONS,
                         help="refinement iterations for requests that ask for the default "
                              f"(refine_iterations = 0); default {DEFAULT_REFINE_ITERATIONS} = off")
-    parser.add_argument("--token", default=None,
-                        help="require metadata 'authorization: Bearer TOKEN' on every call but health")
+    parser.add_argument("--token", default=os.environ.get("PROTORES_TOKEN") or None,
+                        help="require metadata 'authorization: Bearer TOKEN' on every call but health "
+                             "(default: $PROTORES_TOKEN, which keeps the token out of the process list)")
     parser.add_argument("--tls-cert", default=None, help="PEM certificate chain (enables TLS; needs --tls-key)")
     parser.add_argument("--tls-key", default=None, help="PEM private key for --tls-cert")
     parser.add_argument("--max-request-bytes", type=int, default=DEFAULT_MAX_REQUEST_BYTES,
