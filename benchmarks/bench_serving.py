@@ -212,43 +212,48 @@ def main() -> int:
     parser.add_argument("--threads", type=int, default=1, help="torch threads of the solver/server (default 1)")
     parser.add_argument("--refine", type=int, default=4, help="refinement iterations for the refined row (default 4)")
     parser.add_argument("--quick", action="store_true", help="fewer requests and shorter runs")
+    parser.add_argument("--rounds", type=int, default=3,
+                        help="alternating rounds per throughput setting; the median is shown (default 3)")
     args = parser.parse_args()
     sys.path.insert(0, str(REPO / "server"))
     from protores.checkpoint import DEFAULT_CHECKPOINT
 
     checkpoint = args.checkpoint or str(DEFAULT_CHECKPOINT)
     count = 100 if args.quick else 400
-    seconds = 1.5 if args.quick else 3.0
+    seconds = 1.0 if args.quick else 2.0
     model_id, rows = bench_in_process(checkpoint, args.threads, args.refine, count)
 
     common = ["--checkpoint", checkpoint, "--threads", str(args.threads)]
     throughput = {}
-    server = Server(common + ["--max-batch", "64"])
+    batching_on = Server(common + ["--max-batch", "64"])
+    batching_off = Server(common + ["--max-batch", "1"])
     try:
-        p50, p99 = bench_unary(server.address, count)
+        p50, p99 = bench_unary(batching_on.address, count)
         rows.append(("gRPC unary Solve round trip, 1 client", f"p50 {p50:.2f} ms", f"p99 {p99:.2f} ms",
                      "target p50 <= 5 ms: " + ("met" if p50 <= 5.0 else "NOT met")))
-        sent, answered, skipped, s50, s99 = bench_stream(server.address, 2.0 if args.quick else 5.0)
+        sent, answered, skipped, s50, s99 = bench_stream(batching_on.address, 2.0 if args.quick else 5.0)
         rows.append((f"120 Hz SolveStream, {sent} sent, {answered} answered", f"p99 {s99:.2f} ms",
                      f"skipped {skipped}", "target p99 <= 20 ms: " + ("met" if s99 <= 20.0 else "NOT met")))
+        # Short rounds alternating between the two servers, median per setting, so slow
+        # changes in the machine's other load hit both settings alike.
         for clients in (1, 4, 16, 64):
-            throughput[("on", clients)] = bench_throughput(server.address, clients, seconds)
+            rates = {"on": [], "off": []}
+            errors = 0
+            for _ in range(args.rounds):
+                for name, server in (("on", batching_on), ("off", batching_off)):
+                    rate, failed = bench_throughput(server.address, clients, seconds)
+                    rates[name].append(rate)
+                    errors += failed
+            throughput[clients] = (float(np.median(rates["on"])), float(np.median(rates["off"])), errors)
     finally:
-        server.stop()
-    server = Server(common + ["--max-batch", "1"])
-    try:
-        for clients in (1, 4, 16, 64):
-            throughput[("off", clients)] = bench_throughput(server.address, clients, seconds)
-    finally:
-        server.stop()
+        batching_on.stop()
+        batching_off.stop()
     for clients in (1, 4, 16, 64):
-        on, on_err = throughput[("on", clients)]
-        off, off_err = throughput[("off", clients)]
+        on, off, errors = throughput[clients]
         note = ""
         if clients == 16:
-            ratio = on / throughput[("on", 1)][0]
+            ratio = on / throughput[1][0]
             note = f"{ratio:.1f}x 1 client; target >= 3x: " + ("met" if ratio >= 3.0 else "NOT met")
-        errors = on_err + off_err
         rows.append((f"{clients} concurrent clients, solves/s", f"batching on {on:.0f}", f"off {off:.0f}",
                      note + (f" ({errors} errors)" if errors else "")))
 
