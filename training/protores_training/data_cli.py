@@ -91,6 +91,16 @@ def _summary(data_dir: Path, manifest: dict) -> str:
         stats = manifest["splits"][split]
         lines.append(f"  {split:<5} {stats['clips']:>4} clips {stats['frames']:>8} frames")
     lines.append("  joints: " + " ".join(manifest["joint_names"]))
+    turned = [c for c in manifest["clips"] if c.get("canonicalised_parent_turn_deg")]
+    if turned:
+        angles = sorted({f"{joint} {angle:g} deg" for c in turned for joint, angle in c["canonicalised_parent_turn_deg"].items()})
+        lines.append(
+            f"  {len(turned)} clip(s) put on the common skeleton by turning a parent's frame ({', '.join(angles)}):"
+            f" {' '.join(c['file'] for c in turned)}"
+        )
+    duplicated = [c for c in manifest["clips"] if c["duplicates_dropped"]]
+    if duplicated:
+        lines.append("  duplicates dropped per clip: " + " ".join(f"{c['file']}={c['duplicates_dropped']}" for c in duplicated))
     return "\n".join(lines)
 
 
