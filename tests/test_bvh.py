@@ -105,7 +105,8 @@ def test_line_endings_and_whitespace_do_not_matter(mocap_dir):
     lf = raw.replace(b"\r\n", b"\n")
     cr = lf.replace(b"\n", b"\r")
     odd = lf.replace(b" ", b" \t  ").replace(b"\n", b"  \n\n")
-    for variant in (lf, cr, odd):
+    bom = b"\xef\xbb\xbf" + raw
+    for variant in (lf, cr, odd, bom):
         motion = parse_bvh(variant, "variant")
         assert [n.name for n in motion.nodes] == [n.name for n in reference.nodes]
         assert np.array_equal(motion.values, reference.values)

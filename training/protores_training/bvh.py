@@ -359,6 +359,8 @@ def parse_bvh(data: Union[bytes, str], source: str = "<bvh>") -> BvhMotion:
     """Parse BVH text (``bytes`` or ``str``); errors name ``source`` and the line."""
     if isinstance(data, str):
         data = data.encode("latin-1", errors="replace")
+    if data.startswith(b"\xef\xbb\xbf"):  # a UTF-8 byte-order mark some editors add
+        data = data[3:]
     if b"\n" not in data and b"\r" in data:  # old Mac line endings: CR only
         data = data.replace(b"\r", b"\n")
     header_text, header_lines, block = _split_header(data, source)
