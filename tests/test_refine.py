@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 
@@ -76,14 +77,18 @@ def _errors(skeleton, local, root, batch):
     return effector_errors(rotations, positions, batch)
 
 
+def _problem(skeleton, local, root, batch):
+    return _make_problem(local.double().numpy(), root.double().numpy(), batch, skeleton.offsets,
+                         skeleton.parents, RefineSettings())
+
+
 def test_level_forward_kinematics_matches_kinematics_module(clip):
     skeleton, local, root = clip
-    problem = _make_problem(local, root, EffectorBatch.from_effectors([[Effector(0, POSITION, position=[0, 0, 0])]]
-                                                                      * local.shape[0]),
-                            skeleton.offsets, skeleton.parents, RefineSettings())
-    world = _forward_kinematics_3x4(problem.start_rotations, problem.start_root,
-                                    problem.constants.offset_frames, problem.tables)
-    world = world.index_select(1, problem.constants.slot_of_joint)
+    problem = _problem(skeleton, local, root,
+                       EffectorBatch.from_effectors([[Effector(0, POSITION, position=[0, 0, 0])]] * local.shape[0]))
+    world = _forward_kinematics_3x4(problem.start_rotations, problem.start_root, problem.offset_frames,
+                                    problem.tables)
+    world = torch.from_numpy(world[:, problem.tables.slot_of_joint])
     rotations, positions = _fk(skeleton, local, root)
     assert torch.allclose(world[..., :3], rotations, atol=1e-12)
     assert torch.allclose(world[..., 3], positions, atol=1e-12)
@@ -95,27 +100,27 @@ def test_analytic_gradient_matches_finite_differences(clip):
     rotations, positions = _fk(skeleton, local, root)
     batch = EffectorBatch.from_effectors([_request(skeleton, rotations, positions, 5)], dtype=torch.float64)
     start, start_root = _perturb(local[5:6], root[5:6])
-    problem = _make_problem(start, start_root, batch, skeleton.offsets, skeleton.parents, RefineSettings())
+    problem = _problem(skeleton, start, start_root, batch)
     num_joints = skeleton.num_joints
-    generator = torch.Generator().manual_seed(1)
-    x = 0.3 * torch.randn(1, 3 * num_joints + 3, generator=generator, dtype=torch.float64)
+    generator = np.random.default_rng(1)
+    x = 0.3 * generator.standard_normal((1, 3 * num_joints + 3))
     local0, root0 = problem.start_rotations, problem.start_root
     state = _evaluate(problem, x, local0, root0, with_model=True)
-    analytic = state.gradient + problem.constants.prior_precision * x
+    analytic = state.gradient + problem.prior_precision * x
 
     def cost(step):
-        turn = axis_angle_to_matrix(step[:, :3 * num_joints].view(1, num_joints, 3))
+        turn = axis_angle_to_matrix(torch.from_numpy(step[:, :3 * num_joints].reshape(1, num_joints, 3))).numpy()
         return _evaluate(problem, x + step, local0 @ turn, root0 + step[:, 3 * num_joints:], False).cost
 
     eps = 1e-6
-    numeric = torch.zeros_like(x)
+    numeric = np.zeros_like(x)
     for i in range(x.shape[1]):
-        step = torch.zeros_like(x)
+        step = np.zeros_like(x)
         step[0, i] = eps
-        numeric[0, i] = (cost(step) - cost(-step)) / (4 * eps)
-    scale = numeric.abs().max()
+        numeric[0, i] = ((cost(step) - cost(-step)) / (4 * eps))[0]
+    scale = np.abs(numeric).max()
     assert scale > 1.0  # the perturbed pose is far from its targets: a real test
-    assert torch.allclose(analytic, numeric, atol=1e-5 * float(scale), rtol=1e-5)
+    np.testing.assert_allclose(analytic, numeric, atol=1e-5 * scale, rtol=1e-5)
 
 
 def test_strict_reachable_targets_are_met(clip):

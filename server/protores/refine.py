@@ -5,8 +5,10 @@ The network's pose is natural but only approximates its effectors (a few centime
 effector's tolerance, and never changes a bone length (only rotations and the root
 translation are unknowns).
 
-The problem, per pose (batched over ``B`` poses, all in torch, float64 inside; joints
-are handled in depth order so FK is one batched product per tree level):
+The problem, per pose (batched over ``B`` poses; torch tensors in and out, float64
+numpy arrays inside — at these sizes an array operation costs about a third of a
+tensor operation, which is what keeps refinement within its latency budget; joints are
+handled in depth order so FK is one batched product per tree level):
 
 * **Unknowns**, per iteration: a rotation step per joint, axis-angle ``Δ_j`` applied in
   the joint's own frame (``R_j ← R_j · exp(Δ_j)``), and a root translation step.
@@ -47,15 +49,16 @@ diagonal scaling, a per-joint step clamp) and keeps it only if the cost went dow
 damping adapts per pose). The cost therefore never increases: unreachable targets
 converge to the closest reachable pose (the chain straight towards the target) without
 NaN. Only the chain of joints above each effector enters its Jacobian, so the work per
-effector is small and the whole batch is a handful of tensor operations per iteration.
+effector is small and the whole batch is a handful of array operations per iteration.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import List, NamedTuple, Optional, Sequence, Tuple
+from typing import Dict, List, NamedTuple, Optional, Sequence, Tuple
 
+import numpy as np
 import torch
 
 from .effectors import LOOK_AT, POSITION, ROTATION, EffectorBatch
@@ -132,12 +135,13 @@ class _SkeletonTables(NamedTuple):
     per level.
     """
 
-    order: torch.Tensor  # (J,) joint at each depth-ordered slot
-    slot_of_joint: torch.Tensor  # (J,) depth-ordered slot of each joint
-    level_sizes: List[int]  # joints per depth, root first (sizes of the contiguous slices)
-    level_parents: List[torch.Tensor]  # per depth >= 1: each joint's parent slot within the previous level
-    chains: torch.Tensor  # (J, C) slots at or above each slot, padded with the slot itself
-    chain_mask: torch.Tensor  # (J, C) float64, 0 on padding
+    order: np.ndarray  # (J,) joint at each depth-ordered slot
+    slot_of_joint: np.ndarray  # (J,) depth-ordered slot of each joint
+    level_bounds: List[Tuple[int, int]]  # per depth >= 1: its slice of slots
+    level_parents: List[np.ndarray]  # per depth >= 1: each joint's parent slot within the previous level
+    chains: np.ndarray  # (J, C) slots at or above each slot, padded with the slot itself
+    chain_mask: np.ndarray  # (J, C) float64, 0 on padding
+    chain_columns: np.ndarray  # (J, 3C + 4) parameter columns of each chain, the root's, then P (residual)
 
 
 @lru_cache(maxsize=16)
@@ -148,213 +152,218 @@ def _skeleton_tables(parents: Tuple[int, ...]) -> _SkeletonTables:
         depth[j] = depth[parents[j]] + 1
     order = sorted(range(num_joints), key=lambda j: (depth[j], j))
     slot = {joint: s for s, joint in enumerate(order)}
-    levels = []
-    start = 1
+    bounds, level_parents = [], []
+    start, previous_start = 1, 0
     for d in range(1, max(depth) + 1):
         members = [j for j in order if depth[j] == d]
-        previous_start = start - len([j for j in order if depth[j] == d - 1])
-        parent_slots = torch.tensor([slot[parents[j]] - previous_start for j in members], dtype=torch.long)
-        levels.append((start, start + len(members), parent_slots))
-        start += len(members)
+        level_parents.append(np.array([slot[parents[j]] - previous_start for j in members], dtype=np.int64))
+        bounds.append((start, start + len(members)))
+        previous_start, start = start, start + len(members)
     chain_length = max(depth) + 1
-    chains = torch.zeros(num_joints, chain_length, dtype=torch.long)
-    chain_mask = torch.zeros(num_joints, chain_length, dtype=torch.float64)
+    chains = np.zeros((num_joints, chain_length), dtype=np.int64)
+    chain_mask = np.zeros((num_joints, chain_length))
     for joint in range(num_joints):
         s, up, c = slot[joint], joint, 0
         while up >= 0:
             chains[s, c], chain_mask[s, c] = slot[up], 1.0
             up, c = parents[up], c + 1
         chains[s, c:] = s  # padding repeats the slot; its mask is 0
-    return _SkeletonTables(torch.tensor(order, dtype=torch.long),
-                           torch.tensor([slot[j] for j in range(num_joints)], dtype=torch.long),
-                           [1] + [end - begin for begin, end, _ in levels], [p for _, _, p in levels],
-                           chains, chain_mask)
+    num_params = 3 * num_joints + 3
+    chain_columns = np.concatenate(((3 * chains[:, :, None] + np.arange(3)).reshape(num_joints, -1),
+                                    np.broadcast_to(np.arange(3 * num_joints, num_params + 1), (num_joints, 4))),
+                                   axis=1)
+    return _SkeletonTables(np.array(order), np.array([slot[j] for j in range(num_joints)]),
+                           bounds, level_parents, chains, chain_mask, chain_columns)
 
 
-# --------------------------------------------------------------------- small pieces
-# Maps an axis-angle row vector δ to its cross-product matrix, flattened: skew(δ) = (δ @ _SKEW).view(3, 3).
-_SKEW = torch.tensor([
-    [0, 0, 0, 0, 0, -1, 0, 1, 0],
-    [0, 0, 1, 0, 0, 0, -1, 0, 0],
-    [0, -1, 0, 1, 0, 0, 0, 0, 0],
-], dtype=torch.float64)
+_CONSTANTS_CACHE: Dict[tuple, Tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
 
-class _Constants(NamedTuple):
-    """Per skeleton, settings and device: tensors every call would otherwise rebuild."""
-
-    offset_frames: torch.Tensor  # (J, 4, 4) depth-ordered; zero except [:3, 3] = offset, [3, 3] = 1
-    prior_precision: torch.Tensor  # (P,) 1/σ² per unknown
-    step_limits: torch.Tensor  # (J + 1, 1) largest step norm per joint (radians) and for the root (metres)
-    skew: torch.Tensor  # (3, 9)
-    eye: torch.Tensor  # (3, 3)
-    chains: torch.Tensor  # tables.chains on the device
-    chain_mask: torch.Tensor
-    slot_of_joint: torch.Tensor
-    order: torch.Tensor
-    axis_index: torch.Tensor  # (3,) 0, 1, 2
-    extra_columns: torch.Tensor  # (4,) the root translation's parameter indices, then P (the residual)
-
-
-_CONSTANTS_CACHE: dict = {}
-
-
-def _constants(tables: _SkeletonTables, offsets, settings: "RefineSettings", device) -> _Constants:
-    offsets = torch.as_tensor(offsets)
-    key = (tables.order.tolist().__repr__(), tuple(offsets.reshape(-1).tolist()), settings, str(device))
+def _constants(tables: _SkeletonTables, offsets: np.ndarray, settings: "RefineSettings"
+               ) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(offset_frames (J, 4, 4), prior precision (P,), step limits (J + 1, 1))``, cached."""
+    key = (id(tables), offsets.tobytes(), settings)
     found = _CONSTANTS_CACHE.get(key)
-    if found is not None:
-        return found
-    dtype = torch.float64
-    num_joints = tables.order.shape[0]
-    order = tables.order.to(device)
-    offset_frames = torch.zeros(num_joints, 4, 4, dtype=dtype, device=device)
-    offset_frames[:, :3, 3] = offsets.to(device=device, dtype=dtype).index_select(0, order)
-    offset_frames[:, 3, 3] = 1.0
-    prior = torch.tensor([1.0 / settings.rotation_prior_std ** 2] * (3 * num_joints)
-                         + [1.0 / settings.root_prior_std ** 2] * 3, dtype=dtype, device=device)
-    limits = torch.tensor([settings.max_joint_step] * num_joints + [settings.max_root_step],
-                          dtype=dtype, device=device)[:, None]
-    found = _Constants(offset_frames, prior, limits, _SKEW.to(device), torch.eye(3, dtype=dtype, device=device),
-                       tables.chains.to(device), tables.chain_mask.to(device), tables.slot_of_joint.to(device),
-                       order, torch.arange(3, device=device),
-                       torch.arange(3 * num_joints, 3 * num_joints + 4, device=device))
-    if len(_CONSTANTS_CACHE) > 32:
-        _CONSTANTS_CACHE.clear()
-    _CONSTANTS_CACHE[key] = found
+    if found is None:
+        num_joints = offsets.shape[0]
+        offset_frames = np.zeros((num_joints, 4, 4))
+        offset_frames[:, :3, 3] = offsets[tables.order]
+        offset_frames[:, 3, 3] = 1.0
+        prior = np.concatenate((np.full(3 * num_joints, 1.0 / settings.rotation_prior_std ** 2),
+                                np.full(3, 1.0 / settings.root_prior_std ** 2)))
+        limits = np.array([settings.max_joint_step] * num_joints + [settings.max_root_step])[:, None]
+        if len(_CONSTANTS_CACHE) > 32:
+            _CONSTANTS_CACHE.clear()
+        found = _CONSTANTS_CACHE[key] = (offset_frames, prior, limits)
     return found
 
 
-def _exp(delta: torch.Tensor, constants: _Constants) -> torch.Tensor:
+@lru_cache(maxsize=64)
+def _batch_index(batch_size: int, num_effectors: int) -> np.ndarray:
+    """``(B·N,)`` pose index of each flattened effector row (read-only, cached)."""
+    index = np.repeat(np.arange(batch_size), num_effectors)
+    index.flags.writeable = False
+    return index
+
+
+# --------------------------------------------------------------------- small pieces
+# Maps axis-angle row vectors δ to their flattened cross-product matrices: skew(δ) = δ @ _SKEW.
+_SKEW = np.array([
+    [0, 0, 0, 0, 0, -1, 0, 1, 0],
+    [0, 0, 1, 0, 0, 0, -1, 0, 0],
+    [0, -1, 0, 1, 0, 0, 0, 0, 0],
+], dtype=np.float64)
+_EYE = np.eye(3)
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    """``(..., 3)`` → ``(..., 3, 3)`` cross-product matrices ``S`` with ``S u = v × u``.
+
+    For row vectors ``a × v = a @ S``, which is how the Jacobian below takes many cross
+    products with one matrix product (far cheaper than ``np.cross`` at these sizes).
+    """
+    return (v @ _SKEW).reshape(v.shape + (3,))
+
+
+def _exp(delta: np.ndarray) -> np.ndarray:
     """Rotation matrices ``exp(δ)`` ``(..., 3, 3)`` of axis-angle ``δ`` ``(..., 3)`` (Rodrigues).
 
     ``exp(δ) = I + (sin θ/θ) K + ((1 − cos θ)/θ²) K²`` with ``K = skew(δ)``;
     ``1 − cos θ`` is written ``2 sin²(θ/2)`` (no cancellation) and ``δ = 0`` gives
-    exactly the identity. The norm is written elementwise: on tiny tensors that is
-    cheaper than ``torch.norm``.
+    exactly the identity.
     """
-    theta = (delta * delta).sum(dim=-1).sqrt().clamp_min(1e-12).view(delta.shape[:-1] + (1, 1))
-    half = torch.sin(0.5 * theta) / theta
-    k = (delta @ constants.skew).view(delta.shape + (3,))
-    return constants.eye + (torch.sin(theta) / theta) * k + (2.0 * half * half) * (k @ k)
+    theta = np.maximum(np.sqrt((delta * delta).sum(axis=-1)), 1e-12)[..., None, None]
+    half = np.sin(0.5 * theta) / theta
+    k = _skew(delta)
+    return _EYE + (np.sin(theta) / theta) * k + (2.0 * half * half) * (k @ k)
 
 
-def _forward_kinematics_3x4(local_rotations: torch.Tensor, root_positions: torch.Tensor,
-                            offset_frames: torch.Tensor, tables: _SkeletonTables) -> torch.Tensor:
+def _forward_kinematics_3x4(local_rotations: np.ndarray, root_positions: np.ndarray,
+                            offset_frames: np.ndarray, tables: _SkeletonTables) -> np.ndarray:
     """World transforms ``[G_j | p_j]`` ``(B, J, 3, 4)`` of a depth-ordered pose.
 
     Same result as :func:`protores.kinematics.forward_kinematics` (``G_j = G_parent ·
     [R_j | offset_j]``), restructured as one batched 3×4 · 4×4 product per tree level so
-    the refinement's inner loop costs a handful of tensor operations, not several per
-    joint. ``offset_frames`` ``(J, 4, 4)`` is zero except ``[:3, 3] = offset`` and
-    ``[3, 3] = 1``.
+    an iteration costs a handful of array operations, not several per joint.
+    ``offset_frames`` ``(J, 4, 4)`` is zero except ``[:3, 3] = offset`` and ``[3, 3] = 1``.
     """
-    local = torch.nn.functional.pad(local_rotations, (0, 1, 0, 1)) + offset_frames  # (B, J, 4, 4)
-    pieces = local.split(tables.level_sizes, dim=1)
-    levels = [torch.cat((local_rotations[:, :1], root_positions[:, None, :, None]), dim=-1)]
-    for piece, parent_slots in zip(pieces[1:], tables.level_parents):
-        levels.append(levels[-1].index_select(1, parent_slots) @ piece)
-    return torch.cat(levels, dim=1)
+    local = np.broadcast_to(offset_frames, local_rotations.shape[:2] + (4, 4)).copy()
+    local[:, :, :3, :3] = local_rotations
+    local[:, 0, :3, 3] = root_positions  # the root's frame is its world transform
+    levels = [local[:, :1, :3]]
+    for (start, end), parent_slots in zip(tables.level_bounds, tables.level_parents):
+        levels.append(levels[-1][:, parent_slots] @ local[:, start:end])
+    return np.concatenate(levels, axis=1)
 
 
 # --------------------------------------------------------------------- the objective
 class _Problem(NamedTuple):
-    """Per-call tensors (float64, depth-ordered joints) for the ``K = B·N`` effector rows.
+    """Per-call arrays (float64, depth-ordered joints) for the ``K = B·N`` effector rows.
 
     Padding rows (weight 0) stay in place with zero weight, so pose ``b`` owns rows
     ``b·N … b·N + N − 1`` and sums over a pose are plain reshapes.
     """
 
-    start_rotations: torch.Tensor  # (B, J, 3, 3)
-    start_root: torch.Tensor  # (B, 3)
-    constants: _Constants
+    start_rotations: np.ndarray  # (B, J, 3, 3)
+    start_root: np.ndarray  # (B, 3)
+    offset_frames: np.ndarray  # (J, 4, 4)
     tables: _SkeletonTables
-    effector_rows: torch.Tensor  # (K,) row of the effector's joint in world.view(B·J, 3, 4)
-    chain_rows: torch.Tensor  # (K, C) rows of the joints at or above it (padded)
-    chain_mask: torch.Tensor  # (K, C, 1, 1)
-    row_scale: torch.Tensor  # (K, R) residual row weights (0 for rows of other kinds)
+    prior_precision: np.ndarray  # (P,) 1/σ² per unknown
+    step_limits: np.ndarray  # (J + 1, 1) largest step norm per joint (radians), then the root's (metres)
+    effector_rows: np.ndarray  # (K,) row of the effector's joint in world.reshape(B·J, 3, 4)
+    chain_rows: np.ndarray  # (K, C) rows of the joints at or above it (padded)
+    chain_mask: np.ndarray  # (K, C, 1, 1)
+    row_scale: np.ndarray  # (K, R) residual row weights (0 for rows of other kinds)
     kinds: Tuple[bool, bool, bool]  # which of the position / rotation / look-at blocks exist
-    targets: torch.Tensor  # (K, 3) position or look-at target
-    rotation_targets: Optional[torch.Tensor]  # (K, 3, 3) target columns as rows
-    look_at_directions: Optional[torch.Tensor]  # (K, 3, 1) unit, local frame
-    root_rows: torch.Tensor  # (K, R', 3) ∂r/∂t of the position and rotation rows
-    normal_index: torch.Tensor  # (K·(Q+1)²,) flat index into (B, P+1, P+1) of each [J | r]ᵀ[J | r] entry
+    targets: np.ndarray  # (K, 3) position or look-at target
+    rotation_targets: Optional[np.ndarray]  # (K, 3, 3) target columns as rows
+    look_at_directions: Optional[np.ndarray]  # (K, 3, 1) unit, local frame
+    root_rows: np.ndarray  # (K, R', 3) ∂r/∂t of the position and rotation rows
+    normal_index: np.ndarray  # (K·(Q+1)²,) flat index into (B, P+1, P+1) of each [J | r]ᵀ[J | r] entry
     robust_threshold: float  # Huber threshold on each effector's scaled error
 
 
 class _State(NamedTuple):
     """The objective at one pose (and, when asked, its Gauss–Newton model)."""
 
-    x: torch.Tensor  # (B, P) accumulated steps: the prior's measure of the distance moved
-    local_rotations: torch.Tensor  # (B, J, 3, 3) depth-ordered
-    root_positions: torch.Tensor  # (B, 3)
-    cost: torch.Tensor  # (B,)
-    hessian: Optional[torch.Tensor]  # (B, P, P) JᵀJ of the effector rows
-    gradient: Optional[torch.Tensor]  # (B, P) Jᵀr of the effector rows
+    x: np.ndarray  # (B, P) accumulated steps: the prior's measure of the distance moved
+    local_rotations: np.ndarray  # (B, J, 3, 3) depth-ordered
+    root_positions: np.ndarray  # (B, 3)
+    cost: np.ndarray  # (B,)
+    hessian: Optional[np.ndarray]  # (B, P, P) JᵀJ of the effector rows
+    gradient: Optional[np.ndarray]  # (B, P) Jᵀr of the effector rows
 
 
-def _make_problem(local_rotations, root_positions, effectors: EffectorBatch, offsets, parents,
-                  settings: RefineSettings) -> Optional[_Problem]:
+def _numpy(t, dtype=np.float64) -> np.ndarray:
+    """A CPU numpy copy-or-view of a tensor or array."""
+    if torch.is_tensor(t):
+        t = t.detach().cpu().numpy()
+    return np.asarray(t, dtype=dtype)
+
+
+def _make_problem(local_rotations: np.ndarray, root_positions: np.ndarray, effectors: EffectorBatch, offsets,
+                  parents: Sequence[int], settings: RefineSettings) -> Optional[_Problem]:
     """Weights, targets and index tables of the effector rows; ``None`` if none is real."""
-    dtype, device = torch.float64, local_rotations.device
     tables = _skeleton_tables(tuple(int(p) for p in parents))
-    constants = _constants(tables, offsets, settings, device)
     b, num_joints = local_rotations.shape[:2]
     n = effectors.joint_ids.shape[1]
     k = b * n
     num_params = 3 * num_joints + 3
-    weights = effectors.weights.to(device=device, dtype=dtype).reshape(k)
-    types = effectors.types.to(device).reshape(k)
-    present = set(types[weights > 0].unique().tolist())
-    has = (POSITION in present, ROTATION in present, LOOK_AT in present)
-    if not present:
+    weights = _numpy(effectors.weights).reshape(k)
+    types = _numpy(effectors.types, np.int64).reshape(k)
+    real = weights > 0
+    has = tuple(bool((real & (types == kind)).any()) for kind in (POSITION, ROTATION, LOOK_AT))
+    if not any(has):
         return None
-    scale = weights.clamp_min(0.0).sqrt() / (
-        effectors.tolerances.to(device=device, dtype=dtype).reshape(k).clamp_min(0.0) + settings.tolerance_floor)
-    data = effectors.data.to(device=device, dtype=dtype).reshape(k, 6)
-    joint_slot = constants.slot_of_joint[effectors.joint_ids.to(device).reshape(k)]
-    chain = constants.chains[joint_slot]  # (K, C)
-    batch_index = torch.arange(b, device=device).repeat_interleave(n)
+    scale = np.sqrt(weights.clip(min=0.0)) / (_numpy(effectors.tolerances).reshape(k).clip(min=0.0)
+                                              + settings.tolerance_floor)
+    data = _numpy(effectors.data).reshape(k, 6)
+    joint_slot = tables.slot_of_joint[_numpy(effectors.joint_ids, np.int64).reshape(k)]
+    chain = tables.chains[joint_slot]  # (K, C)
+    batch_index = _batch_index(b, n)
 
     blocks, root_blocks = [], []
     rotation_targets = directions = None
     if has[0]:
-        blocks.append((scale * (types == POSITION)).unsqueeze(1).expand(k, 3))
-        root_blocks.append(constants.eye.expand(k, 3, 3))
+        blocks.append(np.repeat((scale * (types == POSITION))[:, None], 3, axis=1))
+        root_blocks.append(np.broadcast_to(_EYE, (k, 3, 3)))
     if has[1]:
-        blocks.append((scale * (types == ROTATION) * (1.0 / math.sqrt(2.0))).unsqueeze(1).expand(k, 9))
-        root_blocks.append(data.new_zeros(k, 9, 3))
-        rotation_targets = rotation_6d_to_matrix(data).transpose(-1, -2)
+        blocks.append(np.repeat((scale * (types == ROTATION) / math.sqrt(2.0))[:, None], 9, axis=1))
+        root_blocks.append(np.zeros((k, 9, 3)))
+        matrices = rotation_6d_to_matrix(torch.from_numpy(data)).numpy()
+        rotation_targets = matrices.transpose(0, 2, 1)
     if has[2]:
-        norm = data[:, 3:].norm(dim=-1, keepdim=True)
-        blocks.append((scale * (types == LOOK_AT) * (norm.squeeze(-1) > 1e-9)).unsqueeze(1).expand(k, 3))
-        directions = (data[:, 3:] / norm.clamp_min(1e-9)).unsqueeze(-1)
+        norm = np.sqrt((data[:, 3:] ** 2).sum(axis=1))
+        blocks.append(np.repeat((scale * (types == LOOK_AT) * (norm > 1e-9))[:, None], 3, axis=1))
+        directions = (data[:, 3:] / norm.clip(min=1e-9)[:, None])[..., None]
 
     # Columns of [J | r] in the pose's (P + 1)-square normal matrix; the last one is r.
-    columns = torch.cat(((3 * chain[:, :, None] + constants.axis_index).reshape(k, -1),
-                         constants.extra_columns.expand(k, 4)), dim=1)  # (K, Q + 1)
+    columns = tables.chain_columns[joint_slot]  # (K, Q + 1)
     side = num_params + 1
     normal_index = ((batch_index * side)[:, None] + columns)[:, :, None] * side + columns[:, None, :]
+    offset_frames, prior, limits = _constants(tables, _numpy(offsets), settings)
     return _Problem(
-        start_rotations=local_rotations.to(dtype).index_select(1, constants.order),
-        start_root=root_positions.to(dtype),
-        constants=constants,
+        start_rotations=local_rotations[:, tables.order],
+        start_root=root_positions,
+        offset_frames=offset_frames,
         tables=tables,
+        prior_precision=prior,
+        step_limits=limits,
         effector_rows=batch_index * num_joints + joint_slot,
         chain_rows=(batch_index * num_joints)[:, None] + chain,
-        chain_mask=constants.chain_mask[joint_slot][..., None, None],
-        row_scale=torch.cat(blocks, dim=1),
+        chain_mask=tables.chain_mask[joint_slot][..., None, None],
+        row_scale=np.concatenate(blocks, axis=1),
         kinds=has,
         targets=data[:, :3],
         rotation_targets=rotation_targets,
         look_at_directions=directions,
-        root_rows=torch.cat(root_blocks, dim=1) if root_blocks else data.new_zeros(k, 0, 3),
+        root_rows=np.concatenate(root_blocks, axis=1) if root_blocks else np.zeros((k, 0, 3)),
         normal_index=normal_index.reshape(-1),
         robust_threshold=float(settings.robust_threshold),
     )
 
 
-def _evaluate(problem: _Problem, x: torch.Tensor, local: torch.Tensor, root: torch.Tensor,
+def _evaluate(problem: _Problem, x: np.ndarray, local: np.ndarray, root: np.ndarray,
               with_model: bool) -> _State:
     """Cost of the pose ``(local, root)`` reached by steps ``x``; with ``with_model`` also
     ``JᵀJ`` and ``Jᵀr`` of the effector rows with respect to a further step.
@@ -364,9 +373,8 @@ def _evaluate(problem: _Problem, x: torch.Tensor, local: torch.Tensor, root: tor
     """
     b, num_joints = local.shape[:2]
     num_params = x.shape[1]
-    constants = problem.constants
-    world = _forward_kinematics_3x4(local, root, constants.offset_frames, problem.tables)  # (B, J, 3, 4)
-    flat_world = world.view(b * num_joints, 3, 4)
+    world = _forward_kinematics_3x4(local, root, problem.offset_frames, problem.tables)  # (B, J, 3, 4)
+    flat_world = world.reshape(b * num_joints, 3, 4)
     transform = flat_world[problem.effector_rows]  # (K, 3, 4)
     point, rotation = transform[:, :, 3], transform[:, :, :3]
     has_position, has_rotation, has_look_at = problem.kinds
@@ -374,117 +382,124 @@ def _evaluate(problem: _Problem, x: torch.Tensor, local: torch.Tensor, root: tor
     if has_position:
         residuals.append(point - problem.targets)
     if has_rotation:
-        columns = rotation.transpose(1, 2)  # (K, 3 column, 3 xyz)
-        residuals.append((columns - problem.rotation_targets).flatten(1))
+        columns = rotation.transpose(0, 2, 1)  # (K, 3 column, 3 xyz)
+        residuals.append((columns - problem.rotation_targets).reshape(-1, 9))
     if has_look_at:
-        aim = (rotation @ problem.look_at_directions).squeeze(-1)
+        aim = (rotation @ problem.look_at_directions)[..., 0]
         to_target = problem.targets - point
-        distance = (to_target * to_target).sum(dim=-1, keepdim=True).sqrt().clamp_min(1e-4)  # on the joint: no aim
+        distance = np.maximum(np.sqrt((to_target * to_target).sum(axis=1, keepdims=True)), 1e-4)  # on the joint: no aim
         view = to_target / distance
         residuals.append(aim - view)
-    raw = residuals[0] if len(residuals) == 1 else torch.cat(residuals, dim=1)
+    raw = residuals[0] if len(residuals) == 1 else np.concatenate(residuals, axis=1)
     residual = raw * problem.row_scale
-    # Huber on each effector's scaled error ρ: ρ² up to the threshold, then 2kρ − k² (a
-    # constant pull), so an unreachable target cannot drag effectors that are met.
+    # Huber on each effector's scaled error ρ: ρ² up to the threshold k, then 2kρ − k².
     # With m = max(ρ, k) that is ρ²·k/m + k·(m − k), and its Gauss–Newton (IRLS) row
     # weight is sqrt(k/m): 1 inside the threshold.
-    squared = (residual * residual).sum(dim=1)  # (K,) ρ²
+    squared = (residual * residual).sum(axis=1)  # (K,) ρ²
     threshold = problem.robust_threshold
-    clipped = squared.sqrt().clamp_min(threshold)
+    clipped = np.maximum(np.sqrt(squared), threshold)
     ratio = threshold / clipped
     effector_cost = squared * ratio + threshold * (clipped - threshold)
-    cost = (x * x * constants.prior_precision).sum(dim=1) + effector_cost.view(b, -1).sum(dim=1)
+    cost = (x * x * problem.prior_precision).sum(axis=1) + effector_cost.reshape(b, -1).sum(axis=1)
     if not with_model:
         return _State(x, local, root, cost, None, None)
-    row_weight = ratio.sqrt()[:, None]
 
     # A step Δ_j turns joint j by R_j ← R_j exp(Δ_j): about the world axes = columns of G_j.
     chain = flat_world[problem.chain_rows]  # (K, C, 3, 4)
-    chain_axes = chain[..., :3].transpose(-1, -2)  # (K, C, 3 axis, 3 xyz)
+    chain_axes = chain[..., :3].transpose(0, 1, 3, 2)  # (K, C, 3 axis, 3 xyz)
     lever = point[:, None, :] - chain[..., 3]  # (K, C, 3)
-    # ∂p_e/∂δ_(j,i) = a_(j,i) × (p_e − p_j) for j at or above e (zero for j = e).
-    d_point = torch.linalg.cross(chain_axes, lever[:, :, None, :], dim=-1) * problem.chain_mask
+    # ∂p_e/∂Δ_(j,i) = a_(j,i) × (p_e − p_j) for j at or above e (zero for j = e).
+    d_point = (chain_axes @ _skew(lever)) * problem.chain_mask
     blocks, root_rows = [], problem.root_rows
     if has_position:
         blocks.append(d_point)
     if has_rotation:
-        # ∂c_k/∂δ_(j,i) = a_(j,i) × c_k, for j at or above e (e included).
-        d_columns = torch.linalg.cross(chain_axes[:, :, :, None, :], columns[:, None, None], dim=-1)
-        blocks.append((d_columns * problem.chain_mask[..., None]).flatten(-2))
+        # ∂c_k/∂Δ_(j,i) = a_(j,i) × c_k, for j at or above e (e included).
+        d_columns = chain_axes[:, :, None] @ _skew(columns)[:, None]  # (K, C, 3 column, 3 axis, 3 xyz)
+        d_columns = d_columns.transpose(0, 1, 3, 2, 4) * problem.chain_mask[..., None]
+        blocks.append(d_columns.reshape(d_columns.shape[:3] + (9,)))
     if has_look_at:
         # r = aim − v with v = (q − p_e)/ρ: ∂aim = a × aim and ∂v = −(I − v vᵀ) ∂p_e / ρ.
-        projector = (constants.eye - view[:, :, None] * view[:, None, :]) / distance[..., None]
-        d_aim = torch.linalg.cross(chain_axes, aim[:, None, None, :], dim=-1) * problem.chain_mask
+        projector = (_EYE - view[:, :, None] * view[:, None, :]) / distance[..., None]
+        d_aim = (chain_axes @ _skew(aim)[:, None]) * problem.chain_mask
         blocks.append(d_aim + d_point @ projector[:, None])  # the projector is symmetric
-        root_rows = torch.cat((root_rows, projector), dim=1)
+        root_rows = np.concatenate((root_rows, projector), axis=1)
     k, chain_length = d_point.shape[:2]
-    angles = (blocks[0] if len(blocks) == 1 else torch.cat(blocks, dim=-1))
-    angles = angles.permute(0, 3, 1, 2).reshape(k, -1, 3 * chain_length)
-    # One product gives JᵀJ and Jᵀr: [J | r]ᵀ [J | r], scattered into (B, P + 1, P + 1).
-    augmented = torch.cat((angles, root_rows, raw.unsqueeze(-1)), dim=-1) * (problem.row_scale * row_weight)[..., None]
-    normal = x.new_zeros(b * (num_params + 1) ** 2).index_add_(
-        0, problem.normal_index, (augmented.transpose(1, 2) @ augmented).view(-1)
-    ).view(b, num_params + 1, num_params + 1)
+    angles = blocks[0] if len(blocks) == 1 else np.concatenate(blocks, axis=-1)
+    angles = angles.transpose(0, 3, 1, 2).reshape(k, -1, 3 * chain_length)
+    # One product gives JᵀJ and Jᵀr: [J | r]ᵀ [J | r], summed into (B, P + 1, P + 1).
+    augmented = np.concatenate((angles, root_rows, raw[..., None]), axis=-1)
+    augmented *= (problem.row_scale * np.sqrt(ratio)[:, None])[..., None]
+    side = num_params + 1
+    normal = np.bincount(problem.normal_index, (augmented.transpose(0, 2, 1) @ augmented).reshape(-1),
+                         minlength=b * side * side).reshape(b, side, side)
     return _State(x, local, root, cost, normal[:, :num_params, :num_params], normal[:, :num_params, num_params])
 
 
-def _lm_step(problem: _Problem, state: _State, damping: torch.Tensor) -> torch.Tensor:
+def _lm_step(problem: _Problem, state: _State, damping: np.ndarray) -> np.ndarray:
     """Levenberg–Marquardt step ``(JᵀJ + P + λ diag(JᵀJ + P)) Δ = −(Jᵀr + P x)``, clamped,
     as ``(B, J + 1, 3)``: a rotation step per joint, then the root translation step.
 
-    A failed factorisation gives a non-finite step, whose candidate the caller rejects
-    (NaN never compares smaller), so no pose ever takes it.
+    The matrix is symmetric positive definite by construction (the prior alone is); a
+    solve that fails anyway gives a NaN step, whose candidate the caller rejects (NaN
+    never compares smaller), so no pose ever takes it.
     """
     b, num_params = state.x.shape
-    precision = problem.constants.prior_precision
-    diagonal = torch.diagonal(state.hessian, dim1=1, dim2=2) + precision
-    hessian = state.hessian + torch.diag_embed(precision + damping[:, None] * diagonal)
-    factor, _ = torch.linalg.cholesky_ex(hessian)
-    step = torch.cholesky_solve((state.gradient + precision * state.x)[..., None], factor)
+    precision = problem.prior_precision
+    hessian = state.hessian.copy()
+    diagonal = np.einsum("bii->bi", hessian)  # a writable view of the diagonals
+    diagonal += precision
+    diagonal *= 1.0 + damping[:, None]
+    gradient = state.gradient + precision * state.x
+    try:
+        step = np.linalg.solve(hessian, gradient[..., None])
+    except np.linalg.LinAlgError:
+        step = np.full((b, num_params, 1), np.nan)
     # Per joint (and for the root) shrink the step to its limit: a trust region in plain units.
-    step = step.view(b, num_params // 3, 3)
-    limits = problem.constants.step_limits
-    return -step * (limits / torch.maximum((step * step).sum(dim=-1, keepdim=True).sqrt(), limits))
+    step = step.reshape(b, num_params // 3, 3)
+    limits = problem.step_limits
+    return step * (-limits / np.maximum(np.sqrt((step * step).sum(axis=-1, keepdims=True)), limits))
 
 
-def _select(accept: torch.Tensor, new: _State, old: _State) -> _State:
+def _select(accept: np.ndarray, new: _State, old: _State) -> _State:
     """Per pose, ``new`` where ``accept`` else ``old`` (a missing model keeps ``old``'s)."""
-    if bool(accept.all()):
+    if accept.all():
         return new if new.hessian is not None else new._replace(hessian=old.hessian, gradient=old.gradient)
-    if not bool(accept.any()):
+    if not accept.any():
         return old
 
     def pick(a, o):
         if a is None or o is None:
             return o if a is None else a
-        return torch.where(accept.view((-1,) + (1,) * (a.dim() - 1)), a, o)
+        return np.where(accept.reshape((-1,) + (1,) * (a.ndim - 1)), a, o)
 
     return _State(*(pick(a, o) for a, o in zip(new, old)))
 
 
-def _refine_chunk(local_rotations, root_positions, effectors, offsets, parents, iterations,
-                  settings: RefineSettings) -> RefineReport:
+def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effectors: EffectorBatch, offsets,
+                  parents, iterations: int, settings: RefineSettings) -> Tuple[np.ndarray, ...]:
+    """Refine one chunk; returns ``(local, root, initial cost, final cost, accepted steps)``."""
     b, num_joints = local_rotations.shape[:2]
     problem = _make_problem(local_rotations, root_positions, effectors, offsets, parents, settings)
     if problem is None:  # no effector: the prior alone keeps the pose where it is
-        zero = torch.zeros(b, dtype=torch.float64, device=local_rotations.device)
-        return RefineReport(local_rotations, root_positions, zero, zero, zero.long())
-    x = torch.zeros(b, 3 * num_joints + 3, dtype=torch.float64, device=local_rotations.device)
+        zero = np.zeros(b)
+        return local_rotations, root_positions, zero, zero, zero.astype(np.int64)
+    x = np.zeros((b, 3 * num_joints + 3))
     state = _evaluate(problem, x, problem.start_rotations, problem.start_root, with_model=iterations > 0)
     initial_cost = state.cost
-    damping = torch.full((b,), settings.initial_damping, dtype=torch.float64, device=x.device)
-    accepted_steps = torch.zeros(b, dtype=torch.long, device=x.device)
+    damping = np.full(b, settings.initial_damping)
+    accepted_steps = np.zeros(b, dtype=np.int64)
     for iteration in range(iterations):
         step = _lm_step(problem, state, damping)  # (B, J + 1, 3)
-        candidate = _evaluate(problem, state.x + step.view(b, -1),
-                              state.local_rotations @ _exp(step[:, :num_joints], problem.constants),
+        candidate = _evaluate(problem, state.x + step.reshape(b, -1),
+                              state.local_rotations @ _exp(step[:, :num_joints]),
                               state.root_positions + step[:, num_joints], with_model=iteration < iterations - 1)
         accept = candidate.cost < state.cost - settings.min_improvement
-        accepted_steps = accepted_steps + accept
-        damping = torch.where(accept, damping * 0.3, damping * 10.0).clamp(1e-9, 1e9)
+        accepted_steps += accept
+        damping = np.where(accept, damping * 0.3, damping * 10.0).clip(1e-9, 1e9)
         state = _select(accept, candidate, state)
-    local = state.local_rotations.index_select(1, problem.constants.slot_of_joint)
-    return RefineReport(local, state.root_positions, initial_cost, state.cost, accepted_steps)
+    local = state.local_rotations[:, problem.tables.slot_of_joint]
+    return local, state.root_positions, initial_cost, state.cost, accepted_steps
 
 
 # --------------------------------------------------------------------- public API
@@ -507,18 +522,23 @@ def refine_pose_with_report(local_rotations: torch.Tensor, root_positions: torch
     if local_rotations.shape[0] == 0:
         empty = local_rotations.new_zeros(0, dtype=torch.float64)
         return RefineReport(local_rotations, root_positions, empty, empty, empty.long())
-    with torch.no_grad():
-        parts = []
-        b = local_rotations.shape[0]
-        for start in range(0, b, settings.chunk_size):
-            end = min(b, start + settings.chunk_size)
-            chunk_effectors = EffectorBatch(*(getattr(effectors, name)[start:end] for name in
-                                              ("joint_ids", "types", "data", "tolerances", "weights")))
-            parts.append(_refine_chunk(local_rotations[start:end], root_positions[start:end], chunk_effectors,
-                                       offsets, parents, iterations, settings))
-        report = RefineReport(*(torch.cat(field_parts) for field_parts in zip(*parts)))
-    return report._replace(local_rotations=report.local_rotations.to(dtype),
-                           root_positions=report.root_positions.to(dtype))
+    local = _numpy(local_rotations)
+    root = _numpy(root_positions)
+    parts = []
+    b = local.shape[0]
+    for start in range(0, b, settings.chunk_size):
+        end = min(b, start + settings.chunk_size)
+        chunk_effectors = EffectorBatch(*(getattr(effectors, name)[start:end] for name in
+                                          ("joint_ids", "types", "data", "tolerances", "weights")))
+        parts.append(_refine_chunk(local[start:end], root[start:end], chunk_effectors, offsets, parents,
+                                   iterations, settings))
+    fields = [np.concatenate(field_parts) if len(parts) > 1 else field_parts[0] for field_parts in zip(*parts)]
+    device = local_rotations.device
+    return RefineReport(
+        torch.from_numpy(np.ascontiguousarray(fields[0])).to(device=device, dtype=dtype),
+        torch.from_numpy(np.ascontiguousarray(fields[1])).to(device=device, dtype=dtype),
+        *(torch.from_numpy(np.asarray(f)) for f in fields[2:]),
+    )
 
 
 def refine_pose(local_rotations: torch.Tensor, root_positions: torch.Tensor, effectors: EffectorBatch,
