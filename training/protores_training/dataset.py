@@ -11,7 +11,9 @@ A dataset folder (made by ``protores data build``) holds:
   - ``root_positions`` ``(F, 3)`` float32, metres,
   - ``global_positions`` ``(F, J, 3)`` float32, metres (FK of the two above, computed
     in float64 before rounding),
-  - ``clip_ids`` ``(F,)`` int32, the index of the frame's clip in ``manifest["clips"]``.
+  - ``clip_ids`` ``(F,)`` int32, the index of the frame's clip in ``manifest["clips"]``,
+  - ``source_frames`` ``(F,)`` float64, the frame's index in its BVH file (fractional
+    when interpolated), so every stored frame can be traced back to its source line.
 
 Conventions: right-handed, Y up, metres (see :mod:`protores.rotations`).
 """
@@ -420,18 +422,11 @@ def _frame_keys(rotations: np.ndarray, roots: np.ndarray) -> np.ndarray:
     return flat.view(np.dtype((np.void, flat.dtype.itemsize * flat.shape[1]))).ravel()
 
 
-def build_dataset(options: BuildOptions, command: Optional[str] = None) -> Dict:
-    """Build a dataset folder (see the module docstring); returns the manifest.
+_STORED_FIELDS = ("local_rotations", "root_positions", "global_positions", "clip_ids", "source_frames")
 
-    Steps: import every file (fold, resample) → put all clips on one skeleton → split by
-    clip (:func:`split_clips`) → drop exact duplicate frames (identical stored rotations
-    and root, first occurrence in file order kept, across the whole dataset) → keep a
-    seeded random ``fraction`` of each split's frames (in order) → write into a temporary
-    folder beside ``out_dir``, renamed into place only when everything succeeded.
-    """
-    from .joints import JointSelection, all_joints_selection, load_selection
-    from .bvh import parse_bvh
 
+def _check_options(options: BuildOptions) -> Path:
+    """Validate option values; returns the output folder (errors name the option)."""
     if not 0.0 < options.fraction <= 1.0:
         raise ProtoresError(f"--fraction must be in (0, 1], got {options.fraction}")
     if options.fps is not None and not options.fps > 0:
@@ -439,12 +434,22 @@ def build_dataset(options: BuildOptions, command: Optional[str] = None) -> Dict:
     if options.scale is not None and not options.scale > 0:
         raise ProtoresError(f"--scale must be positive, got {options.scale}")
     out_dir = Path(options.out_dir)
-    if out_dir.exists() and (not out_dir.is_dir() or (any(out_dir.iterdir()) and not (out_dir / "manifest.json").is_file())):
+    if out_dir.exists() and (
+        not out_dir.is_dir() or (any(out_dir.iterdir()) and not (out_dir / "manifest.json").is_file())
+    ):
         raise ProtoresError(f"--out {out_dir}: exists and is not a dataset folder; choose another path")
-    files = _find_files(options)
-    root = Path(options.bvh_dir)
+    return out_dir
 
-    selection: Optional[JointSelection] = load_selection(options.joints) if options.joints else None
+
+def _import_all(options: BuildOptions, files: List[str]):
+    """Import every file (with a progress bar); returns ``(clips, selection)``."""
+    from .bvh import parse_bvh
+    from .joints import all_joints_selection, load_selection
+
+    root = Path(options.bvh_dir)
+    selection = load_selection(options.joints) if options.joints else None
+    if selection is not None and options.scale is not None:
+        selection.scale = float(options.scale)
     iterator = files
     if options.progress:
         from tqdm import tqdm  # only the CLI path pays for it
@@ -457,112 +462,71 @@ def build_dataset(options: BuildOptions, command: Optional[str] = None) -> Dict:
             data = path.read_bytes()
         except OSError as exc:
             raise ProtoresError(f"{path}: cannot read ({exc.strerror})") from None
-        if selection is None:  # keep every joint of the first file
+        if selection is None:  # no config: keep every joint of the first file
             selection = all_joints_selection(parse_bvh(data, str(path)), scale=options.scale or 1.0)
-        if options.scale is not None:
-            selection.scale = float(options.scale)
         clips.append(import_clip(path, selection, options.fps, data=data))
+    return clips, selection
 
+
+def _on_common_skeleton(clips: List[ImportedClip], sources: List[str], tolerance: float) -> List[ImportedClip]:
+    """All clips on one skeleton (:func:`canonicalise_clip`), hierarchies checked."""
     canonical = _canonical_offsets(clips)
-    clips = [canonicalise_clip(c, canonical, selection.fold_tolerance_m, str(root / n)) for c, n in zip(clips, files)]
-    skeleton = clips[0].skeleton
-    for clip, name in zip(clips, files):
-        if clip.skeleton.names != skeleton.names or clip.skeleton.parents != skeleton.parents:
-            raise ProtoresError(f"{root / name}: its joint hierarchy differs from {root / files[0]}")
+    clips = [canonicalise_clip(c, canonical, tolerance, source) for c, source in zip(clips, sources)]
+    first = clips[0].skeleton
+    for clip, source in zip(clips, sources):
+        if clip.skeleton.names != first.names or clip.skeleton.parents != first.parents:
+            raise ProtoresError(f"{source}: its joint hierarchy differs from {sources[0]}'s")
+    return clips
 
-    # Per clip: stored arrays (float32 quaternions with w >= 0, metres).
-    offsets = torch.from_numpy(skeleton.offsets)
-    per_clip = []
-    for clip in clips:
-        quaternions = matrix_to_quaternion(clip.local_rotations).numpy().astype(np.float32)
-        _, positions = forward_kinematics(clip.local_rotations, clip.root_positions, offsets, skeleton.parents)
-        per_clip.append(
-            (quaternions, clip.root_positions.numpy().astype(np.float32), positions.numpy().astype(np.float32), clip.source_frames)
-        )
 
-    # Exact duplicates across the whole dataset, first occurrence (file order) kept.
-    all_keys = np.concatenate([_frame_keys(q, r) for q, r, _, _ in per_clip]) if per_clip else np.zeros(0)
-    _, first_index = np.unique(all_keys, return_index=True)
-    keep_global = np.zeros(all_keys.shape[0], dtype=bool)
-    keep_global[first_index] = True
-    starts = np.cumsum([0] + [len(q) for q, _, _, _ in per_clip])
-
-    split_names = split_clips(len(clips), options.seed)
-    manifest_clips = []
-    split_arrays = {}
-    split_stats = {}
-    for split_index, split in enumerate(SPLITS):
-        members = [i for i, s in enumerate(split_names) if s == split]
-        parts = {k: [] for k in ("local_rotations", "root_positions", "global_positions", "clip_ids", "source_frames")}
-        for i in members:
-            q, r, g, f = per_clip[i]
-            mask = keep_global[starts[i]:starts[i + 1]]
-            parts["local_rotations"].append(q[mask])
-            parts["root_positions"].append(r[mask])
-            parts["global_positions"].append(g[mask])
-            parts["clip_ids"].append(np.full(int(mask.sum()), i, dtype=np.int32))
-            parts["source_frames"].append(f[mask])
-        joints = skeleton.num_joints
-        empty = {
-            "local_rotations": np.zeros((0, joints, 4), np.float32),
-            "root_positions": np.zeros((0, 3), np.float32),
-            "global_positions": np.zeros((0, joints, 3), np.float32),
-            "clip_ids": np.zeros(0, np.int32),
-            "source_frames": np.zeros(0, np.float64),
-        }
-        arrays = {k: (np.concatenate(v) if v else empty[k]) for k, v in parts.items()}
-        deduped = len(arrays["clip_ids"])
-        if options.fraction < 1.0 and deduped:
-            count = max(1, int(round(options.fraction * deduped)))
-            rng = np.random.default_rng([options.seed, split_index])
-            chosen = np.sort(rng.choice(deduped, size=count, replace=False))
-            arrays = {k: v[chosen] for k, v in arrays.items()}
-        split_arrays[split] = arrays
-        split_stats[split] = {"clips": len(members), "frames": int(len(arrays["clip_ids"])), "frames_before_fraction": deduped}
-
-    kept_per_clip = {split: np.bincount(a["clip_ids"], minlength=len(clips)) for split, a in split_arrays.items()}
-    for i, (clip, name) in enumerate(zip(clips, files)):
-        split = split_names[i]
-        manifest_clips.append(
-            {
-                "id": i,
-                "file": name,
-                "sha256": clip.sha256,
-                "split": split,
-                "source_fps": round(clip.source_fps, 6),
-                "source_frames": clip.source_frame_count,
-                "resampled_frames": int(len(clip.source_frames)),
-                "duplicates_dropped": int((~keep_global[starts[i]:starts[i + 1]]).sum()),
-                "kept_frames": int(kept_per_clip[split][i]),
-                **({"canonicalised_parent_turn_deg": {k: round(v, 6) for k, v in clip.canonicalised.items()}} if clip.canonicalised else {}),
-            }
-        )
-    source_fps = sorted({round(c.source_fps, 3) for c in clips})
-    manifest = {
-        "format": DATASET_FORMAT,
-        "created_by": command or "protores_training.dataset.build_dataset",
-        "options": {
-            "bvh": str(options.bvh_dir),
-            "joints": str(options.joints) if options.joints else None,
-            "fps": options.fps,
-            "fraction": options.fraction,
-            "seed": options.seed,
-            "scale": selection.scale,
-        },
-        "selection": selection.to_dict(),
-        "resampling": _describe_resampling(options.fps, source_fps),
-        "duplicates": "exact duplicate frames (identical stored rotations and root) dropped across the whole dataset, first occurrence in file order kept",
-        "units": "metres; quaternions (x, y, z, w) with w >= 0; right-handed, Y up",
-        "num_joints": skeleton.num_joints,
-        "joint_names": skeleton.names,
-        "num_clips": len(clips),
-        "source_frames_total": int(sum(c.source_frame_count for c in clips)),
-        "duplicates_dropped": int((~keep_global).sum()),
-        "splits": split_stats,
-        "clips": manifest_clips,
+def _stored_arrays(clip: ImportedClip, skeleton: Skeleton, clip_id: int) -> Dict[str, np.ndarray]:
+    """One clip's frames as stored: float32 quaternions (w >= 0), FK in float64, metres."""
+    _, positions = forward_kinematics(
+        clip.local_rotations, clip.root_positions, torch.from_numpy(skeleton.offsets), skeleton.parents
+    )
+    frames = len(clip.source_frames)
+    return {
+        "local_rotations": matrix_to_quaternion(clip.local_rotations).numpy().astype(np.float32),
+        "root_positions": clip.root_positions.numpy().astype(np.float32),
+        "global_positions": positions.numpy().astype(np.float32),
+        "clip_ids": np.full(frames, clip_id, dtype=np.int32),
+        "source_frames": np.asarray(clip.source_frames, dtype=np.float64),
     }
 
-    # Write everything into a temporary sibling folder, then swap it in.
+
+def _first_occurrences(per_clip: List[Dict[str, np.ndarray]]) -> List[np.ndarray]:
+    """Per clip, a mask of the frames kept when exact duplicates (identical stored
+    rotations and root) are dropped across all clips, first occurrence in file order."""
+    keys = [_frame_keys(a["local_rotations"], a["root_positions"]) for a in per_clip]
+    all_keys = np.concatenate(keys)
+    _, first_index = np.unique(all_keys, return_index=True)
+    keep = np.zeros(all_keys.shape[0], dtype=bool)
+    keep[first_index] = True
+    starts = np.cumsum([0] + [len(k) for k in keys])
+    return [keep[starts[i]:starts[i + 1]] for i in range(len(keys))]
+
+
+def _assemble_split(parts: List[Dict[str, np.ndarray]], num_joints: int, fraction: float, rng_seed) -> Dict[str, np.ndarray]:
+    """Concatenate the split's clips; keep a seeded random ``fraction`` of frames, in order."""
+    empty = {
+        "local_rotations": np.zeros((0, num_joints, 4), np.float32),
+        "root_positions": np.zeros((0, 3), np.float32),
+        "global_positions": np.zeros((0, num_joints, 3), np.float32),
+        "clip_ids": np.zeros(0, np.int32),
+        "source_frames": np.zeros(0, np.float64),
+    }
+    arrays = {k: (np.concatenate([p[k] for p in parts]) if parts else empty[k]) for k in _STORED_FIELDS}
+    frames = len(arrays["clip_ids"])
+    if fraction < 1.0 and frames:
+        count = max(1, int(round(fraction * frames)))
+        chosen = np.sort(np.random.default_rng(rng_seed).choice(frames, size=count, replace=False))
+        arrays = {k: v[chosen] for k, v in arrays.items()}
+    return arrays
+
+
+def _write_atomically(out_dir: Path, skeleton: Skeleton, split_arrays: Dict[str, Dict[str, np.ndarray]], manifest: Dict) -> None:
+    """Write the folder beside ``out_dir`` and rename it into place only when complete
+    (an existing dataset there is replaced only then); nothing is left behind on error."""
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     temporary = out_dir.parent / f".{out_dir.name}.building-{os.getpid()}"
     if temporary.exists():
@@ -586,6 +550,80 @@ def build_dataset(options: BuildOptions, command: Optional[str] = None) -> Dict:
     finally:
         if temporary.exists():
             shutil.rmtree(temporary)
+
+
+def build_dataset(options: BuildOptions, command: Optional[str] = None) -> Dict:
+    """Build a dataset folder (see the module docstring); returns the manifest.
+
+    Steps: import every file (fold, resample) → put all clips on one skeleton → split by
+    clip (:func:`split_clips`) → drop exact duplicate frames (identical stored rotations
+    and root, first occurrence in file order kept, across the whole dataset) → keep a
+    seeded random ``fraction`` of each split's frames (in order) → write into a temporary
+    folder beside ``out_dir``, renamed into place only when everything succeeded.
+    """
+    out_dir = _check_options(options)
+    files = _find_files(options)
+    sources = [str(Path(options.bvh_dir) / name) for name in files]
+    clips, selection = _import_all(options, files)
+    clips = _on_common_skeleton(clips, sources, selection.fold_tolerance_m)
+    skeleton = clips[0].skeleton
+
+    per_clip = [_stored_arrays(clip, skeleton, i) for i, clip in enumerate(clips)]
+    keep = _first_occurrences(per_clip)
+    split_names = split_clips(len(clips), options.seed)
+    split_arrays, split_stats = {}, {}
+    for split_index, split in enumerate(SPLITS):
+        members = [i for i, name in enumerate(split_names) if name == split]
+        parts = [{k: v[keep[i]] for k, v in per_clip[i].items()} for i in members]
+        arrays = _assemble_split(parts, skeleton.num_joints, options.fraction, [options.seed, split_index])
+        split_arrays[split] = arrays
+        split_stats[split] = {
+            "clips": len(members),
+            "frames": int(len(arrays["clip_ids"])),
+            "frames_before_fraction": int(sum(len(p["clip_ids"]) for p in parts)),
+        }
+
+    kept_per_clip = {split: np.bincount(a["clip_ids"], minlength=len(clips)) for split, a in split_arrays.items()}
+    manifest_clips = []
+    for i, (clip, name) in enumerate(zip(clips, files)):
+        entry = {
+            "id": i,
+            "file": name,
+            "sha256": clip.sha256,
+            "split": split_names[i],
+            "source_fps": round(clip.source_fps, 6),
+            "source_frames": clip.source_frame_count,
+            "resampled_frames": int(len(clip.source_frames)),
+            "duplicates_dropped": int((~keep[i]).sum()),
+            "kept_frames": int(kept_per_clip[split_names[i]][i]),
+        }
+        if clip.canonicalised:
+            entry["canonicalised_parent_turn_deg"] = {k: round(v, 6) for k, v in clip.canonicalised.items()}
+        manifest_clips.append(entry)
+    manifest = {
+        "format": DATASET_FORMAT,
+        "created_by": command or "protores_training.dataset.build_dataset",
+        "options": {
+            "bvh": str(options.bvh_dir),
+            "joints": str(options.joints) if options.joints else None,
+            "fps": options.fps,
+            "fraction": options.fraction,
+            "seed": options.seed,
+            "scale": selection.scale,
+        },
+        "selection": selection.to_dict(),
+        "resampling": _describe_resampling(options.fps, sorted({round(c.source_fps, 3) for c in clips})),
+        "duplicates": "exact duplicate frames (identical stored rotations and root) dropped across the whole dataset, first occurrence in file order kept",
+        "units": "metres; quaternions (x, y, z, w) with w >= 0; right-handed, Y up",
+        "num_joints": skeleton.num_joints,
+        "joint_names": skeleton.names,
+        "num_clips": len(clips),
+        "source_frames_total": int(sum(c.source_frame_count for c in clips)),
+        "duplicates_dropped": int(sum(int((~k).sum()) for k in keep)),
+        "splits": split_stats,
+        "clips": manifest_clips,
+    }
+    _write_atomically(out_dir, skeleton, split_arrays, manifest)
     return manifest
 
 
