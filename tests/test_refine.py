@@ -138,6 +138,10 @@ def test_strict_reachable_targets_are_met(clip):
     assert after[positional].max() < 1e-3  # strict positions: within 1 mm
     assert torch.rad2deg(after[batch.types == ROTATION]).max() < 0.5
     assert torch.rad2deg(after[batch.types == LOOK_AT]).max() < 0.5
+    # plain least squares (no Huber tail) meets them too
+    plain = refine_pose(start, start_root, batch, skeleton.offsets, skeleton.parents, 12,
+                        RefineSettings(robust_threshold=math.inf))
+    assert _errors(skeleton, *plain, batch)[positional].max() < 1e-3
     # rotations stay rotations (bone lengths are exact by construction)
     eye = torch.eye(3, dtype=torch.float64)
     assert torch.allclose(refined.double().transpose(-1, -2) @ refined.double(), eye.expand_as(refined), atol=1e-5)

@@ -397,9 +397,12 @@ def _evaluate(problem: _Problem, x: np.ndarray, local: np.ndarray, root: np.ndar
     # weight is sqrt(k/m): 1 inside the threshold.
     squared = (residual * residual).sum(axis=1)  # (K,) ρ²
     threshold = problem.robust_threshold
-    clipped = np.maximum(np.sqrt(squared), threshold)
-    ratio = threshold / clipped
-    effector_cost = squared * ratio + threshold * (clipped - threshold)
+    if math.isinf(threshold):  # plain least squares
+        ratio, effector_cost = np.ones_like(squared), squared
+    else:
+        clipped = np.maximum(np.sqrt(squared), threshold)
+        ratio = threshold / clipped
+        effector_cost = squared * ratio + threshold * (clipped - threshold)
     cost = (x * x * problem.prior_precision).sum(axis=1) + effector_cost.reshape(b, -1).sum(axis=1)
     if not with_model:
         return _State(x, local, root, cost, None, None)
