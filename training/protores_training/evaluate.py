@@ -211,6 +211,11 @@ def _fmt(value: Optional[float], scale: float = 1.0, digits: int = 2) -> str:
     return "—" if value is None else f"{value * scale:.{digits}f}"
 
 
+def _fmt_sig(value: Optional[float], scale: float = 1.0) -> str:
+    """Three significant figures (MSEs span orders of magnitude)."""
+    return "—" if value is None else f"{value * scale:.3g}"
+
+
 def render_markdown(results: Dict, threads: int) -> str:
     """The Table-1-style markdown for ``results`` (see :func:`evaluate`)."""
     datasets = list(results["datasets"])
@@ -239,7 +244,8 @@ def render_markdown(results: Dict, threads: int) -> str:
                 m = results["datasets"][d]["methods"].get(label, {}).get("groups", {}).get(group)
                 seen |= m is not None
                 m = m or {}
-                cells += [_fmt(m.get("root_mse"), 1e3), _fmt(m.get("fk_mse"), 1e3), _fmt(m.get("local_geodesic"), 1, 3)]
+                cells += [_fmt_sig(m.get("root_mse"), 1e3), _fmt_sig(m.get("fk_mse"), 1e3),
+                          _fmt(m.get("local_geodesic"), 1, 3)]
             if seen:
                 lines.append("| " + " | ".join(cells) + " |")
         lines.append("")
