@@ -93,3 +93,12 @@ def test_training_learns(tmp_path):
                  "--val-every", "10", "--lr", "1e-3"]) == 0
     val = [r["val"]["fk_mse"] for r in records(out) if "val" in r]
     assert val[-1] < 0.5 * val[0], val
+
+
+def test_wall_clock_budget_stops_and_saves(tmp_path):
+    out = tmp_path / "run"
+    assert train(out, "--steps", "1000", "--max-wall-minutes", "0.0001") == 0
+    log = records(out)
+    assert log[-1] == {"step": 1, "stopped": "--max-wall-minutes 0.0001 reached"}
+    _, meta = load_checkpoint(out / "last")
+    assert meta["steps"] == 1 and "--max-wall-minutes 0.0001" in meta["training_command"]

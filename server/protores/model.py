@@ -122,7 +122,9 @@ PRESETS: Dict[str, Dict] = {
     "paper": {"width": 1024, "layers": 3, "encoder_blocks": 3, "gpd_blocks": 3, "ikd_blocks": 3},
     # CPU-sized variants (see the README's "Model and training" for their speeds).
     "medium": {"width": 512, "layers": 3, "encoder_blocks": 3, "gpd_blocks": 3, "ikd_blocks": 3},
-    "small": {"width": 192, "layers": 2, "encoder_blocks": 3, "gpd_blocks": 2, "ikd_blocks": 2},
+    # The shipped model's size: cheap encoder (it runs once per effector row), deeper
+    # decoders (they run once per pose).
+    "small": {"width": 128, "layers": 2, "encoder_blocks": 2, "gpd_blocks": 2, "ikd_blocks": 3},
     "tiny": {"width": 128, "layers": 2, "encoder_blocks": 2, "gpd_blocks": 1, "ikd_blocks": 1},
 }
 

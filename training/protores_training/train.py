@@ -77,6 +77,8 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
                         help="validate and save checkpoints every K steps (and at the end)")
     parser.add_argument("--val-size", type=int, default=2048, help="poses in the fixed validation set")
     parser.add_argument("--log-every", type=int, default=50, help="write a training record every K steps")
+    parser.add_argument("--max-wall-minutes", type=float, default=None,
+                        help="stop (validate and save) at the first step after this much training time")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -86,6 +88,8 @@ def _check_args(args: argparse.Namespace) -> None:
             raise ProtoresError(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
     if args.threads is not None and args.threads < 1:
         raise ProtoresError(f"--threads must be >= 1, got {args.threads}")
+    if args.max_wall_minutes is not None and not args.max_wall_minutes > 0:
+        raise ProtoresError(f"--max-wall-minutes must be > 0, got {args.max_wall_minutes}")
     if not args.lr > 0:
         raise ProtoresError(f"--lr must be > 0, got {args.lr}")
     if args.device == "cuda" and not torch.cuda.is_available():
@@ -239,6 +243,8 @@ def _command_line(args: argparse.Namespace, world: int) -> str:
               "--val-size", str(args.val_size), "--device", args.device]
     if args.threads is not None:
         parts += ["--threads", str(args.threads)]
+    if args.max_wall_minutes is not None:
+        parts += ["--max-wall-minutes", f"{args.max_wall_minutes:g}"]
     command = " ".join(shlex.quote(p) for p in parts)
     if world > 1:
         command = f"torchrun --nproc_per_node {world} -m protores.cli " + command[len("protores "):]
@@ -393,7 +399,13 @@ def _train(args: argparse.Namespace, rank: int, world: int, local_rank: int) -> 
                 _append_log(log_path, record)
                 if bar is not None:
                     bar.set_postfix(loss=f"{record['total']:.4g}", samples_s=f"{samples_per_s:.0f}")
-        if step % args.val_every == 0 or step == args.steps:
+        out_of_time = args.max_wall_minutes is not None and (
+            elapsed_before + time.perf_counter() - t_start >= 60.0 * args.max_wall_minutes)
+        if world > 1 and args.max_wall_minutes is not None:
+            flag = torch.tensor([float(out_of_time)], device=device)
+            dist.all_reduce(flag)  # every rank stops at the same step
+            out_of_time = bool(flag.item() > 0)
+        if step % args.val_every == 0 or step == args.steps or out_of_time:
             if rank == 0:
                 val = evaluate_batches(model, val_batches, device, scales)
                 elapsed = elapsed_before + time.perf_counter() - t_start
@@ -405,6 +417,10 @@ def _train(args: argparse.Namespace, rank: int, world: int, local_rank: int) -> 
                               f"local_geo {val.get('local_geodesic', float('nan')):.3f}")
             if world > 1:
                 dist.barrier()
+        if out_of_time:
+            if rank == 0:
+                _append_log(log_path, {"step": step, "stopped": f"--max-wall-minutes {args.max_wall_minutes:g} reached"})
+            break
     if bar is not None:
         bar.close()
     if world > 1:
