@@ -83,6 +83,23 @@ def test_reads_cmu_hierarchy_and_motion(cmu_motion, mocap_dir):
     assert cmu_motion.values[-1, -1] == float(last_token)
 
 
+@pytest.mark.parametrize("clip", ["01/01_01.bvh", "09/09_03.bvh", "14/14_04.bvh"])
+def test_cmu_frame_zero_is_a_root_reset_artifact(mocap_dir, clip):
+    # Why configs/cmu.json skips frame 0: only there is the root rotation exactly zero.
+    motion = read_bvh(mocap_dir / "cmu-daz" / clip)
+    zero_root = np.all(motion.values[:, 3:6] == 0.0, axis=1)
+    assert zero_root[0] and not zero_root[1:].any()
+
+
+def test_cmu_root_jumps_out_of_frame_zero(mocap_dir):
+    from protores.rotations import geodesic_angle
+
+    motion = read_bvh(mocap_dir / "cmu-daz" / "01/01_01.bvh").with_frames(slice(0, 120))
+    root = local_rotation_matrices(motion, [0])[:, 0]
+    steps = geodesic_angle(root[:-1], root[1:])
+    assert steps[0] > 3 * steps[1:].max()
+
+
 def test_reads_bandai_six_channels_everywhere(bandai_motion):
     joints = [n for n in bandai_motion.nodes if not n.is_end_site]
     assert len(joints) == 22 and joints[0].name == "joint_Root" and joints[1].name == "Hips"

@@ -46,8 +46,8 @@ class JointSelection:
         end_sites: new joint name -> name of the joint whose End Site it is.
         scale: file units to metres (0.01 for centimetre files).
         fold_tolerance_m: how far (metres) a folded offset may vary over frames.
-        skip_leading_frames: source frames dropped at the start of every clip (the
-            cgspeed CMU files start with the same reference T-pose in frame 0).
+        skip_leading_frames: source frames dropped at the start of every clip (frame 0
+            of the cgspeed CMU files has its root rotation zeroed, an artifact).
         name: a label for messages and the manifest.
         source: where the selection came from (a config path), for messages.
     """
