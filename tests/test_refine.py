@@ -281,3 +281,28 @@ def test_effector_errors_measure_each_kind(clip):
     assert math.degrees(errors[1].item()) == pytest.approx(10.0, abs=1e-6)
     assert math.degrees(errors[2].item()) == pytest.approx(10.0, abs=1e-6)
     assert math.isnan(errors[3].item())
+
+
+def test_world_pose_returned_is_the_fk_of_the_refined_pose(clip):
+    """refine_pose_with_world (what the solver uses) hands back FK of its answer, chunked or not."""
+    from protores.refine import refine_pose_with_world
+
+    skeleton, local, root = clip
+    rotations, positions = _fk(skeleton, local, root)
+    requests = [_request(skeleton, rotations, positions, f) for f in FRAMES]
+    requests[2] = [Effector(0, POSITION, position=[0.0, 0.0, 0.0], weight=0.0)]  # nothing to refine
+    batch = EffectorBatch.from_effectors(requests)
+    start, start_root = _perturb(local[FRAMES], root[FRAMES])
+    offsets32 = torch.as_tensor(skeleton.offsets, dtype=torch.float32)
+    for chunk in (256, 2):
+        settings = RefineSettings(chunk_size=chunk)
+        out = refine_pose_with_world(start.float(), start_root.float(), batch, offsets32, skeleton.parents,
+                                     DEFAULT_REFINE_ITERATIONS, settings)
+        assert all(t.dtype == torch.float32 for t in out)
+        expected = forward_kinematics(out[0], out[1], offsets32, skeleton.parents)
+        assert torch.allclose(out[2], expected[0], atol=1e-5)
+        assert torch.allclose(out[3], expected[1], atol=1e-5)
+        same = refine_pose(start.float(), start_root.float(), batch, offsets32, skeleton.parents,
+                           DEFAULT_REFINE_ITERATIONS, settings)
+        assert torch.equal(out[0], same[0]) and torch.equal(out[1], same[1])
+        assert torch.allclose(out[0][2], start[2].float())  # the request without effectors is untouched

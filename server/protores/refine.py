@@ -69,6 +69,7 @@ __all__ = [
     "RefineSettings",
     "refine_pose",
     "refine_pose_with_report",
+    "refine_pose_with_world",
     "RefineReport",
     "effector_errors",
 ]
@@ -110,6 +111,9 @@ class RefineSettings:
     max_joint_step: float = 0.5
     max_root_step: float = 0.25
     chunk_size: int = 256
+
+
+_DEFAULT_SETTINGS = RefineSettings()
 
 
 class RefineReport(NamedTuple):
@@ -247,7 +251,8 @@ def _forward_kinematics_3x4(local_rotations: np.ndarray, root_positions: np.ndar
     an iteration costs a handful of array operations, not several per joint.
     ``offset_frames`` ``(J, 4, 4)`` is zero except ``[:3, 3] = offset`` and ``[3, 3] = 1``.
     """
-    local = np.broadcast_to(offset_frames, local_rotations.shape[:2] + (4, 4)).copy()
+    local = np.empty(local_rotations.shape[:2] + (4, 4))
+    local[...] = offset_frames
     local[:, :, :3, :3] = local_rotations
     local[:, 0, :3, 3] = root_positions  # the root's frame is its world transform
     levels = [local[:, :1, :3]]
@@ -289,6 +294,7 @@ class _State(NamedTuple):
     x: np.ndarray  # (B, P) accumulated steps: the prior's measure of the distance moved
     local_rotations: np.ndarray  # (B, J, 3, 3) depth-ordered
     root_positions: np.ndarray  # (B, 3)
+    world: np.ndarray  # (B, J, 3, 4) depth-ordered FK of the pose: [G_j | p_j]
     cost: np.ndarray  # (B,)
     hessian: Optional[np.ndarray]  # (B, P, P) JᵀJ of the effector rows
     gradient: Optional[np.ndarray]  # (B, P) Jᵀr of the effector rows
@@ -301,46 +307,90 @@ def _numpy(t, dtype=np.float64) -> np.ndarray:
     return np.asarray(t, dtype=dtype)
 
 
+class _Layout(NamedTuple):
+    """What depends only on which joints carry which kinds of effector (cached: a drag
+    session repeats one layout request after request)."""
+
+    tables: _SkeletonTables
+    kinds: Tuple[bool, bool, bool]  # which of the position / rotation / look-at blocks exist
+    kind_rows: np.ndarray  # (K, R) 1 on the residual rows of the effector's own kind (×1/√2 for rotations)
+    effector_rows: np.ndarray
+    chain_rows: np.ndarray
+    chain_mask: np.ndarray
+    root_rows: np.ndarray
+    normal_index: np.ndarray
+
+
+_LAYOUT_CACHE: Dict[tuple, Optional[_Layout]] = {}
+
+
+def _layout(parents: Tuple[int, ...], batch_size: int, joint_ids: np.ndarray, types: np.ndarray,
+            real: np.ndarray) -> Optional[_Layout]:
+    """The effector layout of a batch (``None`` when no effector is real)."""
+    key = (parents, batch_size, joint_ids.tobytes(), types.tobytes(), real.tobytes())
+    if key in _LAYOUT_CACHE:
+        return _LAYOUT_CACHE[key]
+    tables = _skeleton_tables(parents)
+    num_joints = len(parents)
+    k = joint_ids.shape[0]
+    n = k // batch_size
+    kinds = tuple(bool((real & (types == kind)).any()) for kind in (POSITION, ROTATION, LOOK_AT))
+    layout = None
+    if any(kinds):
+        rows, root_rows = [], []
+        if kinds[0]:
+            rows.append(np.repeat((real & (types == POSITION))[:, None], 3, axis=1).astype(np.float64))
+            root_rows.append(np.broadcast_to(_EYE, (k, 3, 3)))
+        if kinds[1]:
+            rows.append(np.repeat((real & (types == ROTATION))[:, None], 9, axis=1) / math.sqrt(2.0))
+            root_rows.append(np.zeros((k, 9, 3)))
+        if kinds[2]:
+            rows.append(np.repeat((real & (types == LOOK_AT))[:, None], 3, axis=1).astype(np.float64))
+        batch_index = _batch_index(batch_size, n)
+        joint_slot = tables.slot_of_joint[joint_ids]
+        # Columns of [J | r] in the pose's (P + 1)-square normal matrix; the last one is r.
+        columns = tables.chain_columns[joint_slot]  # (K, Q + 1)
+        side = 3 * num_joints + 4
+        normal_index = ((batch_index * side)[:, None] + columns)[:, :, None] * side + columns[:, None, :]
+        layout = _Layout(
+            tables=tables,
+            kinds=kinds,
+            kind_rows=np.concatenate(rows, axis=1),
+            effector_rows=batch_index * num_joints + joint_slot,
+            chain_rows=(batch_index * num_joints)[:, None] + tables.chains[joint_slot],
+            chain_mask=tables.chain_mask[joint_slot][..., None, None],
+            root_rows=np.ascontiguousarray(np.concatenate(root_rows, axis=1)) if root_rows else np.zeros((k, 0, 3)),
+            normal_index=normal_index.reshape(-1),
+        )
+    if len(_LAYOUT_CACHE) > 256:
+        _LAYOUT_CACHE.clear()
+    _LAYOUT_CACHE[key] = layout
+    return layout
+
+
 def _make_problem(local_rotations: np.ndarray, root_positions: np.ndarray, effectors: EffectorBatch, offsets,
                   parents: Sequence[int], settings: RefineSettings) -> Optional[_Problem]:
     """Weights, targets and index tables of the effector rows; ``None`` if none is real."""
-    tables = _skeleton_tables(tuple(int(p) for p in parents))
-    b, num_joints = local_rotations.shape[:2]
-    n = effectors.joint_ids.shape[1]
-    k = b * n
-    num_params = 3 * num_joints + 3
+    parents = tuple(int(p) for p in parents)
+    k = effectors.joint_ids.shape[0] * effectors.joint_ids.shape[1]
     weights = _numpy(effectors.weights).reshape(k)
     types = _numpy(effectors.types, np.int64).reshape(k)
-    real = weights > 0
-    has = tuple(bool((real & (types == kind)).any()) for kind in (POSITION, ROTATION, LOOK_AT))
-    if not any(has):
+    layout = _layout(parents, local_rotations.shape[0], _numpy(effectors.joint_ids, np.int64).reshape(k),
+                     types, weights > 0)
+    if layout is None:
         return None
-    scale = np.sqrt(weights.clip(min=0.0)) / (_numpy(effectors.tolerances).reshape(k).clip(min=0.0)
-                                              + settings.tolerance_floor)
+    tables = layout.tables
+    scale = np.sqrt(np.maximum(weights, 0.0)) / (np.maximum(_numpy(effectors.tolerances).reshape(k), 0.0)
+                                                 + settings.tolerance_floor)
     data = _numpy(effectors.data).reshape(k, 6)
-    joint_slot = tables.slot_of_joint[_numpy(effectors.joint_ids, np.int64).reshape(k)]
-    chain = tables.chains[joint_slot]  # (K, C)
-    batch_index = _batch_index(b, n)
-
-    blocks, root_blocks = [], []
+    row_scale = layout.kind_rows * scale[:, None]
     rotation_targets = directions = None
-    if has[0]:
-        blocks.append(np.repeat((scale * (types == POSITION))[:, None], 3, axis=1))
-        root_blocks.append(np.broadcast_to(_EYE, (k, 3, 3)))
-    if has[1]:
-        blocks.append(np.repeat((scale * (types == ROTATION) / math.sqrt(2.0))[:, None], 9, axis=1))
-        root_blocks.append(np.zeros((k, 9, 3)))
-        matrices = rotation_6d_to_matrix(torch.from_numpy(data)).numpy()
-        rotation_targets = matrices.transpose(0, 2, 1)
-    if has[2]:
+    if layout.kinds[1]:
+        rotation_targets = rotation_6d_to_matrix(torch.from_numpy(data)).numpy().transpose(0, 2, 1)
+    if layout.kinds[2]:
         norm = np.sqrt((data[:, 3:] ** 2).sum(axis=1))
-        blocks.append(np.repeat((scale * (types == LOOK_AT) * (norm > 1e-9))[:, None], 3, axis=1))
-        directions = (data[:, 3:] / norm.clip(min=1e-9)[:, None])[..., None]
-
-    # Columns of [J | r] in the pose's (P + 1)-square normal matrix; the last one is r.
-    columns = tables.chain_columns[joint_slot]  # (K, Q + 1)
-    side = num_params + 1
-    normal_index = ((batch_index * side)[:, None] + columns)[:, :, None] * side + columns[:, None, :]
+        row_scale[:, -3:] *= (norm > 1e-9)[:, None]  # no aiming direction: ignored
+        directions = (data[:, 3:] / np.maximum(norm, 1e-9)[:, None])[..., None]
     offset_frames, prior, limits = _constants(tables, _numpy(offsets), settings)
     return _Problem(
         start_rotations=local_rotations[:, tables.order],
@@ -349,16 +399,16 @@ def _make_problem(local_rotations: np.ndarray, root_positions: np.ndarray, effec
         tables=tables,
         prior_precision=prior,
         step_limits=limits,
-        effector_rows=batch_index * num_joints + joint_slot,
-        chain_rows=(batch_index * num_joints)[:, None] + chain,
-        chain_mask=tables.chain_mask[joint_slot][..., None, None],
-        row_scale=np.concatenate(blocks, axis=1),
-        kinds=has,
+        effector_rows=layout.effector_rows,
+        chain_rows=layout.chain_rows,
+        chain_mask=layout.chain_mask,
+        row_scale=row_scale,
+        kinds=layout.kinds,
         targets=data[:, :3],
         rotation_targets=rotation_targets,
         look_at_directions=directions,
-        root_rows=np.concatenate(root_blocks, axis=1) if root_blocks else np.zeros((k, 0, 3)),
-        normal_index=normal_index.reshape(-1),
+        root_rows=layout.root_rows,
+        normal_index=layout.normal_index,
         robust_threshold=float(settings.robust_threshold),
     )
 
@@ -405,7 +455,7 @@ def _evaluate(problem: _Problem, x: np.ndarray, local: np.ndarray, root: np.ndar
         effector_cost = squared * ratio + threshold * (clipped - threshold)
     cost = (x * x * problem.prior_precision).sum(axis=1) + effector_cost.reshape(b, -1).sum(axis=1)
     if not with_model:
-        return _State(x, local, root, cost, None, None)
+        return _State(x, local, root, world, cost, None, None)
 
     # A step Δ_j turns joint j by R_j ← R_j exp(Δ_j): about the world axes = columns of G_j.
     chain = flat_world[problem.chain_rows]  # (K, C, 3, 4)
@@ -436,7 +486,8 @@ def _evaluate(problem: _Problem, x: np.ndarray, local: np.ndarray, root: np.ndar
     side = num_params + 1
     normal = np.bincount(problem.normal_index, (augmented.transpose(0, 2, 1) @ augmented).reshape(-1),
                          minlength=b * side * side).reshape(b, side, side)
-    return _State(x, local, root, cost, normal[:, :num_params, :num_params], normal[:, :num_params, num_params])
+    return _State(x, local, root, world, cost, normal[:, :num_params, :num_params],
+                  normal[:, :num_params, num_params])
 
 
 def _lm_step(problem: _Problem, state: _State, damping: np.ndarray) -> np.ndarray:
@@ -481,12 +532,13 @@ def _select(accept: np.ndarray, new: _State, old: _State) -> _State:
 
 def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effectors: EffectorBatch, offsets,
                   parents, iterations: int, settings: RefineSettings) -> Tuple[np.ndarray, ...]:
-    """Refine one chunk; returns ``(local, root, initial cost, final cost, accepted steps)``."""
+    """Refine one chunk; returns ``(local, root, initial cost, final cost, accepted steps,
+    world (B, J, 3, 4) or None)`` (``world`` is the FK of the result, None if unchanged)."""
     b, num_joints = local_rotations.shape[:2]
     problem = _make_problem(local_rotations, root_positions, effectors, offsets, parents, settings)
     if problem is None:  # no effector: the prior alone keeps the pose where it is
         zero = np.zeros(b)
-        return local_rotations, root_positions, zero, zero, zero.astype(np.int64)
+        return local_rotations, root_positions, zero, zero, zero.astype(np.int64), None
     x = np.zeros((b, 3 * num_joints + 3))
     state = _evaluate(problem, x, problem.start_rotations, problem.start_root, with_model=iterations > 0)
     initial_cost = state.cost
@@ -501,47 +553,89 @@ def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effec
         accepted_steps += accept
         damping = np.where(accept, damping * 0.3, damping * 10.0).clip(1e-9, 1e9)
         state = _select(accept, candidate, state)
-    local = state.local_rotations[:, problem.tables.slot_of_joint]
-    return local, state.root_positions, initial_cost, state.cost, accepted_steps
+    slots = problem.tables.slot_of_joint
+    return (state.local_rotations[:, slots], state.root_positions, initial_cost, state.cost, accepted_steps,
+            state.world[:, slots])
 
 
 # --------------------------------------------------------------------- public API
-def refine_pose_with_report(local_rotations: torch.Tensor, root_positions: torch.Tensor,
-                            effectors: EffectorBatch, offsets, parents: Sequence[int],
-                            iterations: int = DEFAULT_REFINE_ITERATIONS,
-                            settings: Optional[RefineSettings] = None) -> RefineReport:
-    """:func:`refine_pose`, also returning the objective before and after (float64)."""
-    settings = settings or RefineSettings()
+def _refine_arrays(local_rotations: torch.Tensor, root_positions: torch.Tensor, effectors: EffectorBatch,
+                   offsets, parents: Sequence[int], iterations: int, settings: Optional[RefineSettings]):
+    """Checks, then :func:`_refine_chunk` over chunks; numpy results (see there)."""
+    settings = settings or _DEFAULT_SETTINGS
     if local_rotations.dim() != 4 or local_rotations.shape[-2:] != (3, 3):
         raise ValueError(f"local_rotations must be (B, J, 3, 3), got {tuple(local_rotations.shape)}")
-    if root_positions.shape != (local_rotations.shape[0], 3):
+    b = local_rotations.shape[0]
+    if tuple(root_positions.shape) != (b, 3):
         raise ValueError(f"root_positions must be (B, 3), got {tuple(root_positions.shape)}")
     if len(parents) != local_rotations.shape[1]:
         raise ValueError(f"{len(parents)} parents for {local_rotations.shape[1]} joints")
-    if effectors.batch_size != local_rotations.shape[0]:
-        raise ValueError(f"{effectors.batch_size} effector sets for {local_rotations.shape[0]} poses")
+    if effectors.batch_size != b:
+        raise ValueError(f"{effectors.batch_size} effector sets for {b} poses")
     iterations = max(0, int(iterations))
-    dtype = local_rotations.dtype
-    if local_rotations.shape[0] == 0:
-        empty = local_rotations.new_zeros(0, dtype=torch.float64)
-        return RefineReport(local_rotations, root_positions, empty, empty, empty.long())
-    local = _numpy(local_rotations)
-    root = _numpy(root_positions)
+    local, root = _numpy(local_rotations), _numpy(root_positions)
+    if b <= settings.chunk_size:
+        return _refine_chunk(local, root, effectors, offsets, parents, iterations, settings)
     parts = []
-    b = local.shape[0]
     for start in range(0, b, settings.chunk_size):
         end = min(b, start + settings.chunk_size)
         chunk_effectors = EffectorBatch(*(getattr(effectors, name)[start:end] for name in
                                           ("joint_ids", "types", "data", "tolerances", "weights")))
         parts.append(_refine_chunk(local[start:end], root[start:end], chunk_effectors, offsets, parents,
                                    iterations, settings))
-    fields = [np.concatenate(field_parts) if len(parts) > 1 else field_parts[0] for field_parts in zip(*parts)]
-    device = local_rotations.device
-    return RefineReport(
-        torch.from_numpy(np.ascontiguousarray(fields[0])).to(device=device, dtype=dtype),
-        torch.from_numpy(np.ascontiguousarray(fields[1])).to(device=device, dtype=dtype),
-        *(torch.from_numpy(np.asarray(f)) for f in fields[2:]),
-    )
+    worlds = [part[5] if part[5] is not None else _world_of(part[0], part[1], offsets, parents) for part in parts]
+    return tuple(np.concatenate(field_parts) for field_parts in zip(*[part[:5] for part in parts])) + (
+        np.concatenate(worlds),)
+
+
+def _world_of(local: np.ndarray, root: np.ndarray, offsets, parents) -> np.ndarray:
+    """``(B, J, 3, 4)`` FK of a pose in joint order (for chunks refinement left alone)."""
+    tables = _skeleton_tables(tuple(int(p) for p in parents))
+    offset_frames, _, _ = _constants(tables, _numpy(offsets), _DEFAULT_SETTINGS)
+    world = _forward_kinematics_3x4(local[:, tables.order], root, offset_frames, tables)
+    return world[:, tables.slot_of_joint]
+
+
+def _as_like(array: np.ndarray, like: torch.Tensor) -> torch.Tensor:
+    return torch.from_numpy(np.ascontiguousarray(array)).to(device=like.device, dtype=like.dtype)
+
+
+def refine_pose_with_report(local_rotations: torch.Tensor, root_positions: torch.Tensor,
+                            effectors: EffectorBatch, offsets, parents: Sequence[int],
+                            iterations: int = DEFAULT_REFINE_ITERATIONS,
+                            settings: Optional[RefineSettings] = None) -> RefineReport:
+    """:func:`refine_pose`, also returning the objective before and after (float64)."""
+    if local_rotations.shape[0] == 0:
+        empty = torch.zeros(0, dtype=torch.float64)
+        return RefineReport(local_rotations, root_positions, empty, empty, empty.long())
+    local, root, initial, final, accepted, _ = _refine_arrays(local_rotations, root_positions, effectors, offsets,
+                                                           parents, iterations, settings)
+    return RefineReport(_as_like(local, local_rotations), _as_like(root, root_positions),
+                        torch.from_numpy(np.asarray(initial)), torch.from_numpy(np.asarray(final)),
+                        torch.from_numpy(np.asarray(accepted)))
+
+
+def refine_pose_with_world(local_rotations: torch.Tensor, root_positions: torch.Tensor,
+                           effectors: EffectorBatch, offsets, parents: Sequence[int],
+                           iterations: int = DEFAULT_REFINE_ITERATIONS,
+                           settings: Optional[RefineSettings] = None
+                           ) -> Tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    """:func:`refine_pose` plus the FK of its answer, which refinement computed anyway.
+
+    Returns ``(local_rotations (B, J, 3, 3), root_positions (B, 3), global_rotations
+    (B, J, 3, 3), global_positions (B, J, 3))`` in the input's dtype and device — the same
+    as :func:`protores.kinematics.forward_kinematics` of the refined pose (computed in
+    float64), so a caller need not run FK again.
+    """
+    if local_rotations.shape[0] == 0:
+        empty = local_rotations.new_zeros(local_rotations.shape)
+        return local_rotations.clone(), root_positions.clone(), empty, empty[..., 0]
+    local, root, _, _, _, world = _refine_arrays(local_rotations, root_positions, effectors, offsets, parents,
+                                                 iterations, settings)
+    if world is None:
+        world = _world_of(local, root, offsets, parents)
+    return (_as_like(local, local_rotations), _as_like(root, root_positions),
+            _as_like(world[..., :3], local_rotations), _as_like(world[..., 3], root_positions))
 
 
 def refine_pose(local_rotations: torch.Tensor, root_positions: torch.Tensor, effectors: EffectorBatch,
@@ -560,12 +654,14 @@ def refine_pose(local_rotations: torch.Tensor, root_positions: torch.Tensor, eff
         settings: :class:`RefineSettings` (``None``: the documented defaults).
 
     Returns:
-        ``(local_rotations (B, J, 3, 3), root_positions (B, 3))`` in the input dtype; bone
-        lengths are unchanged by construction and the cost never increases.
+        ``(local_rotations (B, J, 3, 3), root_positions (B, 3))`` in the input's dtype and
+        device; bone lengths are unchanged by construction and the cost never increases.
     """
-    report = refine_pose_with_report(local_rotations, root_positions, effectors, offsets, parents,
-                                     iterations, settings)
-    return report.local_rotations, report.root_positions
+    if local_rotations.shape[0] == 0 or int(iterations) <= 0:
+        return local_rotations.clone(), root_positions.clone()
+    local, root = _refine_arrays(local_rotations, root_positions, effectors, offsets, parents, iterations,
+                                 settings)[:2]
+    return _as_like(local, local_rotations), _as_like(root, root_positions)
 
 
 def effector_errors(global_rotations: torch.Tensor, global_positions: torch.Tensor,
