@@ -7,7 +7,13 @@ import numpy as np
 import pytest
 import torch
 
-from protores.kinematics import forward_kinematics, mirror_pose, mirror_positions, rotate_pose_about_vertical
+from protores.kinematics import (
+    forward_kinematics,
+    joint_mirror_reflections,
+    mirror_pose,
+    mirror_positions,
+    rotate_pose_about_vertical,
+)
 from protores.rotations import quaternion_to_matrix
 from protores.skeleton import Skeleton
 from protores_training.dataset import load_split
@@ -79,24 +85,83 @@ def test_fk_rejects_mismatched_skeleton(cmu_skeleton):
         forward_kinematics(rotations[:, :-1], root, cmu_skeleton.offsets, cmu_skeleton.parents)
 
 
-def test_mirroring_twice_is_identity(cmu_poses):
-    skeleton, rotations, root = cmu_poses
+@pytest.mark.parametrize("poses_fixture", ["cmu_poses", "bandai_poses"])
+def test_mirroring_twice_is_identity(request, poses_fixture):
+    skeleton, rotations, root = request.getfixturevalue(poses_fixture)
     once = mirror_pose(rotations, root, skeleton)
     twice = mirror_pose(*once, skeleton)
     assert not torch.allclose(once[0], rotations)
     assert torch.allclose(twice[0], rotations, atol=1e-12) and torch.allclose(twice[1], root)
 
 
-def test_fk_commutes_with_mirroring(cmu_poses):
+@pytest.fixture(scope="module")
+def bandai_poses(bandai_small_data):
+    split = load_split(bandai_small_data, "train")
+    rotations = quaternion_to_matrix(torch.from_numpy(split.local_rotations[::5]).double())
+    return split.skeleton, rotations, torch.from_numpy(split.root_positions[::5]).double()
+
+
+def symmetrised(skeleton: Skeleton) -> Skeleton:
+    """The rig made exactly mirror-symmetric: each offset averaged with its twin's image."""
+    reflections = joint_mirror_reflections(skeleton)
+    twin = skeleton.mirror_index
+    offsets = skeleton.offsets.copy()
+    for c in range(1, skeleton.num_joints):
+        parent = skeleton.parents[c]
+        offsets[c] = 0.5 * (skeleton.offsets[c] + reflections[parent] @ skeleton.offsets[twin[c]])
+    return Skeleton(skeleton.names, skeleton.parents, offsets, skeleton.mirror_pairs)
+
+
+def test_joint_mirror_reflections_of_the_shared_rigs(cmu_skeleton, bandai_small_data):
+    s = np.diag([-1.0, 1.0, 1.0])
+    assert np.array_equal(joint_mirror_reflections(cmu_skeleton), np.broadcast_to(s, (cmu_skeleton.num_joints, 3, 3)))
+    bandai = Skeleton.load(bandai_small_data / "skeleton.json")
+    axes = ["xyz"[int(np.argmin(np.diag(t)))] for t in joint_mirror_reflections(bandai)]
+    # Bandai's bones run along local X: the spine's frames mirror by negating z, the
+    # hips' by negating y, the limbs' (twins pointing along +X and -X) by negating x
+    assert axes[bandai.index("Spine")] == axes[bandai.index("Head")] == "z"
+    assert axes[bandai.index("Hips")] == "y"
+    assert axes[bandai.index("Hand_L")] == axes[bandai.index("Foot_R")] == "x"
+
+
+@pytest.mark.parametrize("poses_fixture", ["cmu_poses", "bandai_poses"])
+def test_fk_commutes_with_mirroring_on_a_symmetric_rig(request, poses_fixture):
+    skeleton, rotations, root = request.getfixturevalue(poses_fixture)
+    rig = symmetrised(skeleton)
+    global_rotations, positions = forward_kinematics(rotations, root, rig.offsets, rig.parents)
+    m_rotations, m_root = mirror_pose(rotations, root, rig)
+    m_global, m_positions = forward_kinematics(m_rotations, m_root, rig.offsets, rig.parents)
+    assert torch.allclose(m_positions, mirror_positions(positions, rig), atol=1e-10)
+    # world rotations: twin j' gets S G_j T_j
+    s = torch.diag(torch.tensor([-1.0, 1.0, 1.0], dtype=torch.float64))
+    reflections = torch.from_numpy(joint_mirror_reflections(rig))
+    perm = torch.as_tensor(rig.mirror_index)
+    assert torch.allclose(m_global, s @ global_rotations[:, perm] @ reflections, atol=1e-10)
+
+
+@pytest.mark.parametrize("poses_fixture, asymmetry", [("cmu_poses", 0.006), ("bandai_poses", 0.001)])
+def test_mirrored_pose_on_the_real_rig_is_the_mirror_up_to_its_asymmetry(request, poses_fixture, asymmetry):
+    skeleton, rotations, root = request.getfixturevalue(poses_fixture)
+    _, positions = forward_kinematics(rotations, root, skeleton.offsets, skeleton.parents)
+    m_rotations, m_root = mirror_pose(rotations, root, skeleton)
+    _, m_positions = forward_kinematics(m_rotations, m_root, skeleton.offsets, skeleton.parents)
+    gap = (m_positions - mirror_positions(positions, skeleton)).norm(dim=-1).max()
+    assert gap < asymmetry
+    # negating quaternion y and z (S R S) alone is only right for world-aligned frames
+    s = torch.diag(torch.tensor([-1.0, 1.0, 1.0], dtype=torch.float64))
+    naive = s @ rotations.index_select(-3, torch.as_tensor(skeleton.mirror_index)) @ s
+    _, naive_positions = forward_kinematics(naive, m_root, skeleton.offsets, skeleton.parents)
+    naive_gap = (naive_positions - mirror_positions(positions, skeleton)).norm(dim=-1).max()
+    assert (naive_gap < asymmetry) == (poses_fixture == "cmu_poses")
+
+
+def test_cmu_mirror_on_the_mirrored_skeleton_is_exact(cmu_poses):
     skeleton, rotations, root = cmu_poses
-    global_rotations, positions = forward_kinematics(rotations, root, skeleton.offsets, skeleton.parents)
+    _, positions = forward_kinematics(rotations, root, skeleton.offsets, skeleton.parents)
     mirrored_skeleton = skeleton.mirrored()
     m_rotations, m_root = mirror_pose(rotations, root, skeleton)
-    m_global, m_positions = forward_kinematics(m_rotations, m_root, mirrored_skeleton.offsets, mirrored_skeleton.parents)
+    _, m_positions = forward_kinematics(m_rotations, m_root, mirrored_skeleton.offsets, mirrored_skeleton.parents)
     assert torch.allclose(m_positions, mirror_positions(positions, skeleton), atol=1e-10)
-    s = torch.diag(torch.tensor([-1.0, 1.0, 1.0], dtype=torch.float64))
-    perm = torch.as_tensor(skeleton.mirror_index)
-    assert torch.allclose(m_global, s @ global_rotations[:, perm] @ s, atol=1e-10)
 
 
 def test_mirrored_positions_swap_hands(cmu_poses):

@@ -18,6 +18,7 @@ from .skeleton import Skeleton
 __all__ = [
     "forward_kinematics",
     "mirror_pose",
+    "joint_mirror_reflections",
     "mirror_positions",
     "rotate_pose_about_vertical",
     "MIRROR",
@@ -86,19 +87,58 @@ def mirror_positions(positions: torch.Tensor, skeleton: Skeleton) -> torch.Tenso
     return mirrored
 
 
+# The three axis reflections a joint's local frame may mirror by (x, y or z negated).
+_AXIS_REFLECTIONS = np.array([np.diag([-1.0, 1.0, 1.0]), np.diag([1.0, -1.0, 1.0]), np.diag([1.0, 1.0, -1.0])])
+
+
+def joint_mirror_reflections(skeleton: Skeleton) -> np.ndarray:
+    """Per joint, the axis reflection ``T_j`` ``(J, 3, 3)`` of its local frame under
+    left/right mirroring: the one that maps the twin's child offsets onto its own,
+    ``T_j · offset(twin of c) ≈ offset(c)`` for every child ``c`` of ``j``.
+
+    A rig whose local frames are aligned with the world (CMU) gets ``S = diag(−1, 1, 1)``
+    everywhere; a rig whose bones run along a local axis (Bandai: along local X) gets
+    the reflection of that rig's own left/right axis. A joint without children, or whose
+    children do not tell, keeps its parent's reflection. A joint and its twin share one.
+    """
+    twin = skeleton.mirror_index
+    offsets = skeleton.offsets
+    reflections = np.empty((skeleton.num_joints, 3, 3))
+    for j in range(skeleton.num_joints):
+        children = [c for c in range(1, skeleton.num_joints) if skeleton.parents[c] in (j, twin[j])]
+        errors = np.zeros(3)
+        for c in children:
+            # a child of j pairs with the twin of c, a child of j's twin
+            own, other = (c, twin[c]) if skeleton.parents[c] == j else (twin[c], c)
+            errors += np.abs(_AXIS_REFLECTIONS @ offsets[other] - offsets[own]).max(axis=1)
+        informative = errors.max() - errors.min() > 1e-9
+        if informative or j == 0:
+            reflections[j] = _AXIS_REFLECTIONS[int(np.argmin(errors))]
+        else:
+            reflections[j] = reflections[skeleton.parents[j]]
+    return reflections
+
+
 def mirror_pose(
     local_rotations: torch.Tensor, root_positions: torch.Tensor, skeleton: Skeleton
 ) -> Tuple[torch.Tensor, torch.Tensor]:
-    """Left/right mirror of a pose through the YZ plane.
+    """Left/right mirror of a pose through the world YZ plane, on the same skeleton.
 
-    Each local rotation becomes ``S R S`` with ``S = diag(−1, 1, 1)`` (for quaternions
-    this negates the y and z components) and twins swap places; the root's x is negated.
-    Mirroring twice is the identity. FK of the result on ``skeleton.mirrored()`` is the
-    mirror of FK of the input on ``skeleton``.
+    The mirrored world frame of joint ``j``'s twin is ``S · G_j · T_j`` with
+    ``S = diag(−1, 1, 1)`` and ``T_j`` the joint's frame reflection
+    (:func:`joint_mirror_reflections`), so each local rotation becomes
+    ``T_parent · R_j · T_j`` (the root's ``S · R_0 · T_0``), twins swap places and the
+    root's x is negated. For world-aligned rigs (CMU) this is ``S R S``: negating the
+    quaternion's y and z. Mirroring twice is the identity. FK of the result on
+    ``skeleton`` is the mirror of FK of the input, up to the rig's own asymmetry.
     """
-    s = MIRROR.to(dtype=local_rotations.dtype, device=local_rotations.device)
-    perm = torch.as_tensor(skeleton.mirror_index, device=local_rotations.device)
-    rotations = s @ local_rotations.index_select(-3, perm) @ s
+    dtype, device = local_rotations.dtype, local_rotations.device
+    reflections = torch.as_tensor(joint_mirror_reflections(skeleton), dtype=dtype, device=device)
+    parent_reflections = reflections[[0] + list(skeleton.parents[1:])].clone()
+    parent_reflections[0] = MIRROR.to(dtype=dtype, device=device)
+    perm = torch.as_tensor(skeleton.mirror_index, device=device)
+    # joint j' (twin of j) gets T_parent(j) · R_j · T_j; T of a joint equals its twin's
+    rotations = parent_reflections @ local_rotations.index_select(-3, perm) @ reflections
     root = root_positions.clone()
     root[..., 0] = -root[..., 0]
     return rotations, root
