@@ -96,7 +96,10 @@ class RefineSettings:
         min_improvement: a step is kept only if it lowers the objective by more than
             this (``1e-6`` ≈ the square of 1 µm on one strict position), so float32
             rounding in exact targets never moves a pose.
-        initial_damping: Marquardt's ``λ`` at the first iteration.
+        done_error: iterations stop early once every effector's scaled error ``ρ`` is
+            below this (``0.01``: 10 µm for a strict position, 0.01 mrad for a rotation).
+        initial_damping: Marquardt's ``λ`` at the first iteration (``1e-2``: measured to
+            converge fastest from the network's answers, ``benchmarks/bench_refine.py``).
         max_joint_step: radians; the largest rotation change of one joint per iteration.
         max_root_step: metres; the largest root move per iteration.
         chunk_size: poses refined together (bounds memory for large evaluation batches).
@@ -107,7 +110,8 @@ class RefineSettings:
     root_prior_std: float = 0.1
     robust_threshold: float = 3.0
     min_improvement: float = 1e-6
-    initial_damping: float = 1e-3
+    done_error: float = 0.01
+    initial_damping: float = 1e-2
     max_joint_step: float = 0.5
     max_root_step: float = 0.25
     chunk_size: int = 256
@@ -296,6 +300,7 @@ class _State(NamedTuple):
     root_positions: np.ndarray  # (B, 3)
     world: np.ndarray  # (B, J, 3, 4) depth-ordered FK of the pose: [G_j | p_j]
     cost: np.ndarray  # (B,)
+    worst: np.ndarray  # (B,) largest ρ² of the pose's effectors (its worst scaled error, squared)
     hessian: Optional[np.ndarray]  # (B, P, P) JᵀJ of the effector rows
     gradient: Optional[np.ndarray]  # (B, P) Jᵀr of the effector rows
 
@@ -454,8 +459,9 @@ def _evaluate(problem: _Problem, x: np.ndarray, local: np.ndarray, root: np.ndar
         ratio = threshold / clipped
         effector_cost = squared * ratio + threshold * (clipped - threshold)
     cost = (x * x * problem.prior_precision).sum(axis=1) + effector_cost.reshape(b, -1).sum(axis=1)
+    worst = squared.reshape(b, -1).max(axis=1)
     if not with_model:
-        return _State(x, local, root, world, cost, None, None)
+        return _State(x, local, root, world, cost, worst, None, None)
 
     # A step Δ_j turns joint j by R_j ← R_j exp(Δ_j): about the world axes = columns of G_j.
     chain = flat_world[problem.chain_rows]  # (K, C, 3, 4)
@@ -486,7 +492,7 @@ def _evaluate(problem: _Problem, x: np.ndarray, local: np.ndarray, root: np.ndar
     side = num_params + 1
     normal = np.bincount(problem.normal_index, (augmented.transpose(0, 2, 1) @ augmented).reshape(-1),
                          minlength=b * side * side).reshape(b, side, side)
-    return _State(x, local, root, world, cost, normal[:, :num_params, :num_params],
+    return _State(x, local, root, world, cost, worst, normal[:, :num_params, :num_params],
                   normal[:, :num_params, num_params])
 
 
@@ -545,6 +551,10 @@ def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effec
     damping = np.full(b, settings.initial_damping)
     accepted_steps = np.zeros(b, dtype=np.int64)
     for iteration in range(iterations):
+        # Done early once every effector of every pose is met to 1% of its σ + σ_floor
+        # (10 µm for a strict position): further steps could not change anything visible.
+        if (state.worst < settings.done_error ** 2).all():
+            break
         step = _lm_step(problem, state, damping)  # (B, J + 1, 3)
         candidate = _evaluate(problem, state.x + step.reshape(b, -1),
                               state.local_rotations @ _exp(step[:, :num_joints]),
@@ -650,7 +660,8 @@ def refine_pose(local_rotations: torch.Tensor, root_positions: torch.Tensor, eff
             tolerance 0 = strict, larger = pulls less, weight 0 = ignored.
         offsets: ``(J, 3)`` rest offsets in metres (tensor or array).
         parents: ``J`` parent indices, topological, ``parents[0] == -1``.
-        iterations: Levenberg–Marquardt iterations (0 returns the input unchanged).
+        iterations: at most this many Levenberg–Marquardt iterations (fewer once every
+            effector is met, see ``RefineSettings.done_error``; 0 returns the input).
         settings: :class:`RefineSettings` (``None``: the documented defaults).
 
     Returns:
