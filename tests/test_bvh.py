@@ -3,10 +3,13 @@ from __future__ import annotations
 
 import json
 import math
+from typing import List, Tuple
 
 import numpy as np
 import pytest
 import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from protores.errors import ProtoresError
 from protores.kinematics import forward_kinematics
@@ -415,3 +418,85 @@ def test_writer_orders_channels_depth_first():
     assert [n.name for n in again.nodes if not n.is_end_site] == ["root", "a", "a2", "b", "b2"]
     got = local_rotation_matrices(again, [again.joint_index(n) for n in names])
     assert torch.allclose(got, rotations, atol=1e-9)
+
+
+# ---------------------------------------------------------------------- folding, as a property
+def _random_rig_bvh(data) -> Tuple[str, List[str]]:
+    """A random BVH (text) and a valid kept-joint list for it, drawn by hypothesis.
+
+    Kept joints and the joints with no kept descendant move freely; the dropped joints
+    between kept ones are constant (what exact folding needs); the kept root may sit
+    below moving dropped joints.
+    """
+    count = data.draw(st.integers(2, 8), label="joints")
+    parents = [-1] + [data.draw(st.integers(0, i - 1), label=f"parent{i}") for i in range(1, count)]
+    kept_root = data.draw(st.integers(0, count - 1), label="kept root")
+
+    def below(node, top):
+        while node >= 0:
+            if node == top:
+                return True
+            node = parents[node]
+        return False
+
+    candidates = [j for j in range(count) if j != kept_root and below(j, kept_root)]
+    kept = [kept_root] + [j for j in candidates if data.draw(st.booleans(), label=f"keep{j}")]
+    has_kept_below = [any(below(k, j) for k in kept) for j in range(count)]
+    moving = [j in kept or not has_kept_below[j] or below(kept_root, j) for j in range(count)]
+    orders = [data.draw(st.sampled_from(["XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX"]), label=f"order{j}") for j in range(count)]
+    floats = st.floats(-170, 170, allow_nan=False)
+    offsets = [[data.draw(st.floats(-50, 50, allow_nan=False), label="offset") for _ in range(3)] for _ in range(count)]
+    constant = [[data.draw(floats, label="angle") for _ in range(3)] for _ in range(count)]
+    frames = 4
+    rows = []
+    for f in range(frames):
+        row = [data.draw(st.floats(-100, 100, allow_nan=False), label="root") for _ in range(3)]
+        for j in range(count):
+            row += [data.draw(floats, label="angle") for _ in range(3)] if moving[j] else constant[j]
+        rows.append(row)
+    children = [[c for c in range(count) if parents[c] == j] for j in range(count)]
+    lines = ["HIERARCHY"]
+
+    def emit(j, depth):
+        pad = "  " * depth
+        lines.append(f"{pad}{'ROOT' if j == 0 else 'JOINT'} j{j}")
+        lines.append(pad + "{")
+        lines.append(f"{pad}  OFFSET {' '.join(repr(v) for v in offsets[j])}")
+        position = "Xposition Yposition Zposition " if j == 0 else ""
+        lines.append(f"{pad}  CHANNELS {6 if j == 0 else 3} {position}{' '.join(a + 'rotation' for a in orders[j])}")
+        for c in children[j]:
+            emit(c, depth + 1)
+        if not children[j]:
+            lines.extend([f"{pad}  End Site", pad + "  {", f"{pad}    OFFSET 1 2 3", pad + "  }"])
+        lines.append(pad + "}")
+
+    emit(0, 0)
+    # the file lists channels depth-first: reorder the per-joint columns to match
+    order = []
+
+    def walk(j):
+        order.append(j)
+        for c in children[j]:
+            walk(c)
+
+    walk(0)
+    lines += ["MOTION", f"Frames: {frames}", "Frame Time: 0.1"]
+    for row in rows:
+        values = row[:3] + [v for j in order for v in row[3 + 3 * j:6 + 3 * j]]
+        lines.append(" ".join(repr(v) for v in values))
+    kept_in_file_order = [j for j in order if j in kept]
+    return "\n".join(lines) + "\n", [f"j{j}" for j in kept_in_file_order]
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.data())
+def test_folding_any_selection_keeps_kept_joints_world_transforms(data):
+    text, kept = _random_rig_bvh(data)
+    motion = parse_bvh(text, "random.bvh")
+    folded = fold_motion(motion, JointSelection(joints=kept, scale=0.01))
+    world_r, world_p = full_hierarchy_fk(motion, 0.01)
+    nodes = [motion.joint_index(name) for name in kept]
+    skeleton = folded.skeleton
+    rotations, positions = forward_kinematics(folded.local_rotations, folded.root_positions, skeleton.offsets, skeleton.parents)
+    assert torch.allclose(positions, world_p[:, nodes], atol=1e-9)
+    assert torch.allclose(rotations, world_r[:, nodes], atol=1e-9)
