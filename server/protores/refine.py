@@ -146,7 +146,7 @@ class _SkeletonTables(NamedTuple):
     order: np.ndarray  # (J,) joint at each depth-ordered slot
     slot_of_joint: np.ndarray  # (J,) depth-ordered slot of each joint
     level_bounds: List[Tuple[int, int]]  # per depth >= 1: its slice of slots
-    level_parents: List[np.ndarray]  # per depth >= 1: each joint's parent slot within the previous level
+    level_parents: List[np.ndarray]  # per depth >= 1: each joint's parent slot
     chains: np.ndarray  # (J, C) slots at or above each slot, padded with the slot itself
     chain_mask: np.ndarray  # (J, C) float64, 0 on padding
     chain_columns: np.ndarray  # (J, 3C + 4) parameter columns of each chain, the root's, then P (residual)
@@ -161,12 +161,12 @@ def _skeleton_tables(parents: Tuple[int, ...]) -> _SkeletonTables:
     order = sorted(range(num_joints), key=lambda j: (depth[j], j))
     slot = {joint: s for s, joint in enumerate(order)}
     bounds, level_parents = [], []
-    start, previous_start = 1, 0
+    start = 1
     for d in range(1, max(depth) + 1):
         members = [j for j in order if depth[j] == d]
-        level_parents.append(np.array([slot[parents[j]] - previous_start for j in members], dtype=np.int64))
+        level_parents.append(np.array([slot[parents[j]] for j in members], dtype=np.int64))
         bounds.append((start, start + len(members)))
-        previous_start, start = start, start + len(members)
+        start += len(members)
     chain_length = max(depth) + 1
     chains = np.zeros((num_joints, chain_length), dtype=np.int64)
     chain_mask = np.zeros((num_joints, chain_length))
@@ -259,10 +259,11 @@ def _forward_kinematics_3x4(local_rotations: np.ndarray, root_positions: np.ndar
     local[...] = offset_frames
     local[:, :, :3, :3] = local_rotations
     local[:, 0, :3, 3] = root_positions  # the root's frame is its world transform
-    levels = [local[:, :1, :3]]
+    world = np.empty(local_rotations.shape[:2] + (3, 4))
+    world[:, 0] = local[:, 0, :3]
     for (start, end), parent_slots in zip(tables.level_bounds, tables.level_parents):
-        levels.append(levels[-1][:, parent_slots] @ local[:, start:end])
-    return np.concatenate(levels, axis=1)
+        np.matmul(world[:, parent_slots], local[:, start:end], out=world[:, start:end])
+    return world
 
 
 # --------------------------------------------------------------------- the objective
