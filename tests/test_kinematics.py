@@ -193,3 +193,25 @@ def test_vertical_rotation_per_pose_angles(cmu_poses):
     r_rotations, r_root = rotate_pose_about_vertical(rotations, root, angles)
     back_rotations, back_root = rotate_pose_about_vertical(r_rotations, r_root, -angles)
     assert torch.allclose(back_rotations, rotations, atol=1e-12) and torch.allclose(back_root, root, atol=1e-12)
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+def test_large_batch_path_equals_small_batch_path(cmu_skeleton, dtype):
+    # FK switches to an elementwise layout for large CPU batches without autograd;
+    # both must give the same numbers (and batch shapes) as the per-pose path.
+    rotations, root = random_pose(cmu_skeleton, 2100, seed=5)
+    rotations, root = rotations.to(dtype).reshape(3, 700, cmu_skeleton.num_joints, 3, 3), root.to(dtype).reshape(3, 700, 3)
+    big = forward_kinematics(rotations, root, cmu_skeleton.offsets, cmu_skeleton.parents)
+    small = [forward_kinematics(rotations[i, k:k + 100], root[i, k:k + 100], cmu_skeleton.offsets, cmu_skeleton.parents)
+             for i in range(3) for k in range(0, 700, 100)]
+    small_rotations = torch.cat([s[0] for s in small]).reshape(big[0].shape)
+    small_positions = torch.cat([s[1] for s in small]).reshape(big[1].shape)
+    tol = 1e-5 if dtype == torch.float32 else 1e-12
+    assert big[0].shape == (3, 700, cmu_skeleton.num_joints, 3, 3) and big[1].shape == (3, 700, cmu_skeleton.num_joints, 3)
+    assert torch.allclose(big[0], small_rotations, atol=tol) and torch.allclose(big[1], small_positions, atol=tol)
+    expected = fk_by_homogeneous_matrices(rotations[0, :5].double().numpy(), root[0, :5].double().numpy(), cmu_skeleton)
+    assert np.allclose(big[1][0, :5].double().numpy(), expected, atol=tol * 10)
+    # with autograd on, gradients flow (the matmul path is used)
+    leaf = rotations.detach().clone().requires_grad_(True)
+    forward_kinematics(leaf, root, cmu_skeleton.offsets, cmu_skeleton.parents)[1].sum().backward()
+    assert leaf.grad is not None and torch.isfinite(leaf.grad).all()

@@ -61,6 +61,8 @@ def forward_kinematics(
             f"pose has {num_joints} joints but the skeleton has {len(parents)} parents"
             f" and {offsets.shape[0]} offsets"
         )
+    if _use_elementwise(local_rotations, root_positions):
+        return _forward_kinematics_elementwise(local_rotations, root_positions, offsets, parents)
     batch_shape = local_rotations.shape[:-3]
     # Joint-major, contiguous copy: each joint's (B, 3, 3) block is then contiguous, so
     # the per-joint batched matmul does not gather strided matrices (about 1.3x faster).
@@ -76,6 +78,54 @@ def forward_kinematics(
     return (
         torch.stack(rotations, dim=1).reshape(batch_shape + (num_joints, 3, 3)),
         torch.stack(positions, dim=1).reshape(batch_shape + (num_joints, 3)),
+    )
+
+
+# From this many poses on, CPU FK without autograd is faster elementwise (below).
+_ELEMENTWISE_MIN_POSES = 2048
+
+
+def _use_elementwise(local_rotations: torch.Tensor, root_positions: torch.Tensor) -> bool:
+    """Whether :func:`_forward_kinematics_elementwise` is the faster path: large CPU
+    batches with no gradient to track (its many small backward steps cost more than
+    the batched matmuls' when training)."""
+    needs_grad = torch.is_grad_enabled() and (local_rotations.requires_grad or root_positions.requires_grad)
+    poses = local_rotations.numel() // max(1, 9 * local_rotations.shape[-3])
+    return (
+        local_rotations.device.type == "cpu"
+        and not needs_grad
+        and poses >= _ELEMENTWISE_MIN_POSES
+        and root_positions.shape[:-1] == local_rotations.shape[:-3]
+        and root_positions.dtype == local_rotations.dtype
+    )
+
+
+def _forward_kinematics_elementwise(local_rotations, root_positions, offsets, parents):
+    """The same FK with the batch as the innermost, contiguous axis.
+
+    Each ``G_parent @ R_j`` becomes three broadcast multiply-adds over vectors of all
+    poses instead of one tiny matmul per pose (about 1.3x faster for 4,096 poses on
+    CPU); the layout changes are 2-D transposes.
+    """
+    batch_shape = local_rotations.shape[:-3]
+    num_joints = local_rotations.shape[-3]
+    flat = local_rotations.reshape(-1, num_joints * 9)
+    local = flat.t().contiguous().reshape(num_joints, 3, 3, flat.shape[0])  # (J, 3, 3, B)
+    rotations = [local[0]]
+    positions = [root_positions.reshape(-1, 3).t()]  # (3, B)
+    for j in range(1, num_joints):
+        p = parents[j]
+        parent, child = rotations[p], local[j]  # (3, 3, B)
+        rotations.append(parent[:, 0, None] * child[None, 0] + parent[:, 1, None] * child[None, 1] + parent[:, 2, None] * child[None, 2])
+        offset = offsets[j]
+        position = torch.addcmul(positions[p], parent[:, 0], offset[0])
+        position = torch.addcmul(position, parent[:, 1], offset[1])
+        positions.append(torch.addcmul(position, parent[:, 2], offset[2]))
+    global_rotations = torch.stack(rotations).reshape(num_joints * 9, -1).t().contiguous()
+    global_positions = torch.stack(positions).reshape(num_joints * 3, -1).t().contiguous()
+    return (
+        global_rotations.reshape(batch_shape + (num_joints, 3, 3)),
+        global_positions.reshape(batch_shape + (num_joints, 3)),
     )
 
 
