@@ -187,12 +187,15 @@ def _skeleton_tables(parents: Tuple[int, ...]) -> _SkeletonTables:
 _CONSTANTS_CACHE: Dict[tuple, Tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
 
-def _constants(tables: _SkeletonTables, offsets: np.ndarray, settings: "RefineSettings"
+def _constants(tables: _SkeletonTables, offsets, settings: "RefineSettings"
                ) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(offset_frames (J, 4, 4), prior precision (P,), step limits (J + 1, 1))``, cached."""
-    key = (id(tables), offsets.tobytes(), settings)
+    """``(offset_frames (J, 4, 4), prior precision (P,), step limits (J + 1, 1))``, cached
+    by the offsets' values (read without conversion: a CPU tensor's numpy view is free)."""
+    raw = offsets.detach().cpu().numpy() if torch.is_tensor(offsets) else np.asarray(offsets)
+    key = (id(tables), raw.dtype.str, raw.shape, raw.tobytes(), settings)
     found = _CONSTANTS_CACHE.get(key)
     if found is None:
+        offsets = np.asarray(raw, dtype=np.float64)
         num_joints = offsets.shape[0]
         offset_frames = np.zeros((num_joints, 4, 4))
         offset_frames[:, :3, 3] = offsets[tables.order]
@@ -379,16 +382,17 @@ def _make_problem(local_rotations: np.ndarray, root_positions: np.ndarray, effec
     """Weights, targets and index tables of the effector rows; ``None`` if none is real."""
     parents = tuple(int(p) for p in parents)
     k = effectors.joint_ids.shape[0] * effectors.joint_ids.shape[1]
-    weights = _numpy(effectors.weights).reshape(k)
-    types = _numpy(effectors.types, np.int64).reshape(k)
-    layout = _layout(parents, local_rotations.shape[0], _numpy(effectors.joint_ids, np.int64).reshape(k),
-                     types, weights > 0)
+    # Two conversions instead of five: the integer fields and the float fields, each stacked.
+    ids = _numpy(torch.stack((effectors.joint_ids, effectors.types)), np.int64).reshape(2, k)
+    values = _numpy(torch.cat((effectors.data, effectors.tolerances[..., None], effectors.weights[..., None]),
+                              dim=-1)).reshape(k, 8)
+    types, weights = ids[1], values[:, 7]
+    layout = _layout(parents, local_rotations.shape[0], ids[0], types, weights > 0)
     if layout is None:
         return None
     tables = layout.tables
-    scale = np.sqrt(np.maximum(weights, 0.0)) / (np.maximum(_numpy(effectors.tolerances).reshape(k), 0.0)
-                                                 + settings.tolerance_floor)
-    data = _numpy(effectors.data).reshape(k, 6)
+    scale = np.sqrt(np.maximum(weights, 0.0)) / (np.maximum(values[:, 6], 0.0) + settings.tolerance_floor)
+    data = values[:, :6]
     row_scale = layout.kind_rows * scale[:, None]
     rotation_targets = directions = None
     if layout.kinds[1]:
@@ -397,7 +401,7 @@ def _make_problem(local_rotations: np.ndarray, root_positions: np.ndarray, effec
         norm = np.sqrt((data[:, 3:] ** 2).sum(axis=1))
         row_scale[:, -3:] *= (norm > 1e-9)[:, None]  # no aiming direction: ignored
         directions = (data[:, 3:] / np.maximum(norm, 1e-9)[:, None])[..., None]
-    offset_frames, prior, limits = _constants(tables, _numpy(offsets), settings)
+    offset_frames, prior, limits = _constants(tables, offsets, settings)
     return _Problem(
         start_rotations=local_rotations[:, tables.order],
         start_root=root_positions,
@@ -602,7 +606,7 @@ def _refine_arrays(local_rotations: torch.Tensor, root_positions: torch.Tensor, 
 def _world_of(local: np.ndarray, root: np.ndarray, offsets, parents) -> np.ndarray:
     """``(B, J, 3, 4)`` FK of a pose in joint order (for chunks refinement left alone)."""
     tables = _skeleton_tables(tuple(int(p) for p in parents))
-    offset_frames, _, _ = _constants(tables, _numpy(offsets), _DEFAULT_SETTINGS)
+    offset_frames, _, _ = _constants(tables, offsets, _DEFAULT_SETTINGS)
     world = _forward_kinematics_3x4(local[:, tables.order], root, offset_frames, tables)
     return world[:, tables.slot_of_joint]
 
