@@ -41,9 +41,10 @@ def _rows(batch: EffectorBatch, start: int, stop: int) -> EffectorBatch:
 
 def time_interleaved(solver: Solver, batch: EffectorBatch, counts: List[int], repeats: int,
                      seed: int = 0) -> Dict[int, np.ndarray]:
-    """Milliseconds per solve at batch 1 for each refinement count, interleaved per request."""
+    """``(repeats, 2)`` milliseconds per solve at batch 1 — wall clock and this thread's CPU
+    time — for each refinement count, interleaved request by request."""
     order = random.Random(seed)
-    times: Dict[int, List[float]] = {n: [] for n in counts}
+    times: Dict[int, List[tuple]] = {n: [] for n in counts}
     num_poses = batch.batch_size
     for i in range(20):  # warm-up (allocator, lazy imports)
         for n in counts:
@@ -53,9 +54,9 @@ def time_interleaved(solver: Solver, batch: EffectorBatch, counts: List[int], re
         shuffled = list(counts)
         order.shuffle(shuffled)
         for n in shuffled:
-            start = time.perf_counter()
+            start, cpu = time.perf_counter(), time.thread_time()
             solver.solve(request, refine_iterations=n)
-            times[n].append((time.perf_counter() - start) * 1000.0)
+            times[n].append(((time.perf_counter() - start) * 1000.0, (time.thread_time() - cpu) * 1000.0))
     return {n: np.asarray(v) for n, v in times.items()}
 
 
@@ -95,7 +96,7 @@ def main() -> None:
     parser.add_argument("--checkpoint", default=None, help="checkpoint (default: the shipped model)")
     parser.add_argument("--bench", default="benchmarks/cmu-test", help="benchmark folder")
     parser.add_argument("--files", default="five-point,random-06,random-12,look-at")
-    parser.add_argument("--iterations", default=f"1,2,3,4,6", help="refinement counts to compare with 0")
+    parser.add_argument("--iterations", default="2,4,6,8", help="refinement counts to compare with 0")
     parser.add_argument("--repeats", type=int, default=300, help="timed requests per count")
     parser.add_argument("--poses", type=int, default=500, help="poses per file for the accuracy table")
     parser.add_argument("--threads", type=int, default=1)
@@ -109,6 +110,7 @@ def main() -> None:
     _, skeleton, files = load_benchmark(args.bench)
     if skeleton.names != solver.skeleton.names or skeleton.parents != solver.skeleton.parents:
         raise SystemExit(f"{args.bench}: its skeleton is not the checkpoint's")
+    torch.manual_seed(0)
     wanted = [name for name in args.files.split(",") if name]
     files = [f for f in files if f.name in wanted]
     counts = [0] + [int(v) for v in args.iterations.split(",") if v]
@@ -117,15 +119,19 @@ def main() -> None:
           f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, load average {load:.2f} at start; "
           f"default refine iterations {DEFAULT_REFINE_ITERATIONS}")
 
-    print(f"\nLatency per solve, batch 1, {args.repeats} requests per count, interleaved (ms)")
-    header = "| file | effectors | plain p50 | " + " | ".join(f"+{n} it p50 (added)" for n in counts[1:]) + " |"
+    print(f"\nLatency per solve, batch 1, {args.repeats} requests per count, interleaved: median ms "
+          f"(added over plain). 'cpu' is this thread's CPU time, which other work on the machine "
+          f"inflates far less than the wall clock.")
+    header = "| file | effectors | clock | plain | " + " | ".join(f"refine {n}" for n in counts[1:]) + " |"
     print(header)
-    print("| --- | ---: | ---: | " + " | ".join("---:" for _ in counts[1:]) + " |")
+    print("| --- | ---: | --- | ---: | " + " | ".join("---:" for _ in counts[1:]) + " |")
     for file in files:
         times = time_interleaved(solver, file.effectors, counts, args.repeats)
-        plain = float(np.median(times[0]))
-        cells = [f"{np.median(times[n]):.2f} (+{np.median(times[n]) - plain:.2f})" for n in counts[1:]]
-        print(f"| {file.name} | {file.effectors.num_effectors} | {plain:.2f} | " + " | ".join(cells) + " |")
+        for column, clock in ((0, "wall"), (1, "cpu")):
+            plain = float(np.median(times[0][:, column]))
+            cells = [f"{np.median(times[n][:, column]):.2f} (+{np.median(times[n][:, column]) - plain:.2f})"
+                     for n in counts[1:]]
+            print(f"| {file.name} | {file.effectors.num_effectors} | {clock} | {plain:.2f} | " + " | ".join(cells) + " |")
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"(load average {load:.2f} at the end of the latency runs)")
 

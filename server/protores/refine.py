@@ -98,6 +98,8 @@ class RefineSettings:
             rounding in exact targets never moves a pose.
         done_error: iterations stop early once every effector's scaled error ``ρ`` is
             below this (``0.01``: 10 µm for a strict position, 0.01 mrad for a rotation).
+        converged_change: iterations also stop once a step changes every pose's
+            objective by less than this fraction (its optimum is reached).
         initial_damping: Marquardt's ``λ`` at the first iteration (``1e-2``: measured to
             converge fastest from the network's answers, ``benchmarks/bench_refine.py``).
         max_joint_step: radians; the largest rotation change of one joint per iteration.
@@ -111,6 +113,7 @@ class RefineSettings:
     robust_threshold: float = 3.0
     min_improvement: float = 1e-6
     done_error: float = 0.01
+    converged_change: float = 1e-4
     initial_damping: float = 1e-2
     max_joint_step: float = 0.5
     max_root_step: float = 0.25
@@ -565,9 +568,14 @@ def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effec
                               state.local_rotations @ _exp(step[:, :num_joints]),
                               state.root_positions + step[:, num_joints], with_model=iteration < iterations - 1)
         accept = candidate.cost < state.cost - settings.min_improvement
+        # A pose has converged when a step changes its objective by a negligible fraction
+        # either way (a rejected overshoot changes it a lot, so it keeps iterating).
+        converged = np.abs(candidate.cost - state.cost) <= settings.converged_change * state.cost
         accepted_steps += accept
         damping = np.where(accept, damping * 0.3, damping * 10.0).clip(1e-9, 1e9)
         state = _select(accept, candidate, state)
+        if (converged | (state.worst < settings.done_error ** 2)).all():
+            break
     slots = problem.tables.slot_of_joint
     return (state.local_rotations[:, slots], state.root_positions, initial_cost, state.cost, accepted_steps,
             state.world[:, slots])
