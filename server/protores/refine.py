@@ -509,8 +509,8 @@ def _lm_step(problem: _Problem, state: _State, damping: np.ndarray) -> np.ndarra
     as ``(B, J + 1, 3)``: a rotation step per joint, then the root translation step.
 
     The matrix is symmetric positive definite by construction (the prior alone is); a
-    solve that fails anyway gives a NaN step, whose candidate the caller rejects (NaN
-    never compares smaller), so no pose ever takes it.
+    factorisation that fails anyway gives a NaN step, whose candidate the caller rejects
+    (NaN never compares smaller), so no pose ever takes it.
     """
     b, num_params = state.x.shape
     precision = problem.prior_precision
@@ -519,10 +519,12 @@ def _lm_step(problem: _Problem, state: _State, damping: np.ndarray) -> np.ndarra
     diagonal += precision
     diagonal *= 1.0 + damping[:, None]
     gradient = state.gradient + precision * state.x
-    try:
-        step = np.linalg.solve(hessian, gradient[..., None])
-    except np.linalg.LinAlgError:
-        step = np.full((b, num_params, 1), np.nan)
+    # Cholesky through torch: it honours torch.set_num_threads (the service's --threads),
+    # where numpy's BLAS would start its own threads for each of these tiny systems.
+    factor, info = torch.linalg.cholesky_ex(torch.from_numpy(hessian))
+    step = torch.cholesky_solve(torch.from_numpy(gradient[..., None]), factor).numpy()
+    if info.any():
+        step[info.numpy() != 0] = np.nan
     # Per joint (and for the root) shrink the step to its limit: a trust region in plain units.
     step = step.reshape(b, num_params // 3, 3)
     limits = problem.step_limits
