@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import statistics
 import time
 from dataclasses import dataclass, field
@@ -88,7 +89,14 @@ def _learned_method(path: str, label: Optional[str], refine: int) -> Method:
     meta = solver.metadata
     arch = meta.get("architecture", "?")
     steps, batch = meta.get("steps"), meta.get("batch_size")
-    budget = f"{steps} × {batch}" if steps is not None and batch is not None else "unknown"
+    # The run's budget is in its command; the checkpoint may be its best, earlier step.
+    planned = re.search(r"--steps[ =](\d+)", meta.get("training_command") or "")
+    if steps is None or batch is None:
+        budget = "unknown"
+    elif planned and int(planned.group(1)) != int(steps):
+        budget = f"{planned.group(1)} × {batch} (best at step {steps})"
+    else:
+        budget = f"{steps} × {batch}"
 
     def solve(effectors: EffectorBatch) -> SolvedPoses:
         result = solver.solve(effectors, refine_iterations=refine)
