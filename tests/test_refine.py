@@ -306,3 +306,27 @@ def test_world_pose_returned_is_the_fk_of_the_refined_pose(clip):
                            DEFAULT_REFINE_ITERATIONS, settings)
         assert torch.equal(out[0], same[0]) and torch.equal(out[1], same[1])
         assert torch.allclose(out[0][2], start[2].float())  # the request without effectors is untouched
+
+
+def test_degenerate_requests_stay_finite(clip):
+    """A look-at target on its own joint, rotation-only requests and conflicting duplicates."""
+    skeleton, local, root = clip
+    rotations, positions = _fk(skeleton, local[:1], root[:1])
+    hand, head = skeleton.index("rHand"), skeleton.index("head")
+    requests = [
+        [Effector(head, LOOK_AT, target=positions[0, head].tolist(), direction=[0.0, 0.0, 1.0])],
+        [Effector(head, ROTATION, rotation=[0.0, 0.7071, 0.0, 0.7071]),
+         Effector(hand, ROTATION, rotation=[0.0, 0.0, 0.0, 1.0])],
+        [Effector(hand, POSITION, position=(positions[0, hand] + 0.2).tolist()),
+         Effector(hand, POSITION, position=(positions[0, hand] - 0.2).tolist())],
+    ]
+    batch = EffectorBatch.from_effectors(requests)
+    start, start_root = local[:1].expand(3, -1, -1, -1), root[:1].expand(3, -1)
+    refined, refined_root = refine_pose(start, start_root, batch, skeleton.offsets, skeleton.parents, 10)
+    assert torch.isfinite(refined).all() and torch.isfinite(refined_root).all()
+    errors = _errors(skeleton, refined, refined_root, batch)
+    assert torch.rad2deg(errors[1]).max() < 0.5  # rotation-only request met
+    # two strict targets 0.69 m apart on one joint: the hand ends between them
+    _, new_positions = _fk(skeleton, refined[2:3], refined_root[2:3])
+    middle = positions[0, hand]
+    assert (new_positions[0, hand] - middle).norm().item() < 0.05
