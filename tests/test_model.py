@@ -159,3 +159,18 @@ def test_registry():
     assert ARCHITECTURES["protores"] is ProtoRes
     with pytest.raises(ValueError):
         register_architecture("protores", torch.nn.Linear)
+
+
+def test_several_effectors_on_one_joint(model, split):
+    """Position and rotation on the same joint are both taken into account."""
+    e = effectors_for(split, seed=8, n=4, min_positions=4)
+    hand = split.skeleton.index("rHand")
+    e.joint_ids[:, 0] = hand
+    both = EffectorBatch(torch.cat((e.joint_ids, torch.full((6, 1), hand)), 1),
+                         torch.cat((e.types, torch.full((6, 1), ROTATION)), 1),
+                         torch.cat((e.data, torch.tensor([[[0.0, 0, 1, 1, 0, 0]]]).expand(6, 1, 6)), 1),
+                         torch.cat((e.tolerances, torch.zeros(6, 1)), 1), torch.cat((e.weights, torch.ones(6, 1)), 1))
+    with torch.no_grad():
+        out_both, out_pos = model(both), model(e)
+    assert all(bool(torch.isfinite(v).all()) for v in vars(out_both).values())
+    assert float((out_both.global_rotations - out_pos.global_rotations).abs().max()) > 1e-4
