@@ -63,6 +63,9 @@ def test_resume_continues_exactly(tmp_path):
     assert all(torch.equal(straight[k], split[k]) for k in straight)
     steps = [r["step"] for r in records(tmp_path / "split") if "val" in r]
     assert steps == [2, 4]
+    _, meta = load_checkpoint(tmp_path / "split" / "last")
+    assert len(meta["training_commands"]) == 2 and meta["training_commands"][1].endswith("--resume")
+    assert meta["training_command"] == meta["training_commands"][1]
 
 
 def test_user_errors_exit_cleanly(tmp_path, capsys):

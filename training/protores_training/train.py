@@ -245,6 +245,8 @@ def _command_line(args: argparse.Namespace, world: int) -> str:
         parts += ["--threads", str(args.threads)]
     if args.max_wall_minutes is not None:
         parts += ["--max-wall-minutes", f"{args.max_wall_minutes:g}"]
+    if args.resume:
+        parts += ["--resume"]
     command = " ".join(shlex.quote(p) for p in parts)
     if world > 1:
         command = f"torchrun --nproc_per_node {world} -m protores.cli " + command[len("protores "):]
@@ -302,10 +304,12 @@ def _train(args: argparse.Namespace, rank: int, world: int, local_rank: int) -> 
     resume_path = out_dir / "resume.pt"
     log_path = out_dir / "log.jsonl"
     config = model_config(args.arch, args.preset, overrides)
+    history: List[str] = []  # every command that trained this run, in order
     if args.resume:
         if not resume_path.is_file() or not run_info_path.is_file():
             raise ProtoresError(f"{out_dir}: nothing to resume (no resume.pt/run.json; run without --resume)")
         previous = json.loads(run_info_path.read_text())
+        history = list(previous.get("training_commands", [previous.get("training_command")]))
         if previous["architecture"] != args.arch or previous["config"] != config:
             raise ProtoresError(f"{run_info_path}: the saved run is {previous['architecture']} with config "
                                 f"{previous['config']}; --arch/--preset/--config must match to resume")
@@ -340,12 +344,13 @@ def _train(args: argparse.Namespace, rank: int, world: int, local_rank: int) -> 
     # The trivial answer's pose (mean root-relative joint positions of the train split),
     # kept in the metadata so accuracy checks can compare against it without the data.
     mean_pose = (train_split.global_positions - train_split.root_positions[:, None]).mean(axis=0)
+    history.append(_command_line(args, world))
     if rank == 0:
         out_dir.mkdir(parents=True, exist_ok=True)
         run_info_path.write_text(json.dumps({
             "architecture": args.arch, "config": config, "data": str(data_dir),
             "data_manifest_sha256": manifest_sha, "training_command": _command_line(args, world),
-            "parameters": count_parameters(model), "world_size": world,
+            "training_commands": history, "parameters": count_parameters(model), "world_size": world,
             "sampling": sampling.to_dict(), "loss_scales": scales.to_dict(),
         }, indent=2) + "\n")
 
@@ -354,7 +359,8 @@ def _train(args: argparse.Namespace, rank: int, world: int, local_rank: int) -> 
         meta = {
             "architecture": args.arch, "config": config, "skeleton": skeleton.to_dict(),
             "data_manifest_sha256": manifest_sha, "data": str(data_dir),
-            "training_command": _command_line(args, world), "steps": step, "batch_size": args.batch_size,
+            "training_command": _command_line(args, world), "training_commands": history,
+            "steps": step, "batch_size": args.batch_size,
             "lr": args.lr, "seed": args.seed, "world_size": world, "device": args.device,
             "threads": args.threads, "wall_time_s": round(elapsed, 1),
             "parameters": count_parameters(model), "metrics": {"val": val_metrics},
