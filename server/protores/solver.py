@@ -143,13 +143,11 @@ class Solver:
             local, root = out.local_rotations, out.root_positions
             global_rot, global_pos = out.global_rotations, out.global_positions
         if refine_iterations and refine_iterations > 0:
-            from .refine import refine_pose  # needs autograd; imported only when used
+            from .refine import refine_pose_with_world  # imported only when used
 
-            local, root = refine_pose(local.clone(), root.clone(), batch, self._offsets,
-                                      self._parents, int(refine_iterations))
-            local, root = local.detach(), root.detach()
-            with torch.inference_mode():
-                global_rot, global_pos = forward_kinematics(local, root, self._offsets, self._parents)
+            # Refinement hands back the FK of its answer too (it computed it): no second FK.
+            local, root, global_rot, global_pos = refine_pose_with_world(
+                local, root, batch, self._offsets, self._parents, int(refine_iterations))
         with torch.inference_mode():
             result = SolveResult(
                 root_positions=root.float(),
