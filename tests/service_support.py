@@ -23,9 +23,6 @@ LISTENING = re.compile(r"^protores: listening on (\S+):(\d+)$")
 
 def shipped_checkpoint() -> Path:
     """The shipped model; the end-to-end tests are about it, so it must exist."""
-    override = os.environ.get("PROTORES_TEST_CHECKPOINT")  # DEV ONLY, removed before the end
-    if override:
-        return Path(override)
     assert DEFAULT_CHECKPOINT.exists(), f"the shipped model {DEFAULT_CHECKPOINT} is missing"
     return DEFAULT_CHECKPOINT
 
