@@ -459,15 +459,15 @@ def _evaluate(problem: _Problem, x: np.ndarray, local: np.ndarray, root: np.ndar
     # With m = max(ρ, k) that is ρ²·k/m + k·(m − k), and its Gauss–Newton (IRLS) row
     # weight is sqrt(k/m): 1 inside the threshold.
     squared = (residual * residual).sum(axis=1)  # (K,) ρ²
+    worst = squared.reshape(b, -1).max(axis=1)
     threshold = problem.robust_threshold
-    if math.isinf(threshold):  # plain least squares
-        ratio, effector_cost = np.ones_like(squared), squared
-    else:
+    ratio = None  # None: every effector is inside the threshold (the usual case near the end)
+    effector_cost = squared
+    if worst.max() > threshold * threshold:
         clipped = np.maximum(np.sqrt(squared), threshold)
         ratio = threshold / clipped
         effector_cost = squared * ratio + threshold * (clipped - threshold)
-    cost = (x * x * problem.prior_precision).sum(axis=1) + effector_cost.reshape(b, -1).sum(axis=1)
-    worst = squared.reshape(b, -1).max(axis=1)
+    cost = (x * x) @ problem.prior_precision + effector_cost.reshape(b, -1).sum(axis=1)
     if not with_model:
         return _State(x, local, root, world, cost, worst, None, None)
 
@@ -496,7 +496,7 @@ def _evaluate(problem: _Problem, x: np.ndarray, local: np.ndarray, root: np.ndar
     angles = angles.transpose(0, 3, 1, 2).reshape(k, -1, 3 * chain_length)
     # One product gives JᵀJ and Jᵀr: [J | r]ᵀ [J | r], summed into (B, P + 1, P + 1).
     augmented = np.concatenate((angles, root_rows, raw[..., None]), axis=-1)
-    augmented *= (problem.row_scale * np.sqrt(ratio)[:, None])[..., None]
+    augmented *= (problem.row_scale if ratio is None else problem.row_scale * np.sqrt(ratio)[:, None])[..., None]
     side = num_params + 1
     normal = np.bincount(problem.normal_index, (augmented.transpose(0, 2, 1) @ augmented).reshape(-1),
                          minlength=b * side * side).reshape(b, side, side)
