@@ -74,10 +74,11 @@ __all__ = [
     "effector_errors",
 ]
 
-# Chosen by measurement (benchmarks/bench_refine.py, README "Exact effectors"): the
+# Chosen by measurement (benchmarks/bench_refine.py; README "Exact effectors"): the
 # smallest count that lands strict positional effectors within 1 mm at p95 on the CMU
-# benchmarks while staying under the 3 ms latency budget at batch 1.
-DEFAULT_REFINE_ITERATIONS = 4
+# benchmark files from the shipped model's answers. Iterations stop earlier once every
+# effector is met. Each one costs about 0.4–0.6 ms at batch 1 on the project's CPU.
+DEFAULT_REFINE_ITERATIONS = 5
 
 
 @dataclass(frozen=True)
