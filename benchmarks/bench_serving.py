@@ -165,7 +165,7 @@ def bench_throughput(address, clients, seconds):
     channels = [grpc.insecure_channel(address) for _ in range(min(clients, 8))]
     stubs = [pb_grpc.PoseServiceStub(c) for c in channels]
     lock = threading.Lock()
-    state = {"done": 0, "errors": 0, "open": 0}
+    state = {"done": 0, "errors": 0, "open": 0, "batch_sum": 0}
     finished = threading.Event()
     deadline = [0.0]
 
@@ -177,6 +177,7 @@ def bench_throughput(address, clients, seconds):
         with lock:
             if future.exception() is None:
                 state["done"] += 1
+                state["batch_sum"] += future.result().batch_size
             else:
                 state["errors"] += 1
             again = time.perf_counter() < deadline[0]
@@ -194,7 +195,7 @@ def bench_throughput(address, clients, seconds):
         issue(k)
     finished.wait(60)
     finished.clear()
-    state.update(done=0, errors=0, open=clients)
+    state.update(done=0, errors=0, open=clients, batch_sum=0)
     start = time.perf_counter()
     deadline[0] = start + seconds
     for k in range(clients):
@@ -203,7 +204,7 @@ def bench_throughput(address, clients, seconds):
     elapsed = time.perf_counter() - start
     for c in channels:
         c.close()
-    return state["done"] / elapsed, state["errors"]
+    return state["done"] / elapsed, state["errors"], state["batch_sum"] / max(state["done"], 1)
 
 
 def main() -> int:
@@ -238,22 +239,26 @@ def main() -> int:
         # changes in the machine's other load hit both settings alike.
         for clients in (1, 4, 16, 64):
             rates = {"on": [], "off": []}
+            batches = []
             errors = 0
             for _ in range(args.rounds):
                 for name, server in (("on", batching_on), ("off", batching_off)):
-                    rate, failed = bench_throughput(server.address, clients, seconds)
+                    rate, failed, mean_batch = bench_throughput(server.address, clients, seconds)
                     rates[name].append(rate)
                     errors += failed
-            throughput[clients] = (float(np.median(rates["on"])), float(np.median(rates["off"])), errors)
+                    if name == "on":
+                        batches.append(mean_batch)
+            throughput[clients] = (float(np.median(rates["on"])), float(np.median(rates["off"])), errors,
+                                   float(np.mean(batches)))
     finally:
         batching_on.stop()
         batching_off.stop()
     for clients in (1, 4, 16, 64):
-        on, off, errors = throughput[clients]
-        note = ""
+        on, off, errors, mean_batch = throughput[clients]
+        note = f"mean batch {mean_batch:.1f}"
         if clients == 16:
             ratio = on / throughput[1][0]
-            note = f"{ratio:.1f}x 1 client; target >= 3x: " + ("met" if ratio >= 3.0 else "NOT met")
+            note += f"; {ratio:.1f}x 1 client, target >= 3x: " + ("met" if ratio >= 3.0 else "NOT met")
         rows.append((f"{clients} concurrent clients, solves/s", f"batching on {on:.0f}", f"off {off:.0f}",
                      note + (f" ({errors} errors)" if errors else "")))
 
