@@ -94,7 +94,7 @@ def _learned_method(path: str, label: Optional[str], refine: int) -> Method:
     if steps is None or batch is None:
         budget = "unknown"
     elif planned and int(planned.group(1)) != int(steps):
-        budget = f"{planned.group(1)} × {batch} (best at step {steps})"
+        budget = f"{steps} × {batch} (checkpoint of a run planned for {planned.group(1)} steps)"
     else:
         budget = f"{steps} × {batch}"
 
@@ -154,18 +154,24 @@ def _score_file(method: Method, file: BenchmarkFile):
     return acc.pooled()
 
 
-def _time_per_solve_ms(method: Method, file: BenchmarkFile, count: int) -> float:
-    """Median wall time (ms) of single-request solves (batch 1), after two warm-ups."""
-    count = max(1, min(count, file.num_poses))
-    for i in range(min(2, file.num_poses)):
-        method.solve(_slice(file.effectors, i, i + 1))
-    times = []
+def _time_per_solve_ms(jobs: Sequence[Tuple[Method, BenchmarkFile]], count: int) -> List[float]:
+    """Median wall time (ms) of single-request solves (batch 1) for each ``(method, file)``.
+
+    The methods take turns request by request (round robin, after two warm-ups each), so
+    a shared machine's changing load falls on all of them alike.
+    """
+    count = max(1, min([count] + [f.num_poses for _, f in jobs]))
+    for method, file in jobs:
+        for i in range(min(2, file.num_poses)):
+            method.solve(_slice(file.effectors, i, i + 1))
+    times: List[List[float]] = [[] for _ in jobs]
     for i in range(count):
-        batch = _slice(file.effectors, i, i + 1)
-        start = time.perf_counter()
-        method.solve(batch)
-        times.append(time.perf_counter() - start)
-    return 1000.0 * statistics.median(times)
+        for k, (method, file) in enumerate(jobs):
+            batch = _slice(file.effectors, i, i + 1)
+            start = time.perf_counter()
+            method.solve(batch)
+            times[k].append(time.perf_counter() - start)
+    return [1000.0 * statistics.median(t) for t in times]
 
 
 def evaluate(methods: Sequence[Method], benches: Sequence[Tuple[str, Dict, Skeleton, List[BenchmarkFile]]],
@@ -181,6 +187,7 @@ def evaluate(methods: Sequence[Method], benches: Sequence[Tuple[str, Dict, Skele
         for method in methods:
             if skeleton_sha256(method.skeleton) == index["skeleton_sha256"]:
                 jobs.append((dataset, index, files, method))
+    timing_jobs: List[Tuple[str, Method, BenchmarkFile]] = []
     iterator = jobs
     if progress:
         from tqdm import tqdm
@@ -201,16 +208,23 @@ def evaluate(methods: Sequence[Method], benches: Sequence[Tuple[str, Dict, Skele
         for group, acc in accumulators.items():
             per_group[group] = acc.summary()
         timing_file = next((f for f in chosen if f.name == "random-09"), None) or (chosen[0] if chosen else None)
-        ms = _time_per_solve_ms(method, timing_file, timing_solves) if timing_file is not None else None
+        if timing_file is not None:
+            timing_jobs.append((dataset, method, timing_file))
         entry["methods"][method.label] = {
             "parameters": method.parameters,
             "budget": method.budget,
-            "ms_per_solve_batch1": ms,
+            "ms_per_solve_batch1": None,
             "timing_file": timing_file.name if timing_file is not None else None,
             "groups": per_group,
             "files": per_file,
             "details": method.details,
         }
+    if timing_jobs:
+        timings = _time_per_solve_ms([(m, f) for _, m, f in timing_jobs], timing_solves)
+        for (dataset, method, _), ms in zip(timing_jobs, timings):
+            results["datasets"][dataset]["methods"][method.label]["ms_per_solve_batch1"] = ms
+    results["timing"] = ("median of single-request solves, all methods taking turns request by request "
+                         f"({timing_solves} each)")
     return results
 
 
@@ -271,13 +285,13 @@ def render_markdown(results: Dict, threads: int) -> str:
                              f"{_fmt(s['position_effector_mm_p95'], 1, 1)} | {_fmt(s['rotation_effector_deg_mean'], 1, 1)} | "
                              f"{_fmt(s['look_at_deg_mean'], 1, 1)} |")
     lines.append("")
-    lines.append(f"### Cost (per-solve time at batch 1, this CPU, {threads} thread(s))")
+    lines.append(f"### Cost (per-solve time at batch 1, this CPU, {threads} thread(s); methods timed in turns)")
     lines.append("")
     lines.append("| Dataset | Method | parameters | ms / solve | timed on | training budget (steps × batch) |")
     lines.append("|---|---|---|---|---|---|")
     for d in datasets:
         for label, m in results["datasets"][d]["methods"].items():
-            params = "—" if m["parameters"] is None else f"{m['parameters'] / 1e6:.2f} M"
+            params = "—" if not m["parameters"] else f"{m['parameters'] / 1e6:.2f} M"
             lines.append(f"| {d} | {label} | {params} | {_fmt(m['ms_per_solve_batch1'], 1, 1)} | {m['timing_file']} | {m['budget']} |")
     lines.append("")
     lines.append("L_gpd: root-position MSE (m²); L_ikd: FK joint-position MSE over all joints (m²); "
