@@ -337,6 +337,25 @@ class _Layout(NamedTuple):
 _LAYOUT_CACHE: Dict[tuple, Optional[_Layout]] = {}
 
 
+@lru_cache(maxsize=8)
+def _row_patterns(kinds: Tuple[bool, bool, bool]) -> Tuple[np.ndarray, np.ndarray]:
+    """Per effector kind, its residual-row weights ``(3, R)`` (1 on its own block, ×1/√2
+    for rotations) and its root-translation rows ``(3, R', 3)`` (positions: I; rotations:
+    0; look-at rows are added per evaluation), for the blocks ``kinds`` switches on."""
+    widths = [w for w, present in zip((3, 9, 3), kinds) if present]
+    patterns = np.zeros((3, sum(widths)))
+    roots = np.zeros((3, sum(widths[:2]) if kinds[2] else sum(widths), 3))
+    start = 0
+    for kind, width, scale in ((POSITION, 3, 1.0), (ROTATION, 9, 1.0 / math.sqrt(2.0)), (LOOK_AT, 3, 1.0)):
+        if not kinds[kind]:
+            continue
+        patterns[kind, start:start + width] = scale
+        if kind == POSITION:
+            roots[kind, start:start + 3] = _EYE
+        start += width
+    return patterns, roots
+
+
 def _layout(parents: Tuple[int, ...], batch_size: int, joint_ids: np.ndarray, types: np.ndarray,
             real: np.ndarray) -> Optional[_Layout]:
     """The effector layout of a batch (``None`` when no effector is real)."""
@@ -346,33 +365,26 @@ def _layout(parents: Tuple[int, ...], batch_size: int, joint_ids: np.ndarray, ty
     tables = _skeleton_tables(parents)
     num_joints = len(parents)
     k = joint_ids.shape[0]
-    n = k // batch_size
-    kinds = tuple(bool((real & (types == kind)).any()) for kind in (POSITION, ROTATION, LOOK_AT))
+    counts = np.bincount(types[real], minlength=3)
+    kinds = (bool(counts[POSITION]), bool(counts[ROTATION]), bool(counts[LOOK_AT]))
     layout = None
     if any(kinds):
-        rows, root_rows = [], []
-        if kinds[0]:
-            rows.append(np.repeat((real & (types == POSITION))[:, None], 3, axis=1).astype(np.float64))
-            root_rows.append(np.broadcast_to(_EYE, (k, 3, 3)))
-        if kinds[1]:
-            rows.append(np.repeat((real & (types == ROTATION))[:, None], 9, axis=1) / math.sqrt(2.0))
-            root_rows.append(np.zeros((k, 9, 3)))
-        if kinds[2]:
-            rows.append(np.repeat((real & (types == LOOK_AT))[:, None], 3, axis=1).astype(np.float64))
-        batch_index = _batch_index(batch_size, n)
+        patterns, roots = _row_patterns(kinds)
+        batch_index = _batch_index(batch_size, k // batch_size)
         joint_slot = tables.slot_of_joint[joint_ids]
         # Columns of [J | r] in the pose's (P + 1)-square normal matrix; the last one is r.
         columns = tables.chain_columns[joint_slot]  # (K, Q + 1)
         side = 3 * num_joints + 4
         normal_index = ((batch_index * side)[:, None] + columns)[:, :, None] * side + columns[:, None, :]
+        flat_base = batch_index * num_joints
         layout = _Layout(
             tables=tables,
             kinds=kinds,
-            kind_rows=np.concatenate(rows, axis=1),
-            effector_rows=batch_index * num_joints + joint_slot,
-            chain_rows=(batch_index * num_joints)[:, None] + tables.chains[joint_slot],
+            kind_rows=patterns[types] * real[:, None],
+            effector_rows=flat_base + joint_slot,
+            chain_rows=flat_base[:, None] + tables.chains[joint_slot],
             chain_mask=tables.chain_mask[joint_slot][..., None, None],
-            root_rows=np.ascontiguousarray(np.concatenate(root_rows, axis=1)) if root_rows else np.zeros((k, 0, 3)),
+            root_rows=roots[types],
             normal_index=normal_index.reshape(-1),
         )
     if len(_LAYOUT_CACHE) > 256:
