@@ -307,7 +307,7 @@ def render_chart(results: Dict, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     datasets = list(results["datasets"])
-    fig, axes = plt.subplots(1, max(1, len(datasets)), figsize=(6.5 * max(1, len(datasets)), 4.2), squeeze=False)
+    fig, axes = plt.subplots(1, max(1, len(datasets)), figsize=(6.5 * max(1, len(datasets)), 5.0), squeeze=False)
     for ax, d in zip(axes[0], datasets):
         methods = results["datasets"][d]["methods"]
         width = 0.8 / max(1, len(methods))
@@ -324,7 +324,7 @@ def render_chart(results: Dict, path: Path) -> None:
         ax.set_yscale("log")
         ax.set_ylabel("L_ikd: FK position MSE ×10⁻³ m² (log)")
         ax.set_title(d)
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=3, frameon=False)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
