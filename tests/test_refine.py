@@ -147,20 +147,28 @@ def test_strict_reachable_targets_are_met(clip):
     assert torch.allclose(refined.double().transpose(-1, -2) @ refined.double(), eye.expand_as(refined), atol=1e-5)
 
 
-def test_default_iterations_land_strict_effectors_from_a_near_pose(clip):
-    """From a pose a few centimetres off (the network's typical error) the default suffices."""
+@pytest.mark.parametrize("kinds", [(POSITION, ROTATION, LOOK_AT), (POSITION,), (POSITION, LOOK_AT),
+                                   (POSITION, ROTATION), (ROTATION, LOOK_AT)])
+def test_default_iterations_land_strict_effectors_from_a_near_pose(clip, kinds):
+    """From a pose a few centimetres off (the network's typical error) the default suffices,
+    whichever kinds of effector a request mixes."""
     skeleton, local, root = clip
     rotations, positions = _fk(skeleton, local, root)
-    batch = EffectorBatch.from_effectors([_request(skeleton, rotations, positions, f) for f in FRAMES])
+    requests = [[e for e in _request(skeleton, rotations, positions, f) if e.kind in kinds] for f in FRAMES]
+    if kinds == (ROTATION, LOOK_AT):  # anchor the body, else the root may float
+        requests = [r + [Effector(0, POSITION, position=positions[f, 0].tolist())] for r, f in zip(requests, FRAMES)]
+    batch = EffectorBatch.from_effectors(requests)
     start, start_root = _perturb(local[FRAMES], root[FRAMES], angle_std=0.05, root_std=0.02, seed=3)
     before = _errors(skeleton, start, start_root, batch)
     refined, refined_root = refine_pose(start.float(), start_root.float(), batch, skeleton.offsets,
                                         skeleton.parents, DEFAULT_REFINE_ITERATIONS)
     after = _errors(skeleton, refined, refined_root, batch)
-    positional = batch.types == POSITION
-    assert before[positional].max() > 0.02
+    real = batch.weights > 0
+    positional = (batch.types == POSITION) & real
+    assert before[real].max() > 0.02
     assert after[positional].max() < 1e-3
-    assert torch.rad2deg(after[~positional]).max() < 0.5
+    angular = ~positional & real
+    assert not angular.any() or torch.rad2deg(after[angular]).max() < 0.5
 
 
 def test_large_tolerance_moves_the_pose_less_than_strict(clip):

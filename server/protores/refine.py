@@ -344,7 +344,7 @@ def _row_patterns(kinds: Tuple[bool, bool, bool]) -> Tuple[np.ndarray, np.ndarra
     0; look-at rows are added per evaluation), for the blocks ``kinds`` switches on."""
     widths = [w for w, present in zip((3, 9, 3), kinds) if present]
     patterns = np.zeros((3, sum(widths)))
-    roots = np.zeros((3, sum(widths[:2]) if kinds[2] else sum(widths), 3))
+    roots = np.zeros((3, sum(widths) - (3 if kinds[2] else 0), 3))  # look-at rows come per evaluation
     start = 0
     for kind, width, scale in ((POSITION, 3, 1.0), (ROTATION, 9, 1.0 / math.sqrt(2.0)), (LOOK_AT, 3, 1.0)):
         if not kinds[kind]:
