@@ -47,6 +47,15 @@ def test_sigterm_drains_open_work_and_exits_zero():
     client.close()
 
 
+def test_a_burst_of_signals_still_exits_zero():
+    proc = ServerProcess(["--port", "0", "--threads", "1", "--checkpoint", str(shipped_checkpoint())])
+    for k in range(20):  # signals landing anywhere in the main loop, and during shutdown
+        proc.process.send_signal(signal.SIGINT if k % 2 else signal.SIGTERM)
+        time.sleep(0.003 * (k % 5))
+    assert proc.process.wait(20) == 0
+    assert proc.stderr_text().count("protores serve: stopped") == 1
+
+
 def test_a_busy_port_is_a_clear_error(capsys):
     with socket.socket() as sock:
         sock.bind(("127.0.0.1", 0))

@@ -13,7 +13,7 @@ import logging
 import os
 import signal
 import sys
-import threading
+import time
 from concurrent import futures
 from dataclasses import dataclass
 from pathlib import Path
@@ -232,10 +232,12 @@ def run(args: argparse.Namespace) -> int:
     logging.basicConfig(level=logging.INFO, format="%(message)s", stream=sys.stderr)
     config = _config_from_args(args)
     running = start_server(config)
-    stop_requested = threading.Event()
+    # The handler only records the signal: it runs on the main thread between bytecodes,
+    # so taking any lock there (Event.set) can deadlock against the main thread's wait.
+    received = []
 
     def request_stop(signum, frame):
-        stop_requested.set()
+        received.append(signum)
 
     signal.signal(signal.SIGTERM, request_stop)
     signal.signal(signal.SIGINT, request_stop)
@@ -244,8 +246,8 @@ def run(args: argparse.Namespace) -> int:
              config.refine_iterations, ", TLS" if config.tls_cert else "",
              ", token required" if config.token else "")
     print(f"protores: listening on {running.address}", flush=True)
-    while not stop_requested.wait(0.5):
-        pass
+    while not received:
+        time.sleep(0.1)  # a signal interrupts the sleep and runs the handler
     log.info("protores serve: stopping (grace %.1f s)", config.grace)
     running.stop(config.grace)
     log.info("protores serve: stopped")
