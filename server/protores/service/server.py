@@ -250,5 +250,9 @@ def run(args: argparse.Namespace) -> int:
         time.sleep(0.1)  # a signal interrupts the sleep and runs the handler
     log.info("protores serve: stopping (grace %.1f s)", config.grace)
     running.stop(config.grace)
+    # Stopped cleanly: late signals must not turn exit 0 into death by signal while the
+    # interpreter shuts down (it restores default handlers, but keeps "ignore").
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     log.info("protores serve: stopped")
     return 0
