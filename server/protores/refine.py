@@ -28,7 +28,7 @@ handled in depth order so FK is one batched product per tree level):
   network was trained with (the noise std, metres for positions, radians for
   rotations and look-at). ``σ_floor = 1e-3`` (1 mm / 1 mrad) is the training loss's own
   weight cap (``W = min(1000, 1/σ)``): tolerance 0 is *strict* (weight 10⁶), a tolerance
-  of 5 cm pulls 2500 times less, and weight 0 (padding) is ignored.
+  of 5 cm pulls about 2600 times less, and weight 0 (padding) is ignored.
 * **Staying natural**: a Gaussian prior ``|x_j|² / σ_rot² + |x_root|² / σ_root²`` on the
   accumulated steps ``x = ΣΔ`` (the root's total move exactly, each joint's rotation
   ``log(R⁰_jᵀ R_j)`` to first order) keeps the pose near the network's answer (``σ_rot``
@@ -50,6 +50,8 @@ damping adapts per pose). The cost therefore never increases: unreachable target
 converge to the closest reachable pose (the chain straight towards the target) without
 NaN. Only the chain of joints above each effector enters its Jacobian, so the work per
 effector is small and the whole batch is a handful of array operations per iteration.
+Iterations stop early once every effector of every pose is met (to 1 % of its
+``σ + σ_floor``, 10 µm when strict) or no step changes the objective any more.
 """
 from __future__ import annotations
 
