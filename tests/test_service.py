@@ -387,7 +387,7 @@ def test_missing_health_and_reflection_is_said_in_one_line(server):
 
 def test_refinement_option_is_carried_to_the_solver(client, solver):
     runtime, wire = _example(solver)
-    strict = [wire[0], wire[3]]  # a strict hand target and the hip rotation
+    strict = [wire[0], wire[2], wire[3]]  # a strict hand target, the head look-at, the hip rotation
     target = np.asarray(runtime[0].position)
     joint = runtime[0].joint
     default = client.solve(strict)  # 0 = the server's default, which is off
