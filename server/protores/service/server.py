@@ -189,9 +189,11 @@ def start_server(config: ServiceConfig, solver=None) -> RunningServer:
     batcher = Batcher(solver, config.max_batch, config.batch_window_ms / 1000.0).start()
     servicer = PoseServicer(solver, batcher, config.refine_iterations, config.max_request_bytes,
                             config.device)
-    # Warm up once so the first client does not pay for lazy initialisation.
+    # Warm up once so the first client does not pay for lazy initialisation (refinement
+    # included: one iteration imports protores.refine and fills its caches).
     warm = servicer.make_job(pb.SolveRequest(effectors=[pb.Effector(
-        joint_index=0, type=pb.EFFECTOR_TYPE_POSITION, target_position=pb.Vec3(y=1.0))]))
+        joint_index=0, type=pb.EFFECTOR_TYPE_POSITION, target_position=pb.Vec3(y=1.0))],
+        options=pb.SolveOptions(refine_iterations=1)))
     batcher.solve_now(warm)
     if warm.error is not None:
         batcher.stop()
