@@ -313,16 +313,61 @@ def _fuzz_effector(draw):
     return pb.Effector(**fields)
 
 
-_fuzz_request = st.builds(
+_options = st.builds(pb.SolveOptions, return_global=st.booleans(),
+                     refine_iterations=st.sampled_from([-(2 ** 31), -2, -1, 0, 1, 3]))
+_random_request = st.builds(
     pb.SolveRequest,
     sequence=st.integers(0, 2 ** 64 - 1),
     effectors=st.lists(_fuzz_effector(), max_size=70),
-    options=st.builds(pb.SolveOptions, return_global=st.booleans(),
-                      refine_iterations=st.sampled_from([-(2 ** 31), -2, -1, 0])),
+    options=_options,
 )
+_sane = st.floats(-3.0, 3.0, width=32)
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=list(HealthCheck))
+@st.composite
+def _plausible_effector(draw):
+    """A valid effector (joint 0..18 of the CMU rig, finite values, non-zero vectors)."""
+    kind = draw(st.sampled_from([pb.EFFECTOR_TYPE_POSITION, pb.EFFECTOR_TYPE_ROTATION, pb.EFFECTOR_TYPE_LOOK_AT]))
+    fields = {"joint_index": draw(st.integers(0, 18)), "type": kind,
+              "tolerance": draw(st.sampled_from([0.0, 0.01, 0.1])), "weight": draw(st.sampled_from([0.5, 1.0, 2.0]))}
+    if kind != pb.EFFECTOR_TYPE_ROTATION:
+        fields["target_position"] = pb.Vec3(x=draw(_sane), y=draw(_sane), z=draw(_sane))
+    if kind == pb.EFFECTOR_TYPE_ROTATION:
+        fields["rotation"] = pb.Quaternion(x=draw(_sane), y=draw(_sane), z=draw(_sane), w=draw(st.floats(0.5, 2.0)))
+    if kind == pb.EFFECTOR_TYPE_LOOK_AT:
+        fields["look_at_direction"] = pb.Vec3(x=draw(_sane), y=draw(_sane), z=draw(st.floats(0.5, 2.0)))
+    return pb.Effector(**fields)
+
+
+@st.composite
+def _nearly_valid_request(draw):
+    """Valid effectors, then maybe one field of one of them replaced by garbage."""
+    effectors = draw(st.lists(_plausible_effector(), min_size=1, max_size=20))
+    if draw(st.booleans()):
+        victim = effectors[draw(st.integers(0, len(effectors) - 1))]
+        corrupt = draw(_fuzz_effector())
+        field = draw(st.sampled_from(["joint", "type", "target_position", "rotation", "look_at_direction",
+                                      "tolerance", "weight"]))
+        if field == "joint":
+            victim.ClearField("joint_index")
+            if corrupt.WhichOneof("joint") == "joint_name":
+                victim.joint_name = corrupt.joint_name
+            elif corrupt.WhichOneof("joint") == "joint_index":
+                victim.joint_index = corrupt.joint_index
+        elif field in ("target_position", "rotation", "look_at_direction", "weight"):
+            victim.ClearField(field)
+            if corrupt.HasField(field):
+                getattr(victim, field).CopyFrom(getattr(corrupt, field)) if field != "weight" \
+                    else setattr(victim, "weight", corrupt.weight)
+        else:
+            setattr(victim, field, getattr(corrupt, field))
+    return pb.SolveRequest(sequence=draw(st.integers(0, 2 ** 64 - 1)), effectors=effectors, options=draw(_options))
+
+
+_fuzz_request = st.one_of(_random_request, _nearly_valid_request())
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=list(HealthCheck))
 @given(request=_fuzz_request)
 def test_fuzzed_requests_never_break_the_server(stub, server, request):
     try:
