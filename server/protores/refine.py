@@ -530,7 +530,7 @@ def _lm_step(problem: _Problem, state: _State, damping: np.ndarray) -> np.ndarra
     b, num_params = state.x.shape
     precision = problem.prior_precision
     hessian = state.hessian.copy()
-    diagonal = np.einsum("bii->bi", hessian)  # a writable view of the diagonals
+    diagonal = hessian.reshape(b, -1)[:, ::num_params + 1]  # a writable view of the diagonals
     diagonal += precision
     diagonal *= 1.0 + damping[:, None]
     gradient = state.gradient + precision * state.x
