@@ -444,3 +444,31 @@ def test_refinement_option_is_carried_to_the_solver(client, solver):
     before = np.linalg.norm(off.global_positions[joint] - target)
     after = np.linalg.norm(refined.global_positions[joint] - target)
     assert after < 0.01 and after < before / 5, (before, after)  # refinement ran (its accuracy: refine tests)
+
+
+def test_concurrent_streams_share_forward_passes_and_each_keeps_its_accounting(server, solver):
+    wires = [_example(solver, shift=0.003 * k)[1] for k in range(30)]
+    results, errors = {}, []
+    barrier = threading.Barrier(8)
+
+    def drag(k):
+        try:
+            with PoseClient(server.address) as c:
+                barrier.wait(timeout=30)
+                with c.stream(return_global=False) as session:
+                    for wire in wires:
+                        session.send(wire)
+                results[k] = list(session)
+        except Exception as exc:  # reported below
+            errors.append(exc)
+
+    threads = [threading.Thread(target=drag, args=(k,)) for k in range(8)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(60)
+    assert not errors, errors
+    for answers in results.values():
+        assert answers[-1].sequence == 30
+        assert len(answers) + sum(p.skipped for p in answers) == 30
+    assert max(p.batch_size for answers in results.values() for p in answers) > 1
