@@ -78,7 +78,7 @@ __all__ = [
 
 # Chosen by measurement (benchmarks/bench_refine.py; README "Exact effectors"): the
 # smallest count that lands strict positional effectors within 1 mm at p95 on the CMU
-# benchmark files from the shipped model's answers. Iterations stop earlier once every
+# five-point, random and look-at benchmark files from the shipped model's answers. Iterations stop earlier once every
 # effector is met. Each one costs about 0.4–0.6 ms at batch 1 on the project's CPU.
 DEFAULT_REFINE_ITERATIONS = 5
 
