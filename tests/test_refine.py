@@ -244,19 +244,24 @@ def test_exact_pose_is_left_unchanged(clip):
 
 
 def test_padding_and_batching_do_not_change_answers(clip):
+    """Each pose in a batch gets exactly the answer it gets alone (padding rows, different
+    effector counts, poses that stop iterating at different times)."""
     skeleton, local, root = clip
     rotations, positions = _fk(skeleton, local, root)
-    requests = [_request(skeleton, rotations, positions, f) for f in FRAMES[:2]]
+    requests = [_request(skeleton, rotations, positions, f) for f in FRAMES]
     requests[1] = requests[1][:3]  # different effector counts → padding rows in the batch
-    start, start_root = _perturb(local[FRAMES[:2]], root[FRAMES[:2]])
-    together = refine_pose(start, start_root, EffectorBatch.from_effectors(requests), skeleton.offsets,
-                           skeleton.parents, 3)
-    for i, request in enumerate(requests):
-        garbage = Effector(4, ROTATION, rotation=[0.3, 0.1, 0.2, 0.9], weight=0.0)
-        alone = refine_pose(start[i:i + 1], start_root[i:i + 1], EffectorBatch.from_effectors([request + [garbage]]),
-                            skeleton.offsets, skeleton.parents, 3)
-        assert torch.allclose(together[0][i], alone[0][0], atol=1e-9)
-        assert torch.allclose(together[1][i], alone[1][0], atol=1e-9)
+    start, start_root = _perturb(local[FRAMES], root[FRAMES])
+    start[3], start_root[3] = local[FRAMES[3]], root[FRAMES[3]]  # already exact: stops at once
+    for iterations in (3, DEFAULT_REFINE_ITERATIONS, 12):
+        together = refine_pose(start, start_root, EffectorBatch.from_effectors(requests), skeleton.offsets,
+                               skeleton.parents, iterations)
+        for i, request in enumerate(requests):
+            garbage = Effector(4, ROTATION, rotation=[0.3, 0.1, 0.2, 0.9], weight=0.0)
+            alone = refine_pose(start[i:i + 1], start_root[i:i + 1],
+                                EffectorBatch.from_effectors([request + [garbage]]),
+                                skeleton.offsets, skeleton.parents, iterations)
+            assert torch.allclose(together[0][i], alone[0][0], atol=1e-9)
+            assert torch.allclose(together[1][i], alone[1][0], atol=1e-9)
 
 
 def test_no_effectors_or_no_iterations_return_the_input(clip):

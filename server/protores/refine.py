@@ -50,8 +50,9 @@ damping adapts per pose). The cost therefore never increases: unreachable target
 converge to the closest reachable pose (the chain straight towards the target) without
 NaN. Only the chain of joints above each effector enters its Jacobian, so the work per
 effector is small and the whole batch is a handful of array operations per iteration.
-Iterations stop early once every effector of every pose is met (to 1 % of its
-``σ + σ_floor``, 10 µm when strict) or no step changes the objective any more.
+Each pose stops early once all its effectors are met (to 10 % of ``σ + σ_floor``,
+0.1 mm when strict) or no step changes its objective any more; stopping per pose keeps a
+batched answer identical to the same request solved alone.
 """
 from __future__ import annotations
 
@@ -99,10 +100,10 @@ class RefineSettings:
         min_improvement: a step is kept only if it lowers the objective by more than
             this (``1e-6`` ≈ the square of 1 µm on one strict position), so float32
             rounding in exact targets never moves a pose.
-        done_error: iterations stop early once every effector's scaled error ``ρ`` is
-            below this (``0.01``: 10 µm for a strict position, 0.01 mrad for a rotation).
-        converged_change: iterations also stop once a step changes every pose's
-            objective by less than this fraction (its optimum is reached).
+        done_error: a pose stops iterating once every effector's scaled error ``ρ`` is
+            below this (``0.1``: 0.1 mm for a strict position, 0.1 mrad for a rotation).
+        converged_change: a pose also stops once a step changes its objective by less
+            than this fraction (its optimum is reached).
         initial_damping: Marquardt's ``λ`` at the first iteration (``1e-2``: measured to
             converge fastest from the network's answers, ``benchmarks/bench_refine.py``).
         max_joint_step: radians; the largest rotation change of one joint per iteration.
@@ -115,7 +116,7 @@ class RefineSettings:
     root_prior_std: float = 0.1
     robust_threshold: float = 3.0
     min_improvement: float = 1e-6
-    done_error: float = 0.01
+    done_error: float = 0.1
     converged_change: float = 1e-4
     initial_damping: float = 1e-2
     max_joint_step: float = 0.5
@@ -575,25 +576,25 @@ def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effec
     initial_cost = state.cost
     damping = np.full(b, settings.initial_damping)
     accepted_steps = np.zeros(b, dtype=np.int64)
+    # A pose stops (and keeps its answer) once every effector is met to done_error, or
+    # once a step changes its objective by a negligible fraction either way (a rejected
+    # overshoot changes it a lot, so that pose keeps iterating). Stopping per pose keeps
+    # a batched answer identical to the same request solved alone.
+    active = state.worst >= settings.done_error ** 2
     for iteration in range(iterations):
-        # Done early once every effector of every pose is met to 1% of its σ + σ_floor
-        # (10 µm for a strict position): further steps could not change anything visible.
-        if (state.worst < settings.done_error ** 2).all():
+        if not active.any():
             break
         step = _lm_step(problem, state, damping)  # (B, J + 1, 3)
         candidate = _evaluate(problem, state.x + step.reshape(b, -1),
                               state.local_rotations @ _exp(step[:, :num_joints]),
                               state.root_positions + step[:, num_joints], with_model=iteration < iterations - 1)
         change = candidate.cost - state.cost
-        accept = change < -settings.min_improvement
-        # A pose has converged when a step changes its objective by a negligible fraction
-        # either way (a rejected overshoot changes it a lot, so it keeps iterating).
+        accept = (change < -settings.min_improvement) & active
         converged = np.abs(change) <= settings.converged_change * state.cost
         accepted_steps += accept
         damping = np.clip(damping * np.where(accept, 0.3, 10.0), 1e-9, 1e9)
         state = _select(accept, candidate, state)
-        if (converged | (state.worst < settings.done_error ** 2)).all():
-            break
+        active &= ~(converged | (state.worst < settings.done_error ** 2))
     slots = problem.tables.slot_of_joint
     return (state.local_rotations[:, slots], state.root_positions, initial_cost, state.cost, accepted_steps,
             state.world[:, slots])
