@@ -59,13 +59,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Dict, List, NamedTuple, Optional, Sequence, Tuple
+from typing import Dict, List, NamedTuple, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import torch
 
 from .effectors import LOOK_AT, POSITION, ROTATION, EffectorBatch
-from .rotations import rotation_6d_to_matrix
 
 __all__ = [
     "DEFAULT_REFINE_ITERATIONS",
@@ -153,7 +152,8 @@ class _SkeletonTables(NamedTuple):
     order: np.ndarray  # (J,) joint at each depth-ordered slot
     slot_of_joint: np.ndarray  # (J,) depth-ordered slot of each joint
     level_bounds: List[Tuple[int, int]]  # per depth >= 1: its slice of slots
-    level_parents: List[np.ndarray]  # per depth >= 1: each joint's parent slot
+    level_parents: List[Union[slice, np.ndarray]]  # per depth >= 1: each joint's parent slot (a slice
+    # where those are consecutive or all one slot: basic indexing is cheaper than fancy indexing)
     chains: np.ndarray  # (J, C) slots at or above each slot, padded with the slot itself
     chain_mask: np.ndarray  # (J, C) float64, 0 on padding
     chain_columns: np.ndarray  # (J, 3C + 4) parameter columns of each chain, the root's, then P (residual)
@@ -171,7 +171,13 @@ def _skeleton_tables(parents: Tuple[int, ...]) -> _SkeletonTables:
     start = 1
     for d in range(1, max(depth) + 1):
         members = [j for j in order if depth[j] == d]
-        level_parents.append(np.array([slot[parents[j]] for j in members], dtype=np.int64))
+        sources = [slot[parents[j]] for j in members]
+        if all(p == sources[0] for p in sources):
+            level_parents.append(slice(sources[0], sources[0] + 1))  # broadcast over the level
+        elif sources == list(range(sources[0], sources[0] + len(sources))):
+            level_parents.append(slice(sources[0], sources[0] + len(sources)))
+        else:
+            level_parents.append(np.array(sources, dtype=np.int64))
         bounds.append((start, start + len(members)))
         start += len(members)
     chain_length = max(depth) + 1
@@ -241,6 +247,30 @@ def _skew(v: np.ndarray) -> np.ndarray:
     products with one matrix product (far cheaper than ``np.cross`` at these sizes).
     """
     return (v @ _SKEW).reshape(v.shape + (3,))
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    """Rows of ``v`` ``(K, 3)`` scaled to unit length (norms clamped at 1e-8, as
+    :func:`protores.rotations.rotation_6d_to_matrix` does)."""
+    return v / np.maximum(np.sqrt((v * v).sum(axis=1, keepdims=True)), 1e-8)
+
+
+def _cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross products ``a × b = a @ skew(b)`` of ``(K, 3)`` arrays (far cheaper
+    than ``np.cross`` at this size)."""
+    return (a[:, None, :] @ _skew(b))[:, 0]
+
+
+def _rotation_6d_rows(d6: np.ndarray) -> np.ndarray:
+    """:func:`protores.rotations.rotation_6d_to_matrix` of ``(K, 6)`` in float64 numpy,
+    transposed: ``(K, 3, 3)`` whose rows are the matrix columns ``x, y, z`` (Gram–Schmidt:
+    ``x = unit(a1)``, ``z = unit(x × a2)``, ``y = z × x``). Less than half the cost of
+    the torch function at batch 1."""
+    rows = np.empty((d6.shape[0], 3, 3))
+    x = rows[:, 0] = _unit(d6[:, :3])
+    z = rows[:, 2] = _unit(_cross_rows(x, d6[:, 3:]))
+    rows[:, 1] = _cross_rows(z, x)
+    return rows
 
 
 def _exp(delta: np.ndarray) -> np.ndarray:
@@ -401,21 +431,21 @@ def _make_problem(local_rotations: np.ndarray, root_positions: np.ndarray, effec
     """Weights, targets and index tables of the effector rows; ``None`` if none is real."""
     parents = tuple(int(p) for p in parents)
     k = effectors.joint_ids.shape[0] * effectors.joint_ids.shape[1]
-    # Two conversions instead of five: the integer fields and the float fields, each stacked.
-    ids = _numpy(torch.stack((effectors.joint_ids, effectors.types)), np.int64).reshape(2, k)
-    values = _numpy(torch.cat((effectors.data, effectors.tolerances[..., None], effectors.weights[..., None]),
-                              dim=-1)).reshape(k, 8)
-    types, weights = ids[1], values[:, 7]
-    layout = _layout(parents, local_rotations.shape[0], ids[0], types, weights > 0)
+    # Each field straight to numpy (a CPU tensor's view is free; stacking them in torch first costs more).
+    joint_ids = _numpy(effectors.joint_ids, np.int64).reshape(k)
+    types = _numpy(effectors.types, np.int64).reshape(k)
+    data = _numpy(effectors.data).reshape(k, 6)
+    tolerances = _numpy(effectors.tolerances).reshape(k)
+    weights = _numpy(effectors.weights).reshape(k)
+    layout = _layout(parents, local_rotations.shape[0], joint_ids, types, weights > 0)
     if layout is None:
         return None
     tables = layout.tables
-    scale = np.sqrt(np.maximum(weights, 0.0)) / (np.maximum(values[:, 6], 0.0) + settings.tolerance_floor)
-    data = values[:, :6]
+    scale = np.sqrt(np.maximum(weights, 0.0)) / (np.maximum(tolerances, 0.0) + settings.tolerance_floor)
     row_scale = layout.kind_rows * scale[:, None]
     rotation_targets = directions = None
     if layout.kinds[1]:
-        rotation_targets = rotation_6d_to_matrix(torch.from_numpy(data)).numpy().transpose(0, 2, 1)
+        rotation_targets = _rotation_6d_rows(data)
     if layout.kinds[2]:
         norm = np.sqrt((data[:, 3:] ** 2).sum(axis=1))
         row_scale[:, -3:] *= (norm > 1e-9)[:, None]  # no aiming direction: ignored
@@ -489,27 +519,35 @@ def _evaluate(problem: _Problem, x: np.ndarray, local: np.ndarray, root: np.ndar
 
     # A step Δ_j turns joint j by R_j ← R_j exp(Δ_j): about the world axes = columns of G_j.
     chain = flat_world[problem.chain_rows]  # (K, C, 3, 4)
-    chain_axes = chain[..., :3].transpose(0, 1, 3, 2)  # (K, C, 3 axis, 3 xyz)
+    # World axes of the chain's joints, zero on its padding (so is everything built from them).
+    chain_axes = chain[..., :3].transpose(0, 1, 3, 2) * problem.chain_mask  # (K, C, 3 axis, 3 xyz)
+    k, chain_length = chain_axes.shape[:2]
+    flat_axes = chain_axes.reshape(k, 3 * chain_length, 3)  # rows: (joint of the chain, axis)
     lever = point[:, None, :] - chain[..., 3]  # (K, C, 3)
     # ∂p_e/∂Δ_(j,i) = a_(j,i) × (p_e − p_j) for j at or above e (zero for j = e).
-    d_point = (chain_axes @ _skew(lever)) * problem.chain_mask
+    d_point = (chain_axes @ _skew(lever)).reshape(k, 3 * chain_length, 3)
+    # Blocks as (K, 3C, R): a row per (chain joint, axis), a column per residual row.
     blocks, root_rows = [], problem.root_rows
     if has_position:
         blocks.append(d_point)
+    # The rotation and aim blocks are cross products of each axis with per-effector
+    # vectors: one (3C × 3) · (3 × 3n) product per effector gives them all.
+    crossed = []
     if has_rotation:
-        # ∂c_k/∂Δ_(j,i) = a_(j,i) × c_k, for j at or above e (e included).
-        d_columns = chain_axes[:, :, None] @ _skew(columns)[:, None]  # (K, C, 3 column, 3 axis, 3 xyz)
-        d_columns = d_columns.transpose(0, 1, 3, 2, 4) * problem.chain_mask[..., None]
-        blocks.append(d_columns.reshape(d_columns.shape[:3] + (9,)))
+        # ∂c_k/∂Δ_(j,i) = a_(j,i) × c_k, for j at or above e (e included): [S(c_0) S(c_1) S(c_2)].
+        crossed.append(_skew(columns).transpose(0, 2, 1, 3).reshape(k, 3, 9))
     if has_look_at:
-        # r = aim − v with v = (q − p_e)/ρ: ∂aim = a × aim and ∂v = −(I − v vᵀ) ∂p_e / ρ.
-        projector = (_EYE - view[:, :, None] * view[:, None, :]) / distance[..., None]
-        d_aim = (chain_axes @ _skew(aim)[:, None]) * problem.chain_mask
-        blocks.append(d_aim + d_point @ projector[:, None])  # the projector is symmetric
-        root_rows = np.concatenate((root_rows, projector), axis=1)
-    k, chain_length = d_point.shape[:2]
-    angles = blocks[0] if len(blocks) == 1 else np.concatenate(blocks, axis=-1)
-    angles = angles.transpose(0, 3, 1, 2).reshape(k, -1, 3 * chain_length)
+        crossed.append(_skew(aim))
+    if crossed:
+        products = flat_axes @ (crossed[0] if len(crossed) == 1 else np.concatenate(crossed, axis=2))
+        if has_rotation:
+            blocks.append(products[..., :9])
+        if has_look_at:
+            # r = aim − v with v = (q − p_e)/ρ: ∂aim = a × aim and ∂v = −(I − v vᵀ) ∂p_e / ρ.
+            projector = (_EYE - view[:, :, None] * view[:, None, :]) / distance[..., None]
+            blocks.append(products[..., -3:] + d_point @ projector)  # the projector is symmetric
+            root_rows = np.concatenate((root_rows, projector), axis=1)
+    angles = (blocks[0] if len(blocks) == 1 else np.concatenate(blocks, axis=-1)).transpose(0, 2, 1)
     # One product gives JᵀJ and Jᵀr: [J | r]ᵀ [J | r], summed into (B, P + 1, P + 1).
     augmented = np.concatenate((angles, root_rows, raw[..., None]), axis=-1)
     augmented *= (problem.row_scale if ratio is None else problem.row_scale * np.sqrt(ratio)[:, None])[..., None]
@@ -592,7 +630,7 @@ def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effec
         accept = (change < -settings.min_improvement) & active
         converged = np.abs(change) <= settings.converged_change * state.cost
         accepted_steps += accept
-        damping = np.clip(damping * np.where(accept, 0.3, 10.0), 1e-9, 1e9)
+        damping = np.minimum(np.maximum(damping * np.where(accept, 0.3, 10.0), 1e-9), 1e9)  # cheaper than np.clip
         state = _select(accept, candidate, state)
         active &= ~(converged | (state.worst < settings.done_error ** 2))
     slots = problem.tables.slot_of_joint
