@@ -19,7 +19,6 @@ checkpoint, weights that do not fit the described model) is a
 from __future__ import annotations
 
 import hashlib
-import importlib
 import json
 import os
 from pathlib import Path
@@ -30,7 +29,7 @@ from torch import nn
 
 from . import __version__
 from .errors import ProtoresError
-from .model import ARCHITECTURES
+from .model import ARCHITECTURES, find_architecture
 from .skeleton import Skeleton, SkeletonError
 
 __all__ = [
@@ -128,16 +127,11 @@ def read_metadata(path: PathLike) -> Dict:
 
 
 def _architecture(name: str, meta_path: Path):
-    if name not in ARCHITECTURES:
-        # Baselines live in the training package and register on import.
-        try:
-            importlib.import_module("protores_training.baselines")
-        except ImportError:
-            pass
-    if name not in ARCHITECTURES:
+    cls = find_architecture(name)
+    if cls is None:
         raise ProtoresError(f"{meta_path}: field 'architecture': unknown architecture {name!r} "
                             f"(known: {sorted(ARCHITECTURES)})")
-    return ARCHITECTURES[name]
+    return cls
 
 
 def load_checkpoint(path: PathLike, device: Union[str, torch.device] = "cpu") -> Tuple[nn.Module, Dict]:

@@ -33,6 +33,7 @@ of them; every one is built as ``Cls(config, skeleton)`` and maps an
 from __future__ import annotations
 
 import copy
+import importlib
 from dataclasses import dataclass
 from typing import Dict, List, Optional, Tuple, Type
 
@@ -53,6 +54,7 @@ __all__ = [
     "DEFAULT_CONFIG",
     "ARCHITECTURES",
     "register_architecture",
+    "find_architecture",
     "resolve_config",
     "count_parameters",
     "positional_centroid",
@@ -102,6 +104,21 @@ def register_architecture(name: str, cls: Type[nn.Module]) -> Type[nn.Module]:
         raise ValueError(f"architecture {name!r} is already registered to {existing.__name__}")
     ARCHITECTURES[name] = cls
     return cls
+
+
+def find_architecture(name: str) -> Optional[Type[nn.Module]]:
+    """The class registered as ``name``, or ``None``.
+
+    The baselines live in the training package and register when it is imported, so an
+    unknown name triggers that import once (a runtime without the training package just
+    finds nothing).
+    """
+    if name not in ARCHITECTURES:
+        try:
+            importlib.import_module("protores_training.baselines")
+        except ImportError:
+            pass
+    return ARCHITECTURES.get(name)
 
 
 # ---------------------------------------------------------------- settings

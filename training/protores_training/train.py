@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import argparse
 import hashlib
-import importlib
 import json
 import math
 import os
@@ -42,7 +41,7 @@ import torch.distributed as dist
 from protores import __version__
 from protores.checkpoint import file_sha256, save_checkpoint
 from protores.errors import ProtoresError
-from protores.model import ARCHITECTURES, count_parameters, resolve_config
+from protores.model import ARCHITECTURES, count_parameters, find_architecture, resolve_config
 
 from .dataset import load_split
 from .losses import LossScales, protores_loss
@@ -98,14 +97,10 @@ def _check_args(args: argparse.Namespace) -> None:
 
 # ---------------------------------------------------------------- models
 def _architecture_class(name: str):
-    if name not in ARCHITECTURES:
-        try:
-            importlib.import_module("protores_training.baselines")
-        except ImportError:
-            pass
-    if name not in ARCHITECTURES:
+    cls = find_architecture(name)
+    if cls is None:
         raise ProtoresError(f"--arch: unknown architecture {name!r}; known: {', '.join(sorted(ARCHITECTURES))}")
-    return ARCHITECTURES[name]
+    return cls
 
 
 def model_config(arch: str, preset: Optional[str], overrides: Optional[Dict] = None) -> Dict:
