@@ -24,6 +24,7 @@ dataset's val split.
 from __future__ import annotations
 
 import argparse
+import gc
 import hashlib
 import json
 import math
@@ -269,9 +270,15 @@ def run(args: argparse.Namespace) -> int:
         torch.set_num_threads(args.threads)
     rank, world, local_rank = _distributed(args.device)
     try:
-        return _train(args, rank, world, local_rank)
+        status = _train(args, rank, world, local_rank)
+        if dist.is_initialized():
+            # Every rank leaves together: a rank tearing down gloo while another still
+            # talks to it can abort the process ("terminate called ...").
+            dist.barrier()
+        return status
     finally:
         if dist.is_initialized():
+            gc.collect()  # drop the DDP reducer before its process group goes
             dist.destroy_process_group()
 
 
