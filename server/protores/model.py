@@ -60,6 +60,7 @@ __all__ = [
     "positional_centroid",
     "weighted_mean_rows",
     "pose_from_decoders",
+    "attach_skeleton",
 ]
 
 NUM_EFFECTOR_TYPES = 3
@@ -246,6 +247,19 @@ def centre_effector_data(effectors: EffectorBatch, centroid: torch.Tensor) -> to
     return torch.cat((data[..., :3] - shift, data[..., 3:]), dim=-1)
 
 
+def attach_skeleton(module: nn.Module, skeleton: Skeleton) -> int:
+    """Give an architecture what :func:`pose_from_decoders` needs; returns ``J``.
+
+    Sets ``skeleton``, ``parents`` and ``num_joints`` and registers the rest offsets as
+    the float32 buffer ``offsets`` (saved in checkpoints, moved with the module).
+    """
+    module.skeleton = skeleton
+    module.parents = list(skeleton.parents)
+    module.num_joints = skeleton.num_joints
+    module.register_buffer("offsets", torch.as_tensor(skeleton.offsets, dtype=torch.float32))
+    return module.num_joints
+
+
 def pose_from_decoders(gpd_positions: torch.Tensor, rotations_6d: torch.Tensor,
                        offsets: torch.Tensor, parents: List[int]) -> ModelOutput:
     """Assemble a :class:`ModelOutput` from world-frame GPD positions and 6D rotations.
@@ -272,13 +286,9 @@ class ProtoRes(nn.Module):
         super().__init__()
         cfg = resolve_config(config)
         self.config = cfg
-        self.skeleton = skeleton
-        self.parents = list(skeleton.parents)
-        j = skeleton.num_joints
-        self.num_joints = j
+        j = attach_skeleton(self, skeleton)
         width, layers = int(cfg["width"]), int(cfg["layers"])
         dropout, slope = float(cfg["dropout"]), float(cfg["negative_slope"])
-        self.register_buffer("offsets", torch.as_tensor(skeleton.offsets, dtype=torch.float32))
         self.register_buffer("identity_6d", torch.tensor(IDENTITY_6D, dtype=torch.float32).repeat(j))
 
         self.joint_embedding = nn.Embedding(j, int(cfg["joint_embedding_dim"]))

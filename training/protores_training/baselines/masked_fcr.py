@@ -24,6 +24,7 @@ from protores.model import (
     PRESETS as PROTORES_PRESETS,
     FCResidualStack,
     ModelOutput,
+    attach_skeleton,
     centre_effector_data,
     pose_from_decoders,
     positional_centroid,
@@ -54,13 +55,9 @@ class MaskedFCR(nn.Module):
         super().__init__()
         cfg = self.resolve_config(config)
         self.config = cfg
-        self.skeleton = skeleton
-        self.parents = list(skeleton.parents)
-        j = skeleton.num_joints
-        self.num_joints = j
+        j = attach_skeleton(self, skeleton)
         width, layers = int(cfg["width"]), int(cfg["layers"])
         dropout, slope = float(cfg["dropout"]), float(cfg["negative_slope"])
-        self.register_buffer("offsets", torch.as_tensor(skeleton.offsets, dtype=torch.float32))
         self.register_buffer("identity_6d", torch.tensor(IDENTITY_6D, dtype=torch.float32).repeat(j))
         self.placeholders = nn.Parameter(torch.zeros(j * NUM_TYPES, SLOT_FEATURES))
         nn.init.normal_(self.placeholders, std=0.1)

@@ -27,6 +27,7 @@ from protores.errors import ProtoresError
 from protores.model import (
     IDENTITY_6D,
     ModelOutput,
+    attach_skeleton,
     centre_effector_data,
     pose_from_decoders,
     positional_centroid,
@@ -84,12 +85,8 @@ class EffectorTransformer(nn.Module):
         super().__init__()
         cfg = self.resolve_config(config)
         self.config = cfg
-        self.skeleton = skeleton
-        self.parents = list(skeleton.parents)
-        j = skeleton.num_joints
-        self.num_joints = j
+        j = attach_skeleton(self, skeleton)
         d = int(cfg["d_model"])
-        self.register_buffer("offsets", torch.as_tensor(skeleton.offsets, dtype=torch.float32))
         self.register_buffer("identity_6d", torch.tensor(IDENTITY_6D, dtype=torch.float32))
         self.joint_embedding = nn.Embedding(j, int(cfg["joint_embedding_dim"]))
         self.type_embedding = nn.Embedding(3, int(cfg["type_embedding_dim"]))
