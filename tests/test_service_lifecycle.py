@@ -41,7 +41,8 @@ def test_sigterm_drains_open_work_and_exits_zero():
     with pytest.raises(ServiceError):
         PoseClient(proc.address, timeout=1).solve([position(0, (0.0, 1.0, 0.0))])
     drag.close()
-    assert proc.process.wait(20) == 0
+    code = proc.process.wait(20)
+    assert code == 0, f"exit {code}; server stderr:\n{proc.stderr_text()}"
     assert time.monotonic() - started < 10, "with nothing left in flight it must not wait out the grace"
     assert "stopped" in proc.stderr_text()
     client.close()
@@ -52,7 +53,8 @@ def test_a_burst_of_signals_still_exits_zero():
     for k in range(20):  # signals landing anywhere in the main loop, and during shutdown
         proc.process.send_signal(signal.SIGINT if k % 2 else signal.SIGTERM)
         time.sleep(0.003 * (k % 5))
-    assert proc.process.wait(20) == 0
+    code = proc.process.wait(20)
+    assert code == 0, f"exit {code}; server stderr:\n{proc.stderr_text()}"
     assert proc.stderr_text().count("protores serve: stopped") == 1
 
 

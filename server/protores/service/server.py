@@ -13,6 +13,7 @@ import logging
 import os
 import signal
 import sys
+import threading
 import time
 from concurrent import futures
 from dataclasses import dataclass
@@ -158,9 +159,13 @@ def _add_optional_services(server, servicer_names) -> Optional[object]:
 class RunningServer:
     """A started server: ``port``, ``address``, ``stop(grace)``; built by :func:`start_server`."""
 
-    def __init__(self, server, batcher: Batcher, servicer: PoseServicer, health, host: str, port: int):
-        self.server, self.batcher, self.servicer, self.health = server, batcher, servicer, health
+    def __init__(self, server, executor, batcher: Batcher, servicer: PoseServicer, health,
+                 host: str, port: int, library_threads=()):
+        self.server, self.executor = server, executor
+        self.batcher, self.servicer, self.health = batcher, servicer, health
         self.host, self.port = host, port
+        # Threads grpcio started with the server (its polling thread is a daemon).
+        self._library_threads = list(library_threads)
 
     @property
     def address(self) -> str:
@@ -172,6 +177,15 @@ class RunningServer:
             self.health.enter_graceful_shutdown()
         self.server.stop(grace).wait()
         self.batcher.stop()
+        self.executor.shutdown(wait=True)
+        # grpcio's polling thread signals "stopped" a moment before it ends, and as it
+        # ends it drops the last references to the handlers and so to the model. If the
+        # interpreter is already finalising then, freeing a tensor from that daemon
+        # thread aborts the process ("terminate called without an active exception").
+        # Waiting for it here makes shutdown deterministic.
+        deadline = time.monotonic() + 5.0
+        for thread in self._library_threads:
+            thread.join(max(0.0, deadline - time.monotonic()))
 
 
 def start_server(config: ServiceConfig, solver=None) -> RunningServer:
@@ -201,8 +215,9 @@ def start_server(config: ServiceConfig, solver=None) -> RunningServer:
 
     interceptors = [TokenInterceptor(config.token)] if config.token else []
     limit = int(config.max_request_bytes)
+    executor = futures.ThreadPoolExecutor(max_workers=config.workers, thread_name_prefix="protores-rpc")
     server = grpc.server(
-        futures.ThreadPoolExecutor(max_workers=config.workers, thread_name_prefix="protores-rpc"),
+        executor,
         interceptors=interceptors,
         options=[
             ("grpc.max_receive_message_length", limit),
@@ -226,8 +241,12 @@ def start_server(config: ServiceConfig, solver=None) -> RunningServer:
     if port == 0:
         batcher.stop()
         raise ProtoresError(f"cannot listen on {address} (address in use or not available)")
+    threads_before = set(threading.enumerate())
     server.start()
-    return RunningServer(server, batcher, servicer, health, config.host, port)
+    library_threads = [thread for thread in threading.enumerate()
+                       if thread not in threads_before and thread.daemon]
+    return RunningServer(server, executor, batcher, servicer, health, config.host, port,
+                         library_threads)
 
 
 def run(args: argparse.Namespace) -> int:
