@@ -1,6 +1,7 @@
 """Contract tests of the ProtoRes network (protores.model), on the real CMU skeleton."""
 from __future__ import annotations
 
+import numpy as np
 import pytest
 import torch
 
@@ -10,6 +11,7 @@ from protores.kinematics import forward_kinematics
 from protores.model import (ARCHITECTURES, PRESETS, ModelOutput, ProtoRes, count_parameters,
                             register_architecture, resolve_config, weighted_mean_rows)
 from protores.errors import ProtoresError
+from protores.skeleton import Skeleton
 from protores_training.dataset import load_split
 from protores_training.sampling import SamplingConfig, make_training_batch
 
@@ -143,6 +145,20 @@ def test_paper_preset_has_about_41m_parameters(split):
     # stack's last block) gives 36.5 M on the 19-joint CMU rig.
     assert 35e6 < n < 43e6, n
     assert model.config["width"] == 1024 and model.config["encoder_blocks"] == 3 and model.config["layers"] == 3
+
+
+def test_paper_preset_on_the_papers_rig_with_unused_backcasts_is_41m():
+    """Where the gap to "about 41 M" comes from: the paper's rig has 64 joints (its
+    section 3.3) and a stack's last block may carry a backcast layer nobody reads. Both
+    together give 41.4 M, so the architecture itself matches the paper's count."""
+    rig = Skeleton([f"joint{i}" for i in range(64)], [-1] + list(range(63)), np.full((64, 3), 0.1))
+    model = ProtoRes(resolve_config(preset="paper"), rig)
+    last_blocks = [model.encoder[-1], model.gpd.blocks[-1], model.ikd.blocks[-1]]
+    assert all(block.backcast_skip is None for block in last_blocks)
+    unused_backcasts = sum(count_parameters(torch.nn.Linear(block.linears[0].in_features, 1024))
+                           for block in last_blocks)
+    total = count_parameters(model) + unused_backcasts
+    assert 40.5e6 < total < 42e6, total
 
 
 def test_presets_and_config_errors(split):
