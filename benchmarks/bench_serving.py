@@ -5,8 +5,9 @@
 Prints one table. Every server is a real ``protores serve`` subprocess on loopback
 (``--port 0``); clients run in this process. Rows:
 
-* in-process ``Solver.solve`` at batch 1 (p50/p99), without and with refinement;
-* gRPC unary ``Solve`` round trip from one client (p50/p99);
+* in-process ``Solver.solve`` at batch 1 (p50/p99), without and with refinement
+  (interleaved; the refined row says what refinement adds: target <= 3 ms);
+* gRPC unary ``Solve`` round trip from one client (p50/p99), plain and refined;
 * a 120 Hz ``SolveStream`` for a few seconds: p99 latency from send to the answer of
   each answered request, and how many requests were skipped (latest wins);
 * aggregate solves/s with 1, 4, 16 and 64 concurrent closed-loop clients (each keeps one
@@ -75,8 +76,8 @@ class Server:
 
 
 def bench_in_process(checkpoint, threads, refine, count):
-    import torch
-
+    """Plain and refined ``Solver.solve`` at batch 1, interleaved request by request so
+    the machine's other load hits both alike; the refined row says what refinement adds."""
     from protores.service.validation import validate_request
     from protores.solver import Solver
     from protores.v1 import protores_pb2 as pb
@@ -84,41 +85,49 @@ def bench_in_process(checkpoint, threads, refine, count):
     solver = Solver.load(checkpoint, threads=threads)
     index = {n: i for i, n in enumerate(solver.skeleton.names)}
     batch = validate_request(pb.SolveRequest(effectors=_request_effectors()), index, solver.max_effectors).batch
-    rows = []
-    for iterations in (0, refine):
-        if iterations == 0 and rows:
-            continue
-        try:
-            for _ in range(10):
+    settings = (0, refine) if refine > 0 else (0,)
+    times = {iterations: [] for iterations in settings}
+    try:
+        for _ in range(10):
+            for iterations in settings:
                 solver.solve(batch, refine_iterations=iterations)
-        except ImportError as exc:
-            rows.append((f"in-process solve, batch 1, refine {iterations}", "n/a", f"({exc})", ""))
-            continue
-        times = []
-        for _ in range(count):
+    except ImportError as exc:  # refinement needs nothing extra, but say so if it fails
+        return solver.model_id, [("in-process solve, batch 1, refine", "n/a", f"({exc})", "")]
+    for _ in range(count):
+        for iterations in settings:
             start = time.perf_counter()
             solver.solve(batch, refine_iterations=iterations)
-            times.append(time.perf_counter() - start)
-        p50, p99 = _percentiles(times)
-        rows.append((f"in-process solve, batch 1, refine {iterations}", f"p50 {p50:.2f} ms", f"p99 {p99:.2f} ms", ""))
-    del torch
+            times[iterations].append(time.perf_counter() - start)
+    rows = []
+    plain_p50 = _percentiles(times[0])[0]
+    for iterations in settings:
+        p50, p99 = _percentiles(times[iterations])
+        note = ""
+        if iterations:
+            added = p50 - plain_p50
+            note = f"adds {added:.2f} ms at p50, target <= 3 ms: " + ("met" if added <= 3.0 else "NOT met")
+        rows.append((f"in-process solve, batch 1, refine {iterations}", f"p50 {p50:.2f} ms",
+                     f"p99 {p99:.2f} ms", note))
     return solver.model_id, rows
 
 
-def bench_unary(address, count):
+def bench_unary(address, count, refine):
+    """Round trips from one client; plain and refined requests interleaved."""
     from protores.client import PoseClient
 
     effectors = _request_effectors()
+    settings = (-1, refine) if refine > 0 else (-1,)  # -1 = off, whatever the server's default
+    times = {iterations: [] for iterations in settings}
     with PoseClient(address) as client:
         for k in range(20):
-            client.solve(_varied(effectors, k))
-        times = []
+            for iterations in settings:
+                client.solve(_varied(effectors, k), refine_iterations=iterations)
         for k in range(count):
-            start = time.perf_counter()
-            client.solve(_varied(effectors, k))
-            times.append(time.perf_counter() - start)
-    p50, p99 = _percentiles(times)
-    return p50, p99
+            for iterations in settings:
+                start = time.perf_counter()
+                client.solve(_varied(effectors, k), refine_iterations=iterations)
+                times[iterations].append(time.perf_counter() - start)
+    return {iterations: _percentiles(values) for iterations, values in times.items()}
 
 
 def bench_stream(address, seconds, rate=120.0):
@@ -211,7 +220,9 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--checkpoint", default=None, help="checkpoint (default: the shipped model)")
     parser.add_argument("--threads", type=int, default=1, help="torch threads of the solver/server (default 1)")
-    parser.add_argument("--refine", type=int, default=4, help="refinement iterations for the refined row (default 4)")
+    parser.add_argument("--refine", type=int, default=None,
+                        help="refinement iterations for the refined rows, 0 = none "
+                             "(default: protores.refine.DEFAULT_REFINE_ITERATIONS)")
     parser.add_argument("--quick", action="store_true", help="fewer requests and shorter runs")
     parser.add_argument("--rounds", type=int, default=3,
                         help="alternating rounds per throughput setting; the median is shown (default 3)")
@@ -219,7 +230,11 @@ def main() -> int:
     sys.path.insert(0, str(REPO / "server"))
     from protores.checkpoint import DEFAULT_CHECKPOINT
 
+    from protores.refine import DEFAULT_REFINE_ITERATIONS
+
     checkpoint = args.checkpoint or str(DEFAULT_CHECKPOINT)
+    if args.refine is None:
+        args.refine = DEFAULT_REFINE_ITERATIONS
     count = 100 if args.quick else 400
     seconds = 1.0 if args.quick else 2.0
     model_id, rows = bench_in_process(checkpoint, args.threads, args.refine, count)
@@ -229,9 +244,14 @@ def main() -> int:
     batching_on = Server(common + ["--max-batch", "64"])
     batching_off = Server(common + ["--max-batch", "1"])
     try:
-        p50, p99 = bench_unary(batching_on.address, count)
+        unary = bench_unary(batching_on.address, count, args.refine)
+        p50, p99 = unary[-1]
         rows.append(("gRPC unary Solve round trip, 1 client", f"p50 {p50:.2f} ms", f"p99 {p99:.2f} ms",
                      "target p50 <= 5 ms: " + ("met" if p50 <= 5.0 else "NOT met")))
+        if args.refine > 0:
+            r50, r99 = unary[args.refine]
+            rows.append((f"gRPC unary Solve round trip, refine {args.refine}", f"p50 {r50:.2f} ms",
+                         f"p99 {r99:.2f} ms", f"adds {r50 - p50:.2f} ms at p50"))
         sent, answered, skipped, s50, s99 = bench_stream(batching_on.address, 2.0 if args.quick else 5.0)
         rows.append((f"120 Hz SolveStream, {sent} sent, {answered} answered", f"p99 {s99:.2f} ms",
                      f"skipped {skipped}", "target p99 <= 20 ms: " + ("met" if s99 <= 20.0 else "NOT met")))

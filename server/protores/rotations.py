@@ -102,43 +102,51 @@ def quaternion_to_matrix(q: torch.Tensor) -> torch.Tensor:
     return torch.stack(rows, dim=-1).reshape(q.shape[:-1] + (3, 3))
 
 
+# Shepperd's four candidate rows, each linear in the 9 matrix entries (row-major
+# m00 m01 m02 m10 ... m22): row k is 4·q_k·(x, y, z, w), so its k-th entry is 4·q_k².
+# As one (9, 16) matrix plus a constant, all four come from a single product.
+_SHEPPERD_ROWS = [
+    # x row: 1+m00-m11-m22, m01+m10, m02+m20, m21-m12
+    ({0: 1, 4: -1, 8: -1}, {1: 1, 3: 1}, {2: 1, 6: 1}, {7: 1, 5: -1}),
+    # y row: m01+m10, 1-m00+m11-m22, m12+m21, m02-m20
+    ({1: 1, 3: 1}, {0: -1, 4: 1, 8: -1}, {5: 1, 7: 1}, {2: 1, 6: -1}),
+    # z row: m02+m20, m12+m21, 1-m00-m11+m22, m10-m01
+    ({2: 1, 6: 1}, {5: 1, 7: 1}, {0: -1, 4: -1, 8: 1}, {3: 1, 1: -1}),
+    # w row: m21-m12, m02-m20, m10-m01, 1+m00+m11+m22
+    ({7: 1, 5: -1}, {2: 1, 6: -1}, {3: 1, 1: -1}, {0: 1, 4: 1, 8: 1}),
+]
+_SHEPPERD_MATRIX = torch.zeros(9, 16, dtype=torch.float64)
+for _k, _row in enumerate(_SHEPPERD_ROWS):
+    for _c, _terms in enumerate(_row):
+        for _entry, _sign in _terms.items():
+            _SHEPPERD_MATRIX[_entry, 4 * _k + _c] = _sign
+_SHEPPERD_CONSTANT = torch.eye(4, dtype=torch.float64).reshape(16)  # the "1 +" of the diagonal
+_SHEPPERD_CACHE: dict = {}
+
+
+def _shepperd_constants(like: torch.Tensor):
+    key = (like.dtype, like.device)
+    if key not in _SHEPPERD_CACHE:
+        _SHEPPERD_CACHE[key] = (_SHEPPERD_MATRIX.to(like), _SHEPPERD_CONSTANT.to(like))
+    return _SHEPPERD_CACHE[key]
+
+
 def matrix_to_quaternion(matrix: torch.Tensor) -> torch.Tensor:
     """Rotation matrix ``(..., 3, 3)`` → unit quaternion ``(x, y, z, w)`` with ``w >= 0``.
 
-    Uses the numerically best of the four Shepperd candidates per element, so it is
-    accurate near 180° as well.
+    Shepperd's method: of the four candidate rows ``4·q_k·q`` it keeps the one with the
+    largest ``q_k²`` and normalises it, so it is accurate near 180° as well. The rows are
+    one matrix product (a handful of operations, which is what counts at batch 1).
     """
-    m = matrix
-    m00, m11, m22 = m[..., 0, 0], m[..., 1, 1], m[..., 2, 2]
-    # Four candidate 4*|component|^2 values; pick the largest for stability.
-    candidates_sq = torch.stack(
-        (
-            1 + m00 - m11 - m22,  # 4x^2
-            1 - m00 + m11 - m22,  # 4y^2
-            1 - m00 - m11 + m22,  # 4z^2
-            1 + m00 + m11 + m22,  # 4w^2
-        ),
-        dim=-1,
-    )
-    best = candidates_sq.argmax(dim=-1, keepdim=True)
-    s = candidates_sq.clamp_min(1e-12).sqrt()  # 2*|component|
-    # Each row: quaternion * 4*component, from the candidate's own formulas.
-    d21, d02, d10 = m[..., 2, 1] - m[..., 1, 2], m[..., 0, 2] - m[..., 2, 0], m[..., 1, 0] - m[..., 0, 1]
-    s01, s02, s12 = m[..., 0, 1] + m[..., 1, 0], m[..., 0, 2] + m[..., 2, 0], m[..., 1, 2] + m[..., 2, 1]
-    rows = torch.stack(
-        (
-            torch.stack((candidates_sq[..., 0], s01, s02, d21), dim=-1),
-            torch.stack((s01, candidates_sq[..., 1], s12, d02), dim=-1),
-            torch.stack((s02, s12, candidates_sq[..., 2], d10), dim=-1),
-            torch.stack((d21, d02, d10, candidates_sq[..., 3]), dim=-1),
-        ),
-        dim=-2,
-    )  # (..., 4 candidates, 4 components)
-    q_all = rows / (2 * s[..., None])
-    index = best[..., None].expand(best.shape[:-1] + (1, 4))
-    q = torch.gather(q_all, -2, index).squeeze(-2)
-    q = torch.where(q[..., 3:4] < 0, -q, q)
-    return quaternion_normalize(q)
+    batch_shape = matrix.shape[:-2]
+    weights, constant = _shepperd_constants(matrix)
+    rows = torch.addmm(constant, matrix.reshape(-1, 9), weights).reshape(-1, 4, 4)
+    best = rows.diagonal(dim1=-2, dim2=-1).argmax(dim=-1)
+    row = torch.gather(rows, 1, best.view(-1, 1, 1).expand(-1, 1, 4)).squeeze(1)
+    # Dividing by the row's norm undoes its scale 4·|q_k|; taking the sign of its w entry
+    # (4·q_k·w) as well leaves w >= 0.
+    scale = torch.copysign(row.norm(dim=-1, keepdim=True).clamp_min(1e-12).reciprocal(), row[:, 3:4])
+    return (row * scale).reshape(batch_shape + (4,))
 
 
 def axis_rotation(axis: str, angle: torch.Tensor) -> torch.Tensor:
