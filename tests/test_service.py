@@ -151,6 +151,7 @@ def test_stream_latest_wins(client, solver):
         if pose is None:
             break
         answers.append(pose)
+    assert drag.dropped == 0, "the client sent every request: the server did the skipping"
     sequences = [p.sequence for p in answers]
     assert sequences[-1] == 200, "the newest request must be answered"
     assert all(a < b for a, b in zip(sequences, sequences[1:])), "answered sequence numbers only increase"
@@ -173,6 +174,55 @@ def test_stream_answers_each_request_when_paced(client, solver):
             pose = drag.wait(seq, timeout=20)
             assert pose.sequence == seq and pose.skipped == 0
             assert pose.global_positions.shape == (solver.skeleton.num_joints, 3)
+
+
+def test_stream_keeps_only_the_newest_unread_answers(client, solver):
+    _, wire = _example(solver)
+    with client.stream(return_global=False, max_unread=3) as drag:
+        for _ in range(8):
+            drag.wait(drag.send(wire), timeout=20)  # paced: every request is answered
+    assert drag.answered == 8 and drag.latest.sequence == 8
+    unread = []
+    while True:
+        pose = drag.get(timeout=5)
+        if pose is None:
+            break
+        unread.append(pose.sequence)
+    assert unread == [6, 7, 8], "answers nobody read are capped, oldest discarded first"
+
+
+class _StalledTransport:
+    """The real stub, but the stream's requests are only taken once ``gate`` opens: what
+    a client sees when its connection stalls."""
+
+    def __init__(self, stub, gate: threading.Event):
+        self._stub, self._gate = stub, gate
+
+    def SolveStream(self, requests, metadata=None):
+        def taken_late():
+            self._gate.wait(30)
+            yield from requests
+
+        return self._stub.SolveStream(taken_late(), metadata=metadata)
+
+
+def test_stream_drops_the_oldest_unsent_requests_while_the_transport_stalls(stub, solver):
+    from protores.client import DragSession
+
+    _, wire = _example(solver)
+    gate = threading.Event()
+    drag = DragSession(_StalledTransport(stub, gate), None, False, 0, max_unsent=4)
+    for _ in range(10):
+        drag.send(wire)
+    assert drag.dropped == 6, "at most max_unsent requests wait unsent"
+    gate.set()
+    drag.close(timeout=30)
+    answers = list(drag)
+    assert answers[-1].sequence == 10, "the newest request is still answered"
+    assert all(p.sequence >= 7 for p in answers)
+    assert drag.answered + drag.skipped + drag.dropped == 10
+    with pytest.raises(ServiceError, match="send after close"):
+        drag.send(wire)
 
 
 def test_sixteen_concurrent_clients_get_their_own_answers(server, solver):

@@ -19,6 +19,7 @@ name (a ``str``) or index (an ``int``). Failures raise :class:`ServiceError` (a
 """
 from __future__ import annotations
 
+import collections
 import queue
 import threading
 from dataclasses import dataclass
@@ -323,30 +324,43 @@ class PoseClient:
         request = _request(effectors, seq, return_global, refine_iterations)
         return Pose.from_message(self._call(self._stub.Solve, request, "Solve"))
 
-    def stream(self, return_global: bool = True, refine_iterations: int = 0) -> "DragSession":
+    def stream(self, return_global: bool = True, refine_iterations: int = 0,
+               max_unsent: int = 1024, max_unread: int = 256) -> "DragSession":
         """A live-drag session (latest wins); see :class:`DragSession`."""
-        return DragSession(self._stub, self._metadata, return_global, refine_iterations)
+        return DragSession(self._stub, self._metadata, return_global, refine_iterations,
+                           max_unsent=max_unsent, max_unread=max_unread)
 
-
-_CLOSE = object()
 
 
 class DragSession:
     """One ``SolveStream``. ``send`` never blocks; answers arrive in order of sequence.
 
     The server answers the newest request and skips the ones that went stale while it
-    was busy, so ``responses + sum(pose.skipped) == requests sent`` once the session is
-    closed. Use as a context manager, or call :meth:`close`.
+    was busy, so ``answered + sum(pose.skipped) + dropped == sent`` once the session is
+    closed. Nothing here grows without bound during a long drag:
+
+    * requests the transport has not taken yet (a stalled connection) are latest-wins
+      too: beyond ``max_unsent`` the oldest is dropped before it is sent (``dropped``);
+    * answers nobody reads with :meth:`get` are kept up to ``max_unread``, oldest
+      discarded first; :attr:`latest` and :meth:`wait` always see the newest.
+
+    Use as a context manager, or call :meth:`close`.
     """
 
-    def __init__(self, stub, metadata, return_global: bool, refine_iterations: int):
+    def __init__(self, stub, metadata, return_global: bool, refine_iterations: int,
+                 max_unsent: int = 1024, max_unread: int = 256):
+        if max_unsent < 1 or max_unread < 1:
+            raise ValueError("max_unsent and max_unread must be >= 1")
         self._options = (bool(return_global), int(refine_iterations))
-        self._requests: "queue.Queue" = queue.Queue()
-        self._answers: "queue.Queue" = queue.Queue()
+        self._max_unsent = int(max_unsent)
+        self._unsent: "collections.deque" = collections.deque()
+        self._unread: "collections.deque" = collections.deque(maxlen=int(max_unread))
+        self._closing = False
         self._cond = threading.Condition()
         self.last_sent = 0
         self.latest: Optional[Pose] = None
         self.sent = 0
+        self.dropped = 0  # requests dropped unsent because newer ones were waiting
         self.answered = 0
         self.skipped = 0
         self.error: Optional[ServiceError] = None
@@ -357,10 +371,12 @@ class DragSession:
 
     def _request_iterator(self) -> Iterator["pb.SolveRequest"]:
         while True:
-            item = self._requests.get()
-            if item is _CLOSE:
-                return
-            yield item
+            with self._cond:
+                self._cond.wait_for(lambda: self._unsent or self._closing)
+                if not self._unsent:  # closing, everything sent
+                    return
+                request = self._unsent.popleft()
+            yield request
 
     def _read(self) -> None:
         try:
@@ -370,8 +386,8 @@ class DragSession:
                     self.latest = pose
                     self.answered += 1
                     self.skipped += pose.skipped
+                    self._unread.append(pose)
                     self._cond.notify_all()
-                self._answers.put(pose)
         except grpc.RpcError as error:
             if error.code() != grpc.StatusCode.CANCELLED:
                 self.error = _service_error(error, "SolveStream")
@@ -379,14 +395,21 @@ class DragSession:
             with self._cond:
                 self._finished = True
                 self._cond.notify_all()
-            self._answers.put(_CLOSE)
 
     def send(self, effectors: Iterable[EffectorLike]) -> int:
         """Queue a request with the next sequence number; returns that number."""
-        self.last_sent += 1
-        self.sent += 1
-        self._requests.put(_request(effectors, self.last_sent, *self._options))
-        return self.last_sent
+        request_body = list(effectors)
+        with self._cond:
+            if self._closing:
+                raise ServiceError(grpc.StatusCode.FAILED_PRECONDITION, "send after close")
+            self.last_sent += 1
+            self.sent += 1
+            self._unsent.append(_request(request_body, self.last_sent, *self._options))
+            if len(self._unsent) > self._max_unsent:
+                self._unsent.popleft()
+                self.dropped += 1
+            self._cond.notify_all()
+            return self.last_sent
 
     def wait(self, sequence: int, timeout: Optional[float] = 10.0) -> Pose:
         """Block until an answer for ``sequence`` or a later request arrives; return it."""
@@ -402,14 +425,16 @@ class DragSession:
             return self.latest
 
     def get(self, timeout: Optional[float] = None) -> Optional[Pose]:
-        """The next answer in order (``None`` once the stream has ended)."""
-        item = self._answers.get(timeout=timeout)
-        if item is _CLOSE:
-            self._answers.put(_CLOSE)  # stay ended for later calls
+        """The next unread answer in order (``None`` once the stream has ended and every
+        answer was read). Raises ``queue.Empty`` if none comes within ``timeout``."""
+        with self._cond:
+            if not self._cond.wait_for(lambda: self._unread or self._finished, timeout):
+                raise queue.Empty
+            if self._unread:
+                return self._unread.popleft()
             if self.error is not None:
                 raise self.error
             return None
-        return item
 
     def __iter__(self) -> Iterator[Pose]:
         while True:
@@ -420,7 +445,9 @@ class DragSession:
 
     def close(self, timeout: Optional[float] = 10.0) -> None:
         """Half-close: the server answers what is pending, then the stream ends."""
-        self._requests.put(_CLOSE)
+        with self._cond:
+            self._closing = True
+            self._cond.notify_all()
         self._reader.join(timeout)
         if self._reader.is_alive():
             self._call.cancel()

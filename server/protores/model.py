@@ -195,8 +195,12 @@ class FCBlock(nn.Module):
 
     def forward(self, x: torch.Tensor) -> Tuple[Optional[torch.Tensor], torch.Tensor]:
         h = x
+        # Dropout is the identity in eval mode; skipping its call saves real time at batch 1.
+        drop = self.training and self.dropout.p > 0
         for linear in self.linears:
-            h = self.dropout(self.activation(linear(h)))
+            h = self.activation(linear(h))
+            if drop:
+                h = self.dropout(h)
         forecast = self.forecast(h)
         backcast = torch.relu(h + self.backcast_skip(x)) if self.backcast_skip is not None else None
         return backcast, forecast
