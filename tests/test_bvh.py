@@ -275,7 +275,7 @@ def test_unknown_joint_in_selection_config(tmp_path, cmu_motion):
 def test_bad_selection_configs(tmp_path, cmu_motion):
     path = tmp_path / "sel.json"
     path.write_text('{"joints": ["hip",]}')
-    with pytest.raises(ProtoresError, match=r"sel\.json:1: joint config is not valid JSON"):
+    with pytest.raises(ProtoresError, match=r"sel\.json: line 1 column \d+: not valid JSON"):
         load_selection(path)
     path.write_text(json.dumps({"joints": ["hip"], "scael": 0.01}))
     with pytest.raises(ProtoresError, match=r"sel\.json: unknown field\(s\) \['scael'\]"):

@@ -439,7 +439,7 @@ def test_load_split_errors_name_file_and_field(tmp_path, bandai_small_data):
     with pytest.raises(ProtoresError, match=r"train\.npz: missing"):
         load_split(broken, "train")
     (broken / "skeleton.json").write_text("{")
-    with pytest.raises(ProtoresError, match=r"skeleton\.json: not valid JSON"):
+    with pytest.raises(ProtoresError, match=r"skeleton\.json: line \d+ column \d+: not valid JSON"):
         load_split(broken, "val")
     with pytest.raises(ProtoresError, match="no such dataset folder"):
         load_split(tmp_path / "nothing", "train")

@@ -29,6 +29,7 @@ from torch import nn
 
 from . import __version__
 from .errors import ProtoresError
+from .jsonfile import read_json
 from .model import ARCHITECTURES, find_architecture
 from .skeleton import Skeleton, SkeletonError
 
@@ -111,10 +112,7 @@ def read_metadata(path: PathLike) -> Dict:
     _, meta_path = checkpoint_paths(path)
     if not meta_path.is_file():
         raise ProtoresError(f"{meta_path}: checkpoint metadata file not found")
-    try:
-        meta = json.loads(meta_path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise ProtoresError(f"{meta_path}: not valid JSON ({exc})") from None
+    meta = read_json(meta_path, "checkpoint metadata")
     if not isinstance(meta, dict):
         raise ProtoresError(f"{meta_path}: expected a JSON object")
     missing = [k for k in REQUIRED_FIELDS if k not in meta]

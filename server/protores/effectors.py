@@ -19,7 +19,7 @@ columns); look-at ``[target x, y, z, local direction x, y, z]``.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import List, Optional, Sequence, Union
 
 import torch

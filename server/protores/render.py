@@ -9,13 +9,13 @@ matplotlib (Agg) is imported inside :func:`run`, so the service never needs it.
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 from typing import Dict, List
 
 import numpy as np
 
 from .errors import ProtoresError
+from .jsonfile import read_json
 
 __all__ = ["configure_parser", "run", "load_pose_document"]
 
@@ -30,12 +30,7 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
 
 def load_pose_document(path: Path) -> Dict:
     """Read and check a ``protores.pose/1`` document; errors name the file and field."""
-    try:
-        document = json.loads(path.read_text())
-    except OSError as exc:
-        raise ProtoresError(f"{path}: cannot read ({exc.strerror})") from None
-    except json.JSONDecodeError as exc:
-        raise ProtoresError(f"{path}: line {exc.lineno} column {exc.colno}: not valid JSON ({exc.msg})") from None
+    document = read_json(path)
     if not isinstance(document, dict) or document.get("format") != "protores.pose/1":
         raise ProtoresError(f"{path}: not a protores pose (expected \"format\": \"protores.pose/1\")")
     for key in ("skeleton", "global_positions"):

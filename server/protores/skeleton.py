@@ -12,9 +12,11 @@ import json
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import Dict, List, Sequence, Tuple
 
 import numpy as np
+
+from .jsonfile import read_json
 
 __all__ = ["Skeleton", "detect_mirror_pairs", "SkeletonError"]
 
@@ -193,10 +195,7 @@ class Skeleton:
     @classmethod
     def load(cls, path) -> "Skeleton":
         path = Path(path)
-        try:
-            data = json.loads(path.read_text())
-        except json.JSONDecodeError as exc:
-            raise SkeletonError(f"{path}: not valid JSON ({exc})") from None
+        data = read_json(path, "skeleton", error=SkeletonError)
         try:
             return cls.from_dict(data)
         except SkeletonError as exc:

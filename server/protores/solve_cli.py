@@ -26,6 +26,7 @@ import numpy as np
 import torch
 
 from .errors import ProtoresError
+from .jsonfile import read_json
 from .rotations import matrix_to_euler, quaternion_to_matrix
 from .skeleton import Skeleton
 
@@ -51,14 +52,7 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
 
 def read_effector_file(path: Path) -> Dict:
     """Parse ``path`` as JSON; errors name the file, line and column."""
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ProtoresError(f"{path}: cannot read ({exc.strerror})") from None
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ProtoresError(f"{path}: line {exc.lineno} column {exc.colno}: not valid JSON ({exc.msg})") from None
+    return read_json(path)
 
 
 def pose_document(skeleton: Skeleton, pose, effectors: List, model_id: str) -> Dict:

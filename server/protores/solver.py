@@ -22,7 +22,6 @@ import torch
 from .checkpoint import DEFAULT_CHECKPOINT, checkpoint_paths, load_checkpoint
 from .effectors import EffectorBatch
 from .errors import ProtoresError
-from .kinematics import forward_kinematics
 from .rotations import matrix_to_quaternion
 from .skeleton import Skeleton
 

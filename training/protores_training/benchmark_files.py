@@ -39,6 +39,7 @@ import torch
 
 from protores.effectors import LOOK_AT, POSITION, ROTATION, EffectorBatch
 from protores.errors import ProtoresError
+from protores.jsonfile import read_json
 from protores.kinematics import forward_kinematics
 from protores.rotations import matrix_to_rotation_6d, quaternion_to_matrix
 from protores.skeleton import Skeleton
@@ -424,12 +425,7 @@ def make_benchmark(
 
 # --------------------------------------------------------------------------- reading
 def _read_json(path: Path) -> Dict:
-    if not path.is_file():
-        raise ProtoresError(f"{path}: missing (make the folder with 'protores bench make')")
-    try:
-        return json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise ProtoresError(f"{path}: not valid JSON ({exc})") from None
+    return read_json(path, missing_hint="make the folder with 'protores bench make'")
 
 
 def load_benchmark_file(npz_path: Union[str, Path], skeleton: Optional[Skeleton] = None) -> BenchmarkFile:

@@ -34,6 +34,7 @@ import numpy as np
 import torch
 
 from protores.errors import ProtoresError
+from protores.jsonfile import read_json
 from protores.kinematics import forward_kinematics
 from protores.rotations import axis_angle_to_matrix, matrix_to_quaternion, quaternion_to_matrix
 from protores.skeleton import Skeleton, SkeletonError
@@ -84,12 +85,7 @@ class PoseSplit:
 
 
 def _read_json(path: Path) -> Dict:
-    if not path.is_file():
-        raise ProtoresError(f"{path}: missing (is this a folder made by 'protores data build'?)")
-    try:
-        return json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise ProtoresError(f"{path}: not valid JSON ({exc})") from None
+    return read_json(path, missing_hint="is this a folder made by 'protores data build'?")
 
 
 def load_split(data_dir: Union[str, Path], split: str) -> PoseSplit:

@@ -26,7 +26,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
-import numpy as np
 import torch
 
 from protores.effectors import EffectorBatch
@@ -35,7 +34,7 @@ from protores.rotations import quaternion_to_matrix
 from protores.skeleton import Skeleton
 
 from .benchmark_files import BenchmarkFile, file_sha256, load_benchmark, skeleton_sha256
-from .metrics import METRIC_KEYS, MetricAccumulator, pose_metric_samples, summarize
+from .metrics import MetricAccumulator, pose_metric_samples, summarize
 
 __all__ = ["SolvedPoses", "Method", "evaluate", "render_markdown", "configure_parser", "run", "GROUPS"]
 

@@ -18,7 +18,6 @@ Conventions: right-handed, Y up, metres; matrices act on column vectors;
 """
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Dict, List, Tuple, Union
@@ -27,6 +26,7 @@ import numpy as np
 import torch
 
 from protores.errors import ProtoresError
+from protores.jsonfile import read_json
 from protores.skeleton import Skeleton, detect_mirror_pairs
 
 from .bvh import BvhMotion, local_rotation_matrices, local_translations
@@ -74,12 +74,7 @@ class JointSelection:
 def load_selection(path: Union[str, Path]) -> JointSelection:
     """Read a selection config; errors name the file and field."""
     path = Path(path)
-    try:
-        data = json.loads(path.read_text())
-    except OSError as exc:
-        raise ProtoresError(f"{path}: cannot read joint config ({exc.strerror})") from None
-    except json.JSONDecodeError as exc:
-        raise ProtoresError(f"{path}:{exc.lineno}: joint config is not valid JSON ({exc.msg})") from None
+    data = read_json(path, "joint config")
     if not isinstance(data, dict):
         raise ProtoresError(f"{path}: joint config must be a JSON object")
     known = {"name", "description", "joints", "end_sites", "scale", "fold_tolerance_m", "skip_leading_frames", "notes"}

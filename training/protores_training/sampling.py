@@ -31,7 +31,7 @@ from typing import Dict, Optional, Tuple
 import numpy as np
 import torch
 
-from protores.effectors import LOOK_AT, POSITION, ROTATION, EffectorBatch
+from protores.effectors import POSITION, ROTATION, EffectorBatch
 from protores.kinematics import forward_kinematics, mirror_pose, rotate_pose_about_vertical
 from protores.rotations import euler_to_matrix, matrix_to_rotation_6d, quaternion_to_matrix
 from protores.skeleton import Skeleton
