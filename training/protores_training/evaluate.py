@@ -306,6 +306,10 @@ def render_chart(results: Dict, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     datasets = list(results["datasets"])
+    # One colour per method across all panels (in order of first appearance).
+    labels = list(dict.fromkeys(label for d in datasets for label in results["datasets"][d]["methods"]))
+    palette = plt.get_cmap("tab10")
+    colours = {label: palette(i % 10) for i, label in enumerate(labels)}
     fig, axes = plt.subplots(1, max(1, len(datasets)), figsize=(6.5 * max(1, len(datasets)), 5.0), squeeze=False)
     for ax, d in zip(axes[0], datasets):
         methods = results["datasets"][d]["methods"]
@@ -317,7 +321,7 @@ def render_chart(results: Dict, path: Path) -> None:
                 if s is not None and s.get("fk_mse") is not None:
                     xs.append(g + k * width)
                     ys.append(s["fk_mse"] * 1e3)
-            ax.bar(xs, ys, width=width, label=label)
+            ax.bar(xs, ys, width=width, label=label, color=colours[label])
         ax.set_xticks([g + 0.4 - width / 2 for g in range(len(GROUPS))])
         ax.set_xticklabels(GROUPS)
         ax.set_yscale("log")
