@@ -53,12 +53,36 @@ class ValidRequest:
     refine_iterations: int
 
 
-def _finite_vector(values: Sequence[float], field: str, limit: float = MAX_COORDINATE) -> None:
-    for axis, value in zip("xyzw", values):
+class _EffectorField:
+    """``effectors[i]`` for error messages, formatted only when one is raised."""
+
+    __slots__ = ("index",)
+
+    def __init__(self, index: int):
+        self.index = index
+
+    def __str__(self) -> str:
+        return f"effectors[{self.index}]"
+
+    def __format__(self, spec: str) -> str:
+        return str(self)
+
+
+def _finite_vector(values: Sequence[float], effector: _EffectorField, name: str,
+                   limit: float = MAX_COORDINATE) -> None:
+    for value in values:
+        # One comparison covers NaN (always False), +-inf and out-of-range values.
+        if not -limit <= value <= limit:
+            break
+    else:
+        return
+    # values beyond a tolerance or weight have no axis name
+    for axis, value in zip("xyzw" if len(values) > 1 else ("",), values):
+        where = f"{effector}.{name}" + (f".{axis}" if axis else "")
         if not math.isfinite(value):
-            raise RequestError(f"{field}.{axis}: {value} is not a finite number")
+            raise RequestError(f"{where}: {value} is not a finite number")
         if abs(value) > limit:
-            raise RequestError(f"{field}.{axis}: {value:g} is out of range (|value| <= {limit:g})")
+            raise RequestError(f"{where}: {value:g} is out of range (|value| <= {limit:g})")
 
 
 def _vec3(message) -> tuple:
@@ -85,10 +109,10 @@ def quaternion_to_6d(x: float, y: float, z: float, w: float) -> tuple:
     )
 
 
-def _unit(values: Sequence[float], field: str, what: str) -> tuple:
+def _unit(values: Sequence[float], effector: _EffectorField, name: str, what: str) -> tuple:
     norm = math.sqrt(sum(v * v for v in values))
     if norm < _MIN_NORM:
-        raise RequestError(f"{field}: zero {what}")
+        raise RequestError(f"{effector}.{name}: zero {what}")
     return tuple(v / norm for v in values)
 
 
@@ -139,59 +163,60 @@ def validate_request(request, joint_index: Dict[str, int], max_effectors: int) -
         raise RequestError(f"options.refine_iterations: {refine}; the limit is {MAX_REFINE_ITERATIONS}")
 
     num_joints = len(joint_index)
-    joint_ids = np.zeros(count, dtype=np.int64)
-    kinds = np.zeros(count, dtype=np.int64)
-    data = np.zeros((count, 6), dtype=np.float64)
-    tolerances = np.zeros(count, dtype=np.float64)
-    weights = np.ones(count, dtype=np.float64)
-
+    # Plain lists, one tensor per field at the end: per-element numpy or torch writes
+    # would cost more than the checks themselves. Field names are formatted only for
+    # an error message.
+    joint_ids, kinds, rows, tolerances, weights = [], [], [], [], []
+    zero3 = (0.0, 0.0, 0.0)
     for i, effector in enumerate(effectors):
-        field = f"effectors[{i}]"
-        joint_ids[i] = _joint_index(effector, field, joint_index, num_joints)
+        field = _EffectorField(i)
+        joint_ids.append(_joint_index(effector, field, joint_index, num_joints))
         kind = WIRE_TO_KIND.get(effector.type)
         if kind is None:
             raise RequestError(
                 f"{field}.type: {effector.type} is not an effector type "
                 "(EFFECTOR_TYPE_POSITION, EFFECTOR_TYPE_ROTATION or EFFECTOR_TYPE_LOOK_AT)"
             )
-        kinds[i] = kind
-        if kind in (POSITION, LOOK_AT):
-            if not effector.HasField("target_position"):
-                raise RequestError(f"{field}.target_position: required for this effector type")
-            target = _vec3(effector.target_position)
-            _finite_vector(target, f"{field}.target_position")
-            data[i, :3] = target
+        kinds.append(kind)
         if kind == ROTATION:
             if not effector.HasField("rotation"):
                 raise RequestError(f"{field}.rotation: required for a rotation effector")
             quaternion = _quat(effector.rotation)
-            _finite_vector(quaternion, f"{field}.rotation")
-            data[i] = quaternion_to_6d(*_unit(quaternion, f"{field}.rotation", "quaternion"))
-        if kind == LOOK_AT:
-            if not effector.HasField("look_at_direction"):
-                raise RequestError(f"{field}.look_at_direction: required for a look-at effector")
-            direction = _vec3(effector.look_at_direction)
-            _finite_vector(direction, f"{field}.look_at_direction")
-            data[i, 3:] = _unit(direction, f"{field}.look_at_direction", "look-at direction")
+            _finite_vector(quaternion, field, "rotation")
+            rows.append(quaternion_to_6d(*_unit(quaternion, field, "rotation", "quaternion")))
+        else:  # POSITION or LOOK_AT: a target point
+            if not effector.HasField("target_position"):
+                raise RequestError(f"{field}.target_position: required for this effector type")
+            target = _vec3(effector.target_position)
+            _finite_vector(target, field, "target_position")
+            direction = zero3
+            if kind == LOOK_AT:
+                if not effector.HasField("look_at_direction"):
+                    raise RequestError(f"{field}.look_at_direction: required for a look-at effector")
+                direction = _vec3(effector.look_at_direction)
+                _finite_vector(direction, field, "look_at_direction")
+                direction = _unit(direction, field, "look_at_direction", "look-at direction")
+            rows.append(target + direction)
         tolerance = float(effector.tolerance)
-        _finite_vector((tolerance,), f"{field}.tolerance")
+        _finite_vector((tolerance,), field, "tolerance")
         if tolerance < 0:
             raise RequestError(f"{field}.tolerance: {tolerance:g} is negative")
-        tolerances[i] = tolerance
+        tolerances.append(tolerance)
+        weight = 1.0
         if effector.HasField("weight"):
             weight = float(effector.weight)
-            _finite_vector((weight,), f"{field}.weight")
+            _finite_vector((weight,), field, "weight")
             if weight < 0:
                 raise RequestError(f"{field}.weight: {weight:g} is negative")
-            weights[i] = weight
-    if not (weights > 0).any():
+        weights.append(weight)
+    if not any(w > 0 for w in weights):
         raise RequestError("effectors: every weight is 0; at least one effector must count")
 
-    batch = EffectorBatch(
-        joint_ids=torch.from_numpy(joint_ids).unsqueeze(0),
-        types=torch.from_numpy(kinds).unsqueeze(0),
-        data=torch.from_numpy(data.astype(np.float32)).unsqueeze(0),
-        tolerances=torch.from_numpy(tolerances.astype(np.float32)).unsqueeze(0),
-        weights=torch.from_numpy(weights.astype(np.float32)).unsqueeze(0),
-    )
+    # Two arrays, the fields are views of them: numpy builds an array from lists far
+    # faster than torch.tensor does, and from_numpy shares its memory.
+    numbers = torch.from_numpy(np.array(
+        [[row + (t, w) for row, t, w in zip(rows, tolerances, weights)]], dtype=np.float32))  # (1, N, 8)
+    ids = torch.from_numpy(np.array([[joint_ids], [kinds]], dtype=np.int64))  # (2, 1, N)
+    batch = EffectorBatch(joint_ids=ids[0], types=ids[1], data=numbers[..., :6],
+                          tolerances=numbers[..., 6], weights=numbers[..., 7])
     return ValidRequest(int(request.sequence), batch, bool(options.return_global), refine)
