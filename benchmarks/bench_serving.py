@@ -216,6 +216,22 @@ def bench_throughput(address, clients, seconds):
     return state["done"] / elapsed, state["errors"], state["batch_sum"] / max(state["done"], 1)
 
 
+def scaling_only(checkpoint, threads, rounds, seconds) -> int:
+    """1 and 16 clients alternating on one batching server; medians and their ratio."""
+    server = Server(["--checkpoint", checkpoint, "--threads", str(threads), "--max-batch", "64"])
+    try:
+        rates = {1: [], 16: []}
+        for _ in range(rounds):
+            for clients in rates:
+                rates[clients].append(bench_throughput(server.address, clients, seconds)[0])
+    finally:
+        server.stop()
+    one, sixteen = float(np.median(rates[1])), float(np.median(rates[16]))
+    print(f"1 client {one:.0f} solves/s, 16 clients {sixteen:.0f} solves/s, ratio {sixteen / one:.2f}x "
+          f"(median of {rounds} rounds of {seconds:.0f} s; load average {os.getloadavg()[0]:.2f})")
+    return 0
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--checkpoint", default=None, help="checkpoint (default: the shipped model)")
@@ -224,6 +240,9 @@ def main() -> int:
                         help="refinement iterations for the refined rows, 0 = none "
                              "(default: protores.refine.DEFAULT_REFINE_ITERATIONS)")
     parser.add_argument("--quick", action="store_true", help="fewer requests and shorter runs")
+    parser.add_argument("--scaling-only", action="store_true",
+                        help="only 1 and 16 closed-loop clients on one batching server, alternating, "
+                             "and their ratio (a quick A/B of server-side changes)")
     parser.add_argument("--rounds", type=int, default=3,
                         help="alternating rounds per throughput setting; the median is shown (default 3)")
     args = parser.parse_args()
@@ -237,6 +256,8 @@ def main() -> int:
         args.refine = DEFAULT_REFINE_ITERATIONS
     count = 100 if args.quick else 400
     seconds = 1.0 if args.quick else 2.0
+    if args.scaling_only:
+        return scaling_only(checkpoint, args.threads, args.rounds, seconds)
     model_id, rows = bench_in_process(checkpoint, args.threads, args.refine, count)
 
     common = ["--checkpoint", checkpoint, "--threads", str(args.threads)]
