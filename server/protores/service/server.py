@@ -171,13 +171,24 @@ class RunningServer:
     def address(self) -> str:
         return _format_address(self.host, self.port)
 
-    def stop(self, grace: float = 5.0) -> None:
-        """Refuse new calls, give those in progress ``grace`` seconds, stop the worker."""
+    def stop(self, grace: float = 5.0) -> bool:
+        """Refuse new calls, give those in progress ``grace`` seconds, stop the worker.
+
+        Returns False if RPC threads were still busy 5 s after the grace period (a bug:
+        cancelled calls end promptly); the caller should then exit without waiting.
+        """
         if self.health is not None:
             self.health.enter_graceful_shutdown()
         self.server.stop(grace).wait()
         self.batcher.stop()
-        self.executor.shutdown(wait=True)
+        # grpc cancels what is left at the end of the grace period, so the RPC threads
+        # end promptly; bounded all the same, so a stuck handler cannot hang the exit.
+        drain = threading.Thread(target=self.executor.shutdown, name="protores-drain", daemon=True)
+        drain.start()
+        drain.join(5.0)
+        if drain.is_alive():
+            log.warning("protores serve: RPC threads still busy 5 s after the grace period")
+            return False
         # grpcio's polling thread signals "stopped" a moment before it ends, and as it
         # ends it drops the last references to the handlers and so to the model. If the
         # interpreter is already finalising then, freeing a tensor from that daemon
@@ -186,6 +197,7 @@ class RunningServer:
         deadline = time.monotonic() + 5.0
         for thread in self._library_threads:
             thread.join(max(0.0, deadline - time.monotonic()))
+        return True
 
 
 def start_server(config: ServiceConfig, solver=None) -> RunningServer:
@@ -270,10 +282,15 @@ def run(args: argparse.Namespace) -> int:
     while not received:
         time.sleep(0.1)  # a signal interrupts the sleep and runs the handler
     log.info("protores serve: stopping (grace %.1f s)", config.grace)
-    running.stop(config.grace)
+    clean = running.stop(config.grace)
     # Stopped cleanly: late signals must not turn exit 0 into death by signal while the
     # interpreter shuts down (it restores default handlers, but keeps "ignore").
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     log.info("protores serve: stopped")
+    if not clean:
+        # Stuck (non-daemon) RPC threads would keep the interpreter from exiting.
+        logging.shutdown()
+        sys.stdout.flush()
+        os._exit(0)
     return 0
