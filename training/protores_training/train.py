@@ -275,11 +275,19 @@ def run(args: argparse.Namespace) -> int:
             # Every rank leaves together: a rank tearing down gloo while another still
             # talks to it can abort the process ("terminate called ...").
             dist.barrier()
-        return status
     finally:
         if dist.is_initialized():
             gc.collect()  # drop the DDP reducer before its process group goes
             dist.destroy_process_group()
+    if world > 1 and "TORCHELASTIC_RUN_ID" in os.environ:
+        # A torchrun worker whose work is done: checkpoints and logs are written and
+        # closed, the process group is gone. Leave without the interpreter's teardown,
+        # where C++ static destructors have been seen to abort a rank now and then
+        # (CI, rarely: "terminate called without an active exception", exit -6).
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(status)
+    return status
 
 
 def _train(args: argparse.Namespace, rank: int, world: int, local_rank: int) -> int:
