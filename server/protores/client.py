@@ -398,13 +398,12 @@ class DragSession:
 
     def send(self, effectors: Iterable[EffectorLike]) -> int:
         """Queue a request with the next sequence number; returns that number."""
-        request_body = list(effectors)
         with self._cond:
             if self._closing:
                 raise ServiceError(grpc.StatusCode.FAILED_PRECONDITION, "send after close")
             self.last_sent += 1
             self.sent += 1
-            self._unsent.append(_request(request_body, self.last_sent, *self._options))
+            self._unsent.append(_request(effectors, self.last_sent, *self._options))
             if len(self._unsent) > self._max_unsent:
                 self._unsent.popleft()
                 self.dropped += 1

@@ -53,30 +53,17 @@ class ValidRequest:
     refine_iterations: int
 
 
-class _EffectorField:
-    """``effectors[i]`` for error messages, formatted only when one is raised."""
-
-    __slots__ = ("index",)
-
-    def __init__(self, index: int):
-        self.index = index
-
-    def __str__(self) -> str:
-        return f"effectors[{self.index}]"
-
-    def __format__(self, spec: str) -> str:
-        return str(self)
-
-
-def _finite_vector(values: Sequence[float], effector: _EffectorField, name: str,
+def _finite_vector(values: Sequence[float], effector: str, name: str,
                    limit: float = MAX_COORDINATE) -> None:
+    """Check ``effector.name`` (e.g. ``effectors[2]``, ``target_position``) is finite and
+    within ``limit``; the message names the axis of a vector."""
     for value in values:
         # One comparison covers NaN (always False), +-inf and out-of-range values.
         if not -limit <= value <= limit:
             break
     else:
         return
-    # values beyond a tolerance or weight have no axis name
+    # Found one: name it; a single value (tolerance, weight) has no axis.
     for axis, value in zip("xyzw" if len(values) > 1 else ("",), values):
         where = f"{effector}.{name}" + (f".{axis}" if axis else "")
         if not math.isfinite(value):
@@ -109,7 +96,7 @@ def quaternion_to_6d(x: float, y: float, z: float, w: float) -> tuple:
     )
 
 
-def _unit(values: Sequence[float], effector: _EffectorField, name: str, what: str) -> tuple:
+def _unit(values: Sequence[float], effector: str, name: str, what: str) -> tuple:
     norm = math.sqrt(sum(v * v for v in values))
     if norm < _MIN_NORM:
         raise RequestError(f"{effector}.{name}: zero {what}")
@@ -163,13 +150,12 @@ def validate_request(request, joint_index: Dict[str, int], max_effectors: int) -
         raise RequestError(f"options.refine_iterations: {refine}; the limit is {MAX_REFINE_ITERATIONS}")
 
     num_joints = len(joint_index)
-    # Plain lists, one tensor per field at the end: per-element numpy or torch writes
-    # would cost more than the checks themselves. Field names are formatted only for
-    # an error message.
+    # Plain lists, two arrays at the end: per-element numpy or torch writes would cost
+    # more than the checks themselves.
     joint_ids, kinds, rows, tolerances, weights = [], [], [], [], []
     zero3 = (0.0, 0.0, 0.0)
     for i, effector in enumerate(effectors):
-        field = _EffectorField(i)
+        field = f"effectors[{i}]"
         joint_ids.append(_joint_index(effector, field, joint_index, num_joints))
         kind = WIRE_TO_KIND.get(effector.type)
         if kind is None:
