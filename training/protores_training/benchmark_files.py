@@ -505,7 +505,7 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     if args.action == "make":
         written = make_benchmark(args.data, args.out, split=args.split, seed=args.seed, max_poses=args.max_poses)
-        index = json.loads((Path(args.out) / "benchmark.json").read_text())
+        index = _read_json(Path(args.out) / "benchmark.json")
         print(f"wrote {len(written)} benchmark files ({index['num_poses']} poses each) to {args.out}")
         for path in written:
             print(f"  {path.name}  {path.stat().st_size / 1024:.0f} KiB")

@@ -7,13 +7,13 @@
 from __future__ import annotations
 
 import argparse
-import json
 import shlex
 import sys
 import time
 from pathlib import Path
 
 from protores.errors import ProtoresError
+from protores.jsonfile import read_json
 
 from .dataset import SPLITS, BuildOptions, build_dataset, load_split
 
@@ -108,7 +108,8 @@ def _run_info(args: argparse.Namespace) -> int:
     # load_split validates every split file, so info also checks the folder.
     for split in SPLITS:
         load_split(args.data_dir, split)
-    manifest = json.loads((args.data_dir / "manifest.json").read_text())
+    manifest = read_json(args.data_dir / "manifest.json",
+                         missing_hint="is this a folder made by 'protores data build'?")
     print(_summary(args.data_dir, manifest))
     return 0
 

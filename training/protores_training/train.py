@@ -42,6 +42,7 @@ import torch.distributed as dist
 from protores import __version__
 from protores.checkpoint import file_sha256, save_checkpoint
 from protores.errors import ProtoresError
+from protores.jsonfile import read_json
 from protores.model import ARCHITECTURES, count_parameters, find_architecture, resolve_config
 
 from .dataset import load_split
@@ -318,7 +319,7 @@ def _train(args: argparse.Namespace, rank: int, world: int, local_rank: int) -> 
     if args.resume:
         if not resume_path.is_file() or not run_info_path.is_file():
             raise ProtoresError(f"{out_dir}: nothing to resume (no resume.pt/run.json; run without --resume)")
-        previous = json.loads(run_info_path.read_text())
+        previous = read_json(run_info_path, "run record")
         history = list(previous.get("training_commands", [previous.get("training_command")]))
         if previous["architecture"] != args.arch or previous["config"] != config:
             raise ProtoresError(f"{run_info_path}: the saved run is {previous['architecture']} with config "
