@@ -289,6 +289,17 @@ def test_bad_selection_configs(tmp_path, cmu_motion):
 
 
 # ---------------------------------------------------------------------- folding
+def assert_fold_keeps_kept_joints(motion, selection, folded, position_atol):
+    """FK of the folded motion equals the full hierarchy's FK on every kept joint."""
+    world_r, world_p = full_hierarchy_fk(motion, selection.scale)
+    kept = kept_node_indices(motion, selection)
+    skeleton = folded.skeleton
+    rotations, positions = forward_kinematics(folded.local_rotations, folded.root_positions,
+                                              skeleton.offsets, skeleton.parents)
+    assert torch.allclose(positions, world_p[:, kept], atol=position_atol)
+    assert torch.allclose(rotations, world_r[:, kept], atol=1e-9)
+
+
 @pytest.mark.parametrize("clip, config", [(CMU_CLIP, "cmu.json"), (BANDAI_CLIP, "bandai.json")])
 def test_folding_keeps_world_positions_and_rotations(mocap_dir, clip, config):
     motion = read_bvh(mocap_dir / clip)
@@ -296,11 +307,7 @@ def test_folding_keeps_world_positions_and_rotations(mocap_dir, clip, config):
     folded = fold_motion(motion, selection)
     skeleton = folded.skeleton
     assert skeleton.num_joints == len(selection.joints) < sum(not n.is_end_site for n in motion.nodes)
-    world_r, world_p = full_hierarchy_fk(motion, selection.scale)
-    kept = kept_node_indices(motion, selection)
-    rotations, positions = forward_kinematics(folded.local_rotations, folded.root_positions, skeleton.offsets, skeleton.parents)
-    assert torch.allclose(positions, world_p[:, kept], atol=1e-6)
-    assert torch.allclose(rotations, world_r[:, kept], atol=1e-9)
+    assert_fold_keeps_kept_joints(motion, selection, folded, position_atol=1e-6)
 
 
 def test_folding_a_constant_non_identity_joint_is_exact(cmu_motion):
@@ -313,13 +320,7 @@ def test_folding_a_constant_non_identity_joint_is_exact(cmu_motion):
     folded = fold_motion(motion, selection)
     shoulder = selection.joints.index("rShldr")
     assert not np.allclose(folded.skeleton.offsets[shoulder], fold_motion(cmu_motion, selection).skeleton.offsets[shoulder])
-    world_r, world_p = full_hierarchy_fk(motion, selection.scale)
-    kept = kept_node_indices(motion, selection)
-    rotations, positions = forward_kinematics(
-        folded.local_rotations, folded.root_positions, folded.skeleton.offsets, folded.skeleton.parents
-    )
-    assert torch.allclose(positions, world_p[:, kept], atol=1e-9)
-    assert torch.allclose(rotations, world_r[:, kept], atol=1e-9)
+    assert_fold_keeps_kept_joints(motion, selection, folded, position_atol=1e-9)
 
 
 def test_folding_a_moving_joint_is_refused(cmu_motion):

@@ -43,6 +43,30 @@ def client(server):
         yield c
 
 
+def _clients_at_once(server, count, work):
+    """``work(k, client)`` for ``k < count``, each on its own thread with its own
+    connection, all released together; their results in order (any error fails)."""
+    results, errors = [None] * count, []
+    barrier = threading.Barrier(count)
+
+    def run(k):
+        try:
+            with PoseClient(server.address) as client:
+                barrier.wait(timeout=30)
+                results[k] = work(k, client)
+        except Exception as exc:  # reported below
+            errors.append(exc)
+
+    threads = [threading.Thread(target=run, args=(k,)) for k in range(count)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join(60)
+    assert not errors, errors
+    assert all(result is not None for result in results), "a client did not finish"
+    return results
+
+
 @pytest.fixture(scope="module")
 def stub(server):
     channel = grpc.insecure_channel(server.address)
@@ -228,23 +252,7 @@ def test_stream_drops_the_oldest_unsent_requests_while_the_transport_stalls(stub
 def test_sixteen_concurrent_clients_get_their_own_answers(server, solver):
     requests = [_example(solver, shift=0.01 * k) for k in range(16)]
     expected = solver.solve(EffectorBatch.from_effectors([r for r, _ in requests]))
-    results, errors = [None] * 16, []
-    barrier = threading.Barrier(16)
-
-    def work(k):
-        try:
-            with PoseClient(server.address) as c:
-                barrier.wait(timeout=30)
-                results[k] = [c.solve(requests[k][1]) for _ in range(5)]
-        except Exception as exc:  # reported below
-            errors.append(exc)
-
-    threads = [threading.Thread(target=work, args=(k,)) for k in range(16)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join(60)
-    assert not errors, errors
+    results = _clients_at_once(server, 16, lambda k, c: [c.solve(requests[k][1]) for _ in range(5)])
     for k in range(16):
         for pose in results[k]:
             np.testing.assert_allclose(pose.global_positions, expected.global_positions[k].numpy(), atol=1e-4)
@@ -498,27 +506,14 @@ def test_refinement_option_is_carried_to_the_solver(client, solver):
 
 def test_concurrent_streams_share_forward_passes_and_each_keeps_its_accounting(server, solver):
     wires = [_example(solver, shift=0.003 * k)[1] for k in range(30)]
-    results, errors = {}, []
-    barrier = threading.Barrier(8)
+    def drag(k, c):
+        with c.stream(return_global=False) as session:
+            for wire in wires:
+                session.send(wire)
+        return list(session)
 
-    def drag(k):
-        try:
-            with PoseClient(server.address) as c:
-                barrier.wait(timeout=30)
-                with c.stream(return_global=False) as session:
-                    for wire in wires:
-                        session.send(wire)
-                results[k] = list(session)
-        except Exception as exc:  # reported below
-            errors.append(exc)
-
-    threads = [threading.Thread(target=drag, args=(k,)) for k in range(8)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join(60)
-    assert not errors, errors
-    for answers in results.values():
+    results = _clients_at_once(server, 8, drag)
+    for answers in results:
         assert answers[-1].sequence == 30
         assert len(answers) + sum(p.skipped for p in answers) == 30
-    assert max(p.batch_size for answers in results.values() for p in answers) > 1
+    assert max(p.batch_size for answers in results for p in answers) > 1
