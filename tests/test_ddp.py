@@ -12,14 +12,22 @@ from model_fixtures import small_cmu_dataset
 from protores.model import ProtoRes, resolve_config
 from protores_training.train import step_seed
 
+TORCH_1 = int(torch.__version__.split(".")[0]) < 2
+
 
 def test_two_process_ddp_run_keeps_ranks_identical(tmp_path):
     out = tmp_path / "ddp"
     env = dict(os.environ, OMP_NUM_THREADS="1")
-    command = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2",
-               "-m", "protores.cli", "train", "--data", str(small_cmu_dataset()), "--out", str(out),
-               "--preset", "tiny", "--steps", "4", "--batch-size", "16", "--val-every", "4", "--val-size", "32",
-               "--threads", "1", "--no-progress"]
+    launcher = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2"]
+    if TORCH_1:
+        # torch 1.13's launcher on Python >= 3.11 (Debian 12) fails on its default
+        # '--redirects 0 --tee 0' ('NoneType' object has no attribute 'get': Python 3.11
+        # no longer lists IntFlag's zero member); any non-zero value avoids that code path.
+        launcher += ["--redirects", "1", "--tee", "1"]
+    command = launcher + [
+        "-m", "protores.cli", "train", "--data", str(small_cmu_dataset()), "--out", str(out),
+        "--preset", "tiny", "--steps", "4", "--batch-size", "16", "--val-every", "4", "--val-size", "32",
+        "--threads", "1", "--no-progress"]
     proc = subprocess.run(command, env=env, capture_output=True, text=True, timeout=180)
     assert proc.returncode == 0, proc.stderr[-3000:]
     log = [json.loads(line) for line in (out / "log.jsonl").read_text().splitlines()]

@@ -200,10 +200,15 @@ def matrix_to_euler(matrix: torch.Tensor, order: str = "XYZ", degrees: bool = Fa
     # sign of the permutation decides the formula's signs
     sign = 1.0 if (i, j, k) in ((0, 1, 2), (1, 2, 0), (2, 0, 1)) else -1.0
     m = matrix
-    middle = torch.asin((sign * m[..., i, k]).clamp(-1.0, 1.0))
+    # atan2 of (sin, cos) rather than asin: asin loses half the digits near ±90°.
+    cos_middle = torch.sqrt(m[..., i, i] ** 2 + m[..., i, j] ** 2)
+    middle = torch.atan2(sign * m[..., i, k], cos_middle)
     first = torch.atan2(-sign * m[..., j, k], m[..., k, k])
     last = torch.atan2(-sign * m[..., i, j], m[..., i, i])
-    locked = m[..., i, k].abs() > 1 - 1e-9
+    # Near the lock first and last come from entries ~cos(middle) in size, so rounding
+    # (eps) makes them wrong by eps/cos; forcing the lock errs by ~cos. Switch where the
+    # two are equal: cos(middle) < sqrt(eps).
+    locked = cos_middle < torch.finfo(m.dtype).eps ** 0.5
     if bool(locked.any()):
         first = torch.where(locked, torch.zeros_like(first), first)
         last_locked = torch.atan2(sign * m[..., j, i], m[..., j, j])

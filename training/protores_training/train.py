@@ -13,8 +13,8 @@ Files in ``--out RUN_DIR``:
 * ``checkpoint.pt`` + ``checkpoint.json`` — the weights with the **best** validation
   FK position error so far (what ``protores serve``/``eval`` should load);
 * ``last.pt`` + ``last.json`` — the weights at the most recent save;
-* ``resume.pt`` — model, optimiser and progress for ``--resume`` (tensors and plain
-  values only, read with ``weights_only=True``);
+
+
 * ``log.jsonl`` — one JSON object per line: training records (step, loss terms,
   samples/s, wall time) and validation records (``"val": {...}``).
 
@@ -291,6 +291,19 @@ def run(args: argparse.Namespace) -> int:
     return status
 
 
+def _resume_progress(state: dict) -> dict:
+    """Step, best metric, wall time, best metrics and optimiser param groups of a resume.pt.
+
+    Files written before the JSON form kept them as pickled floats (readable by torch >= 2
+    only); both are read.
+    """
+    if "progress_json" in state:
+        return json.loads(state["progress_json"])
+    return {"step": state["step"], "best_metric": state["best_metric"], "elapsed_s": state["elapsed_s"],
+            "best_metrics": json.loads(state.get("best_metrics_json", "{}")),
+            "param_groups": state["optimizer"]["param_groups"]}
+
+
 def _train(args: argparse.Namespace, rank: int, world: int, local_rank: int) -> int:
     if args.batch_size % world:
         raise ProtoresError(f"--batch-size {args.batch_size} is not divisible by the {world} processes")
@@ -334,13 +347,15 @@ def _train(args: argparse.Namespace, rank: int, world: int, local_rank: int) -> 
     if args.resume:
         state = torch.load(str(resume_path), map_location="cpu", weights_only=True)
         model.load_state_dict(state["model"])
-        optimizer.load_state_dict(state["optimizer"])
+        progress = _resume_progress(state)
+        optimizer.load_state_dict({"state": state["optimizer_state"], "param_groups": progress["param_groups"]}
+                                  if "optimizer_state" in state else state["optimizer"])
         for group in optimizer.param_groups:
             group["lr"] = args.lr
-        start_step = int(state["step"])
-        best_metric = float(state["best_metric"])
-        elapsed_before = float(state["elapsed_s"])
-        best_metrics = json.loads(state.get("best_metrics_json", "{}"))
+        start_step = int(progress["step"])
+        best_metric = float(progress["best_metric"])
+        elapsed_before = float(progress["elapsed_s"])
+        best_metrics = progress["best_metrics"]
     train_model = model
     if world > 1:
         from torch.nn.parallel import DistributedDataParallel
@@ -384,9 +399,14 @@ def _train(args: argparse.Namespace, rank: int, world: int, local_rank: int) -> 
             best_metric, best_metrics = metric, dict(val_metrics, step=step)
             save_checkpoint(out_dir / "checkpoint", model, meta)
         tmp = resume_path.with_name("resume.pt.tmp")
+        optimizer_state = optimizer.state_dict()
+        # Only tensors, ints and strings go into the pickle: torch 1.13's weights_only
+        # reader (Debian 12) rejects pickled floats ("Unsupported operand 71"), so the
+        # scalars and the optimiser's hyper-parameters travel as JSON (floats exact).
+        progress = {"step": step, "best_metric": best_metric, "elapsed_s": elapsed,
+                    "best_metrics": best_metrics, "param_groups": optimizer_state["param_groups"]}
         torch.save({"model": {k: v.detach().cpu() for k, v in model.state_dict().items()},
-                    "optimizer": optimizer.state_dict(), "step": step, "best_metric": best_metric,
-                    "elapsed_s": elapsed, "best_metrics_json": json.dumps(best_metrics)}, tmp)
+                    "optimizer_state": optimizer_state["state"], "progress_json": json.dumps(progress)}, tmp)
         os.replace(tmp, resume_path)
 
     bar = _progress(args.steps, start_step, disable=rank != 0 or args.no_progress)
