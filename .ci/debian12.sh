@@ -1,12 +1,23 @@
 #!/usr/bin/env bash
-# Proves the runtime promise: the service runs on Debian 12's own python3 packages.
+# The project on Debian 12's own python3 packages (torch 1.13, grpcio 1.51, protobuf 4.21,
+# numpy 1.24): a --system-site-packages venv, the project installed --no-deps, nothing from
+# PyPI. Installs the packages with apt where they are missing.
+#
+#   bash .ci/debian12.sh service   # only the service tests (the runtime promise)
+#   bash .ci/debian12.sh full      # the README's default suite, then the slow tests
+#
+# Leaves the venv at .venv-debian12 (the C# tests use its python to run the server).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+suite="${1:-service}"
 export DEBIAN_FRONTEND=noninteractive
-if ! /usr/bin/python3 -c "import torch, grpc, google.protobuf, numpy, pytest" 2>/dev/null; then
+packages=(python3-torch python3-grpcio python3-protobuf python3-numpy python3-tqdm python3-matplotlib
+          python3-pytest python3-hypothesis python3-pytest-timeout python3-venv python3-setuptools python3-pip
+          protobuf-compiler protobuf-compiler-grpc)
+if ! /usr/bin/python3 -c "import torch, grpc, google.protobuf, numpy, tqdm, matplotlib, pytest, hypothesis, pytest_timeout" 2>/dev/null \
+        || ! command -v grpc_python_plugin >/dev/null; then
     apt-get update -q
-    apt-get install -y -q python3-torch python3-grpcio python3-protobuf python3-numpy \
-        python3-pytest python3-hypothesis python3-venv python3-setuptools
+    apt-get install -y -q "${packages[@]}"
 fi
 rm -rf .venv-debian12
 /usr/bin/python3 -m venv --system-site-packages .venv-debian12
@@ -15,4 +26,21 @@ rm -rf .venv-debian12
 python -c "import torch, grpc, google.protobuf as pb, numpy; print('torch', torch.__version__, 'grpcio', grpc.__version__, 'protobuf', pb.__version__, 'numpy', numpy.__version__)"
 # No dependencies from PyPI: only what Debian ships. No build isolation: Debian's setuptools.
 python -m pip install -q --no-deps --no-build-isolation -e .
-python -m pytest -m "service and not slow" -p no:cacheprovider
+case "$suite" in
+    service)
+        python -m pytest -m "service and not slow" -p no:cacheprovider
+        ;;
+    full)
+        echo "== Debian packages: default test suite (README: python -m pytest)"
+        python -m pytest
+        echo "== Debian packages: slow tests (training runs, full-dataset builds)"
+        rc=0
+        python -m pytest -m slow -p no:cacheprovider || rc=$?
+        # exit code 5 = no slow test collected; anything else non-zero fails CI
+        if [ "$rc" -ne 0 ] && [ "$rc" -ne 5 ]; then exit "$rc"; fi
+        ;;
+    *)
+        echo "usage: .ci/debian12.sh service|full" >&2
+        exit 2
+        ;;
+esac
