@@ -1,0 +1,47 @@
+using System;
+using System.Numerics;
+
+namespace ProtoRes.Posing.Retargeting
+{
+    /// <summary>
+    /// A server pose carried onto a <see cref="HumanoidRig"/>, in Unity's convention and the
+    /// character's space. Arrays are indexed like <see cref="HumanoidRig.Bones"/>; write
+    /// <see cref="LocalRotations"/> to the bones' <c>localRotation</c> and
+    /// <see cref="HipsLocalPosition"/> to the root bone's <c>localPosition</c>. A pose can be
+    /// passed back to <see cref="Retargeter.Apply(ProtoRes.Posing.Kinematics.SolvedPose, RetargetedPose)"/>
+    /// to be overwritten, so a drag allocates nothing per frame.
+    /// </summary>
+    public sealed class RetargetedPose
+    {
+        /// <summary>Each bone's rotation in its parent's frame (<c>L_b</c>).</summary>
+        public Quaternion[] LocalRotations { get; }
+
+        /// <summary>Each bone's rotation in the character's space (<c>W_b</c>).</summary>
+        public Quaternion[] WorldRotations { get; }
+
+        /// <summary>Each bone's position in the character's space (metres), from the rig's rest offsets.</summary>
+        public Vector3[] WorldPositions { get; }
+
+        /// <summary>The index of the bone that follows the server's root (usually "Hips").</summary>
+        public int HipsBoneIndex { get; internal set; }
+
+        /// <summary>The hips bone's position in its parent's frame (its <c>localPosition</c>).</summary>
+        public Vector3 HipsLocalPosition { get; internal set; }
+
+        /// <summary>The sequence number of the server answer this came from.</summary>
+        public ulong Sequence { get; internal set; }
+
+        /// <summary>An empty pose for a rig of <paramref name="boneCount"/> bones.</summary>
+        public RetargetedPose(int boneCount)
+        {
+            if (boneCount <= 0)
+                throw new ArgumentOutOfRangeException(nameof(boneCount), boneCount, "a pose needs at least one bone");
+            LocalRotations = new Quaternion[boneCount];
+            WorldRotations = new Quaternion[boneCount];
+            WorldPositions = new Vector3[boneCount];
+        }
+
+        /// <summary>Number of bones.</summary>
+        public int BoneCount => LocalRotations.Length;
+    }
+}
