@@ -87,6 +87,25 @@ namespace ProtoRes.Posing.Retargeting
         }
 
         /// <summary>
+        /// The rest vector from bone <paramref name="ancestor"/> to bone <paramref name="descendant"/>
+        /// in the character's space, summed along the chain between them (more precise than the
+        /// difference of two world positions far from the origin). Throws unless
+        /// <paramref name="ancestor"/> is above <paramref name="descendant"/> or the same bone.
+        /// </summary>
+        public Vector3 RestVectorBetween(int ancestor, int descendant)
+        {
+            var sum = Vector3.Zero;
+            for (var b = descendant; b != ancestor; b = _bones[b].ParentIndex)
+            {
+                if (b < 0)
+                    throw new ArgumentException($"bone {ancestor} is not above bone {descendant}");
+                var parent = _bones[b].ParentIndex;
+                sum += parent >= 0 ? Vector3.Transform(_bones[b].RestLocalPosition, _restWorldRotations[parent]) : _bones[b].RestLocalPosition;
+            }
+            return sum;
+        }
+
+        /// <summary>
         /// The rest height of "Hips" above the mean of "LeftFoot" and "RightFoot" (the ankles),
         /// in metres: the rig's size for scaling the server's poses. Throws when a bone is missing.
         /// </summary>

@@ -339,13 +339,22 @@ namespace ProtoRes.Posing.Retargeting
                 var childBone = _boneOfJoint[child];
                 if (childBone < 0 || NearestMappedAncestorJoint(child) != joint || !Rig.IsSelfOrAncestor(bone, childBone) || childBone == bone)
                     continue;
-                var rigDirection = Rig.RestWorldPositions[childBone] - Rig.RestWorldPositions[bone];
-                var serverDirection = CoordinateFrames.ToUnity(_serverRestPositions[child] - _serverRestPositions[joint]);
+                var rigDirection = Rig.RestVectorBetween(bone, childBone);
+                var serverDirection = CoordinateFrames.ToUnity(ServerRestVectorBetween(joint, child));
                 if (rigDirection.LengthSquared() < 1e-12f || serverDirection.LengthSquared() < 1e-12f)
                     return Quaternion.Identity; // zero-length bone: no direction to align
                 return QuaternionMath.FromTo(rigDirection, serverDirection);
             }
             return Quaternion.Identity;
+        }
+
+        // The sum of rest offsets from joint `ancestor` down to joint `descendant` (server rest frames are world-aligned).
+        private Vector3 ServerRestVectorBetween(int ancestor, int descendant)
+        {
+            var sum = Vector3.Zero;
+            for (var j = descendant; j != ancestor; j = Skeleton.Parents[j])
+                sum += Skeleton.RestOffsets[j];
+            return sum;
         }
 
         private int NearestMappedAncestorJoint(int joint)
