@@ -52,6 +52,7 @@ namespace ProtoRes.Posing.Tests.Retargeting
             var retargeter = new Retargeter(skeleton, rig, JointMap.CmuDefault);
             var random = new Random(32);
             var worst = 0.0;
+            var worstBone = "";
             var checkedBones = 0;
             for (var sample = 0; sample < 50; sample++)
             {
@@ -63,13 +64,14 @@ namespace ProtoRes.Posing.Tests.Retargeting
                     var bone = retargeter.BoneOfJoint(joint);
                     var childBone = retargeter.BoneOfJoint(child);
                     var angle = PreciseKinematics.AngleDegrees(serverPositions, joint, child, true, positions, bone, childBone);
+                    if (angle > worst) worstBone = rig.Bones[bone].Name;
                     worst = Math.Max(worst, angle);
                     checkedBones++;
                     Assert.True(angle < DirectionToleranceDegrees,
                         $"{kind}: bone {rig.Bones[bone].Name} → {rig.Bones[childBone].Name} points {angle:G4}° away from the server's {skeleton.JointNames[joint]} → {skeleton.JointNames[child]}");
                 }
             }
-            _output.WriteLine($"{kind}: {checkedBones} bone directions, worst {worst:E2}°");
+            _output.WriteLine($"{kind}: {checkedBones} bone directions, worst {worst:E2}° ({worstBone})");
         }
 
         [Theory]

@@ -39,49 +39,62 @@ namespace ProtoRes.Posing.Tests.Support
             foreach (var pair in map.Bones) boneOfJoint[pair.Key] = pair.Value;
             foreach (var pair in map.Points) boneOfJoint[pair.Key] = pair.Value;
 
-            // Server rest positions (with length factors), then lifted so the lowest joint stands on y = 0.
+            // Bones are built from relative vectors (parent → bone, character space), never by
+            // subtracting absolute positions, so a proportional rig is proportional to float precision.
             var count = skeleton.JointCount;
             var server = new Vector3[count];
             server[0] = skeleton.RestOffsets[0];
-            for (var j = 1; j < count; j++)
+            var scaledOffsets = new Vector3[count];
+            for (var j = 0; j < count; j++)
             {
                 var factor = options.LengthFactors.TryGetValue(skeleton.JointNames[j], out var f) ? f : 1f;
-                server[j] = server[skeleton.Parents[j]] + skeleton.RestOffsets[j] * factor;
+                scaledOffsets[j] = skeleton.RestOffsets[j] * factor;
+                if (j > 0) server[j] = server[skeleton.Parents[j]] + scaledOffsets[j];
             }
             var lowest = float.MaxValue;
             foreach (var p in server) lowest = Math.Min(lowest, p.Y);
 
             var names = new List<string>();
             var parents = new List<int>();
-            var worldPositions = new List<Vector3>();
+            var relative = new List<Vector3>(); // parent → bone (the root's: its position)
             var indexOfJoint = new int[count];
             var armRootOf = new List<int>(); // per bone: index of the upper-arm bone above it (A-pose), or -1
             if (options.ExtraBones)
             {
                 names.Add("Armature");
                 parents.Add(-1);
-                worldPositions.Add(new Vector3(0.01f, 0.02f, -0.03f));
+                relative.Add(new Vector3(0.01f, 0.02f, -0.03f));
                 armRootOf.Add(-1);
             }
             for (var j = 0; j < count; j++)
             {
                 var jointName = skeleton.JointNames[j];
-                var position = CoordinateFrames.ToUnity(server[j] - new Vector3(0f, lowest, 0f)) * options.Scale;
+                Vector3 offset;
+                if (j == 0)
+                {
+                    var rootPosition = CoordinateFrames.ToUnity(server[0] - new Vector3(0f, lowest, 0f)) * options.Scale;
+                    offset = options.ExtraBones ? rootPosition - relative[0] : rootPosition;
+                }
+                else
+                {
+                    offset = CoordinateFrames.ToUnity(scaledOffsets[j]) * options.Scale;
+                }
                 var parent = j == 0 ? (options.ExtraBones ? 0 : -1) : indexOfJoint[skeleton.Parents[j]];
                 if (options.ExtraBones && jointName == "neck")
                 {
                     // UpperChest 40% of the way from Chest to Neck.
                     names.Add("UpperChest");
                     parents.Add(parent);
-                    worldPositions.Add(Vector3.Lerp(worldPositions[parent], position, 0.4f));
+                    relative.Add(offset * 0.4f);
                     armRootOf.Add(armRootOf[parent]);
                     parent = names.Count - 1;
+                    offset -= offset * 0.4f;
                 }
                 if (!boneOfJoint.TryGetValue(jointName, out var boneName))
                     boneName = "Extra_" + jointName;
                 names.Add(boneName);
                 parents.Add(parent);
-                worldPositions.Add(position);
+                relative.Add(offset);
                 var isUpperArm = boneName == "LeftUpperArm" || boneName == "RightUpperArm";
                 armRootOf.Add(isUpperArm ? names.Count - 1 : parent >= 0 ? armRootOf[parent] : -1);
                 indexOfJoint[j] = names.Count - 1;
@@ -93,7 +106,7 @@ namespace ProtoRes.Posing.Tests.Support
                 var hand = names.IndexOf("LeftHand");
                 names.Add("LeftForeArmTwist");
                 parents.Add(lower);
-                worldPositions.Add(Vector3.Lerp(worldPositions[lower], worldPositions[hand], 0.5f));
+                relative.Add(relative[hand] * 0.5f);
                 armRootOf.Add(armRootOf[lower]);
             }
 
@@ -112,7 +125,7 @@ namespace ProtoRes.Posing.Tests.Support
                     var sign = names[root] == "LeftUpperArm" ? 1f : -1f;
                     var down = Quaternion.CreateFromAxisAngle(Vector3.UnitZ, sign * options.ArmsDownDegrees * (float)Math.PI / 180f);
                     if (b != root)
-                        worldPositions[b] = worldPositions[root] + Vector3.Transform(worldPositions[b] - worldPositions[root], down);
+                        relative[b] = Vector3.Transform(relative[b], down); // the whole arm turns about the shoulder
                     worldRotations[b] = Quaternion.Normalize(down * worldRotations[b]);
                 }
             }
@@ -123,12 +136,11 @@ namespace ProtoRes.Posing.Tests.Support
                 var parent = parents[b];
                 if (parent < 0)
                 {
-                    bones[b] = new HumanoidBone(names[b], -1, worldPositions[b], worldRotations[b]);
+                    bones[b] = new HumanoidBone(names[b], -1, relative[b], worldRotations[b]);
                     continue;
                 }
                 var inverseParent = Quaternion.Inverse(worldRotations[parent]);
-                bones[b] = new HumanoidBone(names[b], parent,
-                    Vector3.Transform(worldPositions[b] - worldPositions[parent], inverseParent),
+                bones[b] = new HumanoidBone(names[b], parent, Vector3.Transform(relative[b], inverseParent),
                     Quaternion.Normalize(inverseParent * worldRotations[b]));
             }
             return new HumanoidRig(bones);
