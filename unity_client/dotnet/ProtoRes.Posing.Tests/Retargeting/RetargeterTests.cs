@@ -197,7 +197,8 @@ namespace ProtoRes.Posing.Tests.Retargeting
                 Assert.Equal(ToleranceCurve.ToleranceFromSlider(0.5f), rotationEffector.Tolerance); // radians: not scaled
 
                 var localDirection = Vector3.Normalize(new Vector3(SyntheticRigs.Gaussian(random), SyntheticRigs.Gaussian(random), SyntheticRigs.Gaussian(random)));
-                var lookEffector = retargeter.ToServer(PosingPin.ForLookAt(name, point, localDirection));
+                var lookEffector = retargeter.ToServer(PosingPin.ForLookAt(name, point, localDirection, looseness: 0.8f));
+                Assert.Equal(ToleranceCurve.ToleranceFromSlider(0.8f) * retargeter.Scale, lookEffector.Tolerance, 6); // noise on the target: metres
                 Assert.Equal(Protores.V1.EffectorType.LookAt, lookEffector.Type);
                 var serverDirection = new Vector3(lookEffector.LookAtDirection.X, lookEffector.LookAtDirection.Y, lookEffector.LookAtDirection.Z);
                 Assert.Equal(1f, serverDirection.Length(), 5);

@@ -5,9 +5,10 @@ namespace ProtoRes.Posing.Kinematics
     /// <summary>
     /// The looseness slider's curve, the one the model was trained with
     /// (<c>tolerance_from_lambda</c> in <c>training/protores_training/sampling.py</c>):
-    /// <c>σ = 0.1 · λ¹³</c>, λ ∈ [0, 1], 0 = strict. σ is the effector noise std in metres
-    /// (positions) or radians (rotations, look-at). The steep power keeps most of the
-    /// slider nearly strict, as most training effectors were.
+    /// <c>σ = 0.1 · λ¹³</c>, λ ∈ [0, 1], 0 = strict. σ is the effector noise std the model
+    /// was trained with: metres for positions and look-at (training adds the look-at noise to
+    /// the target point), radians for rotations (per Euler angle). The steep power keeps most
+    /// of the slider nearly strict, as most training effectors were.
     /// </summary>
     public static class ToleranceCurve
     {

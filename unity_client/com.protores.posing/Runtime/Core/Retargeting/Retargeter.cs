@@ -37,8 +37,9 @@ namespace ProtoRes.Posing.Retargeting
     /// </para>
     /// <para>
     /// Effectors: rotation <c>q_s = C(Q · (A_b R0_b)⁻¹)</c>; look-at direction
-    /// <c>d_s = normalize(C(A_b · R0_b · d_local))</c>; position tolerances × s (rotation and
-    /// look-at tolerances are angles and stay as they are).
+    /// <c>d_s = normalize(C(A_b · R0_b · d_local))</c>. Position and look-at tolerances are
+    /// lengths (training adds the look-at noise to the target point) and scale × s; rotation
+    /// tolerances are angles and stay as they are.
     /// </para>
     /// Lookups are resolved to indices on construction; <see cref="Apply(SolvedPose, RetargetedPose)"/>
     /// allocates nothing. Edits to the <see cref="JointMap"/> after construction are not seen:
@@ -212,7 +213,7 @@ namespace ProtoRes.Posing.Retargeting
         /// <summary>
         /// The server effector for a pin: the joint its bone follows (or, for position pins, the
         /// point it stands for), the target in the server's frame, the looseness slider through
-        /// <see cref="ToleranceCurve"/> (position tolerances × s) and the weight. Throws
+        /// <see cref="ToleranceCurve"/> (position and look-at tolerances × s) and the weight. Throws
         /// <see cref="ArgumentException"/> for unknown or unmapped bones, rotation/look-at pins on
         /// points, non-finite values, a zero rotation or direction, or a weight outside [0, 1].
         /// </summary>
@@ -272,7 +273,7 @@ namespace ProtoRes.Posing.Retargeting
                     effector.Type = EffectorType.LookAt;
                     effector.TargetPosition = ToMessage(ToServerPoint(pin.Target));
                     effector.LookAtDirection = ToMessage(ToServerLookDirection(bone, pin.LocalDirection));
-                    effector.Tolerance = tolerance;
+                    effector.Tolerance = tolerance * Scale; // noise on the target point: a length
                     break;
                 }
                 default:
