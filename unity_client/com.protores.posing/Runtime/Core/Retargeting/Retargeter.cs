@@ -21,13 +21,16 @@ namespace ProtoRes.Posing.Retargeting
     /// bone's rest direction (towards the bone of its first mapped child joint) onto the server's
     /// rest direction for the joint, both in Unity's frame. With it, every mapped bone points
     /// exactly where the server's bone points; it is the identity for a rig whose rest pose
-    /// matches the server's T-pose. Bones without a mapped child joint (head, hands, feet in
-    /// the default map) have <c>A_b = 1</c>: their rest orientation is taken to be the server's.
+    /// matches the server's T-pose. A bone with several mapped children aligns to the first in
+    /// the server's joint order (Hips to abdomen, Chest to neck in the default map); the others
+    /// (thighs, upper arms) keep their rest offsets relative to it, and their own bones align
+    /// themselves. Bones without a mapped child joint (head, hands, feet in the default map)
+    /// have <c>A_b = 1</c>: their rest orientation is taken to be the server's.
     /// </para>
     /// <para>
-    /// <b>Scale and position</b>: <c>s = h_server / h_rig</c>, the rest height of the root's
-    /// bone above the mean of the two feet (the bones mapped from the joints that follow
-    /// "LeftFoot" and "RightFoot"). Points map by <c>p_s = s · C(p)</c> and back by
+    /// <b>Scale and position</b>: <c>s = h_server / h_rig</c>, each the rest height of the hips
+    /// above the mean of the two ankles (the rig's "LeftFoot" and "RightFoot" bones and the
+    /// server joints they follow). Points map by <c>p_s = s · C(p)</c> and back by
     /// <c>p = C(p_s) / s</c>: the character's origin and ground plane map onto the server's,
     /// whose poses stand on y = 0. This is the design note's
     /// <c>p_s = C(p − hips_rest) · s + rest_root_s</c> with the server's rest root placed at
@@ -43,7 +46,8 @@ namespace ProtoRes.Posing.Retargeting
     /// </para>
     /// Lookups are resolved to indices on construction; <see cref="Apply(SolvedPose, RetargetedPose)"/>
     /// allocates nothing. Edits to the <see cref="JointMap"/> after construction are not seen:
-    /// build a new retargeter. Safe to call from several threads (Apply serialises on a lock).
+    /// build a new retargeter. Safe to call from several threads (Apply serialises on a lock),
+    /// as long as no two calls share one <see cref="RetargetedPose"/>.
     /// </summary>
     public sealed class Retargeter
     {
