@@ -26,6 +26,13 @@ namespace ProtoRes.Posing.Tests.Retargeting
             yield return new object[] { "long arms, short shins, random axes" };
         }
 
+        public static IEnumerable<object[]> ProportionalRigs()
+        {
+            foreach (var rig in Rigs())
+                if (IsProportional((string)rig[0]))
+                    yield return rig;
+        }
+
         private static HumanoidRig MakeRig(string kind, int seed)
         {
             var options = new SyntheticRigOptions();
@@ -75,11 +82,9 @@ namespace ProtoRes.Posing.Tests.Retargeting
         }
 
         [Theory]
-        [MemberData(nameof(Rigs))]
+        [MemberData(nameof(ProportionalRigs))] // other proportions cannot: see the end-to-end residual
         public void AProportionalRigReproducesTheServersPositionsScaled(string kind)
         {
-            if (!IsProportional(kind))
-                return; // other proportions cannot reproduce positions: see the end-to-end residual
             var skeleton = CmuSkeleton.Create();
             var rig = MakeRig(kind, 33);
             var retargeter = new Retargeter(skeleton, rig, JointMap.CmuDefault);
