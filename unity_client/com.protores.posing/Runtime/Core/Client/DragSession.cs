@@ -1,0 +1,631 @@
+using System;
+using System.Collections.Generic;
+using System.IO;
+using System.Net.Http;
+using System.Threading;
+using System.Threading.Tasks;
+using Grpc.Core;
+using ProtoRes.Posing.Kinematics;
+using Protores.V1;
+
+namespace ProtoRes.Posing.Client
+{
+    /// <summary>
+    /// One live drag over <c>SolveStream</c>, latest wins. <see cref="Send"/> never blocks
+    /// and holds at most ONE unsent request: a newer one replaces it (counted in
+    /// <see cref="DragCounters.Dropped"/>). One writer loop feeds the stream (gRPC allows one
+    /// pending write), one reader loop takes the answers. When the stream breaks
+    /// (<see cref="StatusCode.Unavailable"/> or a dropped connection) the session waits out
+    /// the client's <see cref="ReconnectPolicy"/>, repeats the handshake and resends the
+    /// newest unanswered request. Thread-safe.
+    /// </summary>
+    public sealed class DragSession : IDisposable
+    {
+        private static readonly TimeSpan DisposeGrace = TimeSpan.FromMilliseconds(300);
+
+        private readonly PoseClient _client;
+        private readonly DragSessionOptions _options;
+        private readonly SolveOptions _defaultOptions;
+        private readonly object _gate = new object();
+        private readonly CancellationTokenSource _lifetime = new CancellationTokenSource();
+        private readonly List<Waiter> _waiters = new List<Waiter>();
+        private readonly Random _random = new Random();
+        private readonly Task _run;
+
+        private SolveRequest? _unsent;
+        private SolveRequest? _lastWritten;
+        private TaskCompletionSource<bool>? _writerWake;
+        private AsyncDuplexStreamingCall<SolveRequest, SolveResponse>? _call;
+        private ulong _nextSequence;
+        private ulong _sent, _answered, _skipped, _dropped, _written;
+        private ulong _writtenOnStream, _accountedOnStream;
+        private int _reconnects, _attempt;
+        private SolvedPose? _latest;
+        private bool _completing, _disposed;
+        private Exception? _failure;
+        private ConnectionState _state = ConnectionState.Connecting;
+
+        /// <summary>The newest answer, or null before the first.</summary>
+        public SolvedPose? Latest
+        {
+            get { lock (_gate) return _latest; }
+        }
+
+        /// <summary>Raised on a pool thread for every answer, in order. Exceptions thrown by handlers are swallowed.</summary>
+        public event Action<SolvedPose>? Answered;
+
+        /// <summary>Raised once, on a pool thread, when the session fails for good (see <see cref="Failure"/>).</summary>
+        public event Action<Exception>? Faulted;
+
+        /// <summary>Raised on a pool thread whenever <see cref="State"/> changes.</summary>
+        public event Action<ConnectionState>? StateChanged;
+
+        /// <summary>A consistent snapshot of the request accounting.</summary>
+        public DragCounters Counters
+        {
+            get
+            {
+                lock (_gate)
+                    return new DragCounters(_sent, _answered, _skipped, _dropped, _written, _unsent == null ? 0 : 1, _reconnects);
+            }
+        }
+
+        /// <summary>Requests waiting to be written: 0 or 1, by construction.</summary>
+        public int UnsentCount
+        {
+            get { lock (_gate) return _unsent == null ? 0 : 1; }
+        }
+
+        /// <summary>The sequence number of the newest <see cref="Send"/>, 0 before the first.</summary>
+        public ulong LastSent
+        {
+            get { lock (_gate) return _nextSequence; }
+        }
+
+        /// <summary>Where the session stands.</summary>
+        public ConnectionState State
+        {
+            get { lock (_gate) return _state; }
+        }
+
+        /// <summary>Why the session failed (state <see cref="ConnectionState.Failed"/>), else null.</summary>
+        public Exception? Failure
+        {
+            get { lock (_gate) return _failure; }
+        }
+
+        internal DragSession(PoseClient client, DragSessionOptions options)
+        {
+            _client = client;
+            _options = options;
+            _defaultOptions = (options.DefaultOptions ?? new SolveOptions { ReturnGlobal = true }).Clone();
+            _run = Task.Run(RunAsync);
+        }
+
+        /// <summary>
+        /// Queues a request with the next sequence number and returns that number. Never
+        /// blocks: an unsent older request is replaced (latest wins). Throws
+        /// <see cref="InvalidOperationException"/> after <see cref="CompleteAsync"/>,
+        /// <see cref="Dispose"/> or a failure.
+        /// </summary>
+        public ulong Send(IReadOnlyList<Effector> effectors, SolveOptions? options = null)
+        {
+            var request = PoseClient.BuildRequest(effectors, options ?? _defaultOptions, 0);
+            TaskCompletionSource<bool>? wake;
+            ulong sequence;
+            lock (_gate)
+            {
+                if (_disposed)
+                    throw new ObjectDisposedException(nameof(DragSession));
+                if (_failure != null)
+                    throw new InvalidOperationException("the drag session failed: " + _failure.Message, _failure);
+                if (_completing)
+                    throw new InvalidOperationException("Send after CompleteAsync");
+                sequence = ++_nextSequence;
+                request.Sequence = sequence;
+                _sent++;
+                if (_unsent != null)
+                    _dropped++;
+                _unsent = request;
+                wake = _writerWake;
+                _writerWake = null;
+            }
+            wake?.TrySetResult(true);
+            return sequence;
+        }
+
+        /// <summary>
+        /// Completes with the first answer whose sequence is at least <paramref name="sequence"/>
+        /// (an answer to a newer request stands in for an older one). Throws
+        /// <see cref="PoseServiceException"/> (<see cref="StatusCode.DeadlineExceeded"/>) after
+        /// <paramref name="timeout"/>, the session's failure if it fails, or
+        /// <see cref="OperationCanceledException"/>.
+        /// </summary>
+        public async Task<SolvedPose> WaitForAnswerAsync(ulong sequence, TimeSpan timeout, CancellationToken cancellationToken = default)
+        {
+            Waiter waiter;
+            lock (_gate)
+            {
+                if (_latest != null && _latest.Sequence >= sequence)
+                    return _latest;
+                if (_failure != null)
+                    throw _failure;
+                if (_disposed)
+                    throw new ObjectDisposedException(nameof(DragSession));
+                if (_state == ConnectionState.Closed)
+                    throw new InvalidOperationException($"the session is closed; sequence {sequence} was never answered");
+                waiter = new Waiter(sequence);
+                _waiters.Add(waiter);
+            }
+            using (var timer = new CancellationTokenSource(timeout))
+            using (var linked = CancellationTokenSource.CreateLinkedTokenSource(timer.Token, cancellationToken))
+            using (linked.Token.Register(() => waiter.Completion.TrySetCanceled()))
+            {
+                try
+                {
+                    return await waiter.Completion.Task.ConfigureAwait(false);
+                }
+                catch (OperationCanceledException) when (!cancellationToken.IsCancellationRequested && timer.IsCancellationRequested)
+                {
+                    throw new PoseServiceException("SolveStream", StatusCode.DeadlineExceeded,
+                        $"no answer for sequence {sequence} within {timeout.TotalSeconds:g} s ({Counters})");
+                }
+                finally
+                {
+                    lock (_gate)
+                        _waiters.Remove(waiter);
+                }
+            }
+        }
+
+        /// <summary>
+        /// Half-closes the stream once the unsent request (if any) is written, and waits until
+        /// the server has answered the newest request and ended the stream. Throws the
+        /// session's failure, if it fails meanwhile.
+        /// </summary>
+        public async Task CompleteAsync()
+        {
+            TaskCompletionSource<bool>? wake;
+            lock (_gate)
+            {
+                if (_disposed)
+                    throw new ObjectDisposedException(nameof(DragSession));
+                _completing = true;
+                wake = _writerWake;
+                _writerWake = null;
+            }
+            wake?.TrySetResult(true);
+            await _run.ConfigureAwait(false);
+            var failure = Failure;
+            if (failure != null)
+                throw failure;
+        }
+
+        /// <summary>
+        /// Cancels the stream and returns promptly (well within a second) even mid-stream;
+        /// waiters get <see cref="ObjectDisposedException"/>. Raises no <see cref="Faulted"/>.
+        /// </summary>
+        public void Dispose()
+        {
+            AsyncDuplexStreamingCall<SolveRequest, SolveResponse>? call;
+            Waiter[] waiters;
+            TaskCompletionSource<bool>? wake;
+            lock (_gate)
+            {
+                if (_disposed)
+                    return;
+                _disposed = true;
+                call = _call;
+                _call = null;
+                waiters = _waiters.ToArray();
+                _waiters.Clear();
+                wake = _writerWake;
+                _writerWake = null;
+            }
+            _lifetime.Cancel();
+            wake?.TrySetCanceled();
+            try
+            {
+                call?.Dispose();
+            }
+            catch (Exception)
+            {
+                // the call is being torn down anyway
+            }
+            foreach (var waiter in waiters)
+                waiter.Completion.TrySetException(new ObjectDisposedException(nameof(DragSession)));
+            SetState(ConnectionState.Closed);
+            _client.Forget(this);
+            // Give the loops a moment to finish so nothing outlives the session for long;
+            // bounded, so Dispose never hangs on a stuck transport.
+            try
+            {
+                _run.Wait(DisposeGrace);
+            }
+            catch (AggregateException)
+            {
+                // RunAsync catches its own failures; nothing to report here
+            }
+        }
+
+        // ------------------------------------------------------------------ the loops
+
+        private async Task RunAsync()
+        {
+            var token = _lifetime.Token;
+            try
+            {
+                while (!token.IsCancellationRequested)
+                {
+                    var outcome = await RunOneStreamAsync(token).ConfigureAwait(false);
+                    if (outcome == null)
+                    {
+                        SetState(ConnectionState.Closed);
+                        return;
+                    }
+                    if (token.IsCancellationRequested)
+                        return;
+                    if (!_options.Reconnect || !_client.Options.Reconnect.Enabled || !IsReconnectable(outcome))
+                    {
+                        Fail(outcome);
+                        return;
+                    }
+                    RequeueAfterBreak();
+                    var failure = await ReconnectAsync(outcome, token).ConfigureAwait(false);
+                    if (failure != null)
+                    {
+                        Fail(failure);
+                        return;
+                    }
+                }
+            }
+            catch (OperationCanceledException) when (token.IsCancellationRequested)
+            {
+                // disposed
+            }
+            catch (Exception error) when (!token.IsCancellationRequested)
+            {
+                Fail(error);
+            }
+            catch (Exception)
+            {
+                // disposed mid-call: whatever the call threw is moot
+            }
+        }
+
+        /// <summary>One stream's life: null when it ended after our half-close, else why it broke.</summary>
+        private async Task<PoseServiceException?> RunOneStreamAsync(CancellationToken token)
+        {
+            AsyncDuplexStreamingCall<SolveRequest, SolveResponse> call;
+            lock (_gate)
+            {
+                token.ThrowIfCancellationRequested();
+                call = _client.Stub.SolveStream(_client.Headers, null, token);
+                _call = call;
+                _writtenOnStream = 0;
+                _accountedOnStream = 0;
+                _lastWritten = null;
+            }
+            _ = call.ResponseHeadersAsync.ContinueWith(t =>
+            {
+                if (t.Status == TaskStatus.RanToCompletion)
+                    MarkConnected();
+                else
+                    _ = t.Exception; // observed: the reader reports the failure
+            }, CancellationToken.None, TaskContinuationOptions.ExecuteSynchronously, TaskScheduler.Default);
+
+            using (var streamEnd = CancellationTokenSource.CreateLinkedTokenSource(token))
+            {
+                var writer = Task.Run(() => WriteLoopAsync(call, streamEnd.Token));
+                PoseServiceException? outcome = null;
+                try
+                {
+                    while (await call.ResponseStream.MoveNext(token).ConfigureAwait(false))
+                        OnAnswer(call.ResponseStream.Current);
+                    bool completing;
+                    lock (_gate)
+                        completing = _completing;
+                    if (!completing)
+                        outcome = new PoseServiceException("SolveStream", StatusCode.Unavailable,
+                            "the server ended the stream without being asked to");
+                }
+                catch (RpcException error) when (!token.IsCancellationRequested)
+                {
+                    outcome = PoseServiceException.FromRpc("SolveStream", error);
+                }
+                catch (Exception error) when (!token.IsCancellationRequested && IsTransportError(error))
+                {
+                    outcome = new PoseServiceException("SolveStream", StatusCode.Unavailable, error.Message, error);
+                }
+                finally
+                {
+                    streamEnd.Cancel();
+                    try
+                    {
+                        await writer.ConfigureAwait(false);
+                    }
+                    catch (Exception)
+                    {
+                        // the writer's failures show up on the reader side
+                    }
+                    lock (_gate)
+                        if (ReferenceEquals(_call, call))
+                            _call = null;
+                    call.Dispose();
+                }
+                token.ThrowIfCancellationRequested();
+                return outcome;
+            }
+        }
+
+        private async Task WriteLoopAsync(AsyncDuplexStreamingCall<SolveRequest, SolveResponse> call, CancellationToken token)
+        {
+            while (true)
+            {
+                SolveRequest? next = null;
+                var complete = false;
+                TaskCompletionSource<bool>? wake = null;
+                lock (_gate)
+                {
+                    if (token.IsCancellationRequested)
+                        return;
+                    if (_unsent != null)
+                    {
+                        next = _unsent;
+                        _unsent = null;
+                        _lastWritten = next;
+                        _writtenOnStream++;
+                        _written++;
+                    }
+                    else if (_completing)
+                    {
+                        complete = true;
+                    }
+                    else
+                    {
+                        wake = new TaskCompletionSource<bool>(TaskCreationOptions.RunContinuationsAsynchronously);
+                        _writerWake = wake;
+                    }
+                }
+                if (next != null)
+                {
+                    await call.RequestStream.WriteAsync(next).ConfigureAwait(false);
+                    continue;
+                }
+                if (complete)
+                {
+                    await call.RequestStream.CompleteAsync().ConfigureAwait(false);
+                    return;
+                }
+                using (token.Register(() => wake!.TrySetCanceled()))
+                {
+                    try
+                    {
+                        await wake!.Task.ConfigureAwait(false);
+                    }
+                    catch (OperationCanceledException)
+                    {
+                        lock (_gate)
+                            if (ReferenceEquals(_writerWake, wake))
+                                _writerWake = null;
+                        return;
+                    }
+                }
+            }
+        }
+
+        private void OnAnswer(SolveResponse response)
+        {
+            var pose = SolvedPose.FromMessage(response);
+            List<Waiter>? ready = null;
+            var connected = false;
+            lock (_gate)
+            {
+                if (_disposed)
+                    return;
+                _answered++;
+                _skipped += response.Skipped;
+                _accountedOnStream += 1 + (ulong)response.Skipped;
+                _attempt = 0;
+                if (_latest == null || pose.Sequence >= _latest.Sequence)
+                    _latest = pose;
+                foreach (var waiter in _waiters)
+                {
+                    if (waiter.Sequence <= pose.Sequence)
+                        (ready ??= new List<Waiter>()).Add(waiter);
+                }
+                if (ready != null)
+                    foreach (var waiter in ready)
+                        _waiters.Remove(waiter);
+                connected = _state == ConnectionState.Connecting;
+            }
+            if (connected)
+                SetState(ConnectionState.Connected);
+            if (ready != null)
+                foreach (var waiter in ready)
+                    waiter.Completion.TrySetResult(pose);
+            var handlers = Answered;
+            if (handlers != null)
+            {
+                try
+                {
+                    handlers(pose);
+                }
+                catch (Exception)
+                {
+                    // a handler's bug must not break the stream
+                }
+            }
+        }
+
+        /// <summary>After a break: requests written but neither answered nor skipped are dropped,
+        /// except the newest, which goes back into the slot unless a newer one waits there.</summary>
+        private void RequeueAfterBreak()
+        {
+            lock (_gate)
+            {
+                var unaccounted = _writtenOnStream > _accountedOnStream ? _writtenOnStream - _accountedOnStream : 0;
+                var newest = _lastWritten;
+                if (_unsent == null && newest != null && (_latest == null || _latest.Sequence < newest.Sequence) && unaccounted > 0)
+                {
+                    _unsent = newest;
+                    unaccounted--;
+                }
+                _dropped += unaccounted;
+                _writtenOnStream = 0;
+                _accountedOnStream = 0;
+                _lastWritten = null;
+            }
+        }
+
+        /// <summary>Backoff and handshake until the server is back: null on success, else the reason to give up.</summary>
+        private async Task<Exception?> ReconnectAsync(Exception cause, CancellationToken token)
+        {
+            SetState(ConnectionState.Reconnecting);
+            var policy = _client.Options.Reconnect;
+            var last = cause;
+            while (true)
+            {
+                int attempt;
+                lock (_gate)
+                    attempt = _attempt;
+                if (policy.MaxAttempts.HasValue && attempt >= policy.MaxAttempts.Value)
+                    return new PoseServiceException("SolveStream", StatusCode.Unavailable,
+                        $"gave up reconnecting after {attempt} attempt(s); last error: {last.Message}", last);
+                var delay = policy.DelayBefore(attempt, _random);
+                lock (_gate)
+                    _attempt = attempt + 1;
+                await _client.Options.Clock.Delay(delay, token).ConfigureAwait(false);
+                token.ThrowIfCancellationRequested();
+                try
+                {
+                    await _client.HandshakeAgainAsync(token).ConfigureAwait(false);
+                }
+                catch (PoseServiceException error) when (IsReconnectable(error) && !token.IsCancellationRequested)
+                {
+                    last = error;
+                    continue;
+                }
+                catch (Exception error) when (!(error is OperationCanceledException) && !token.IsCancellationRequested)
+                {
+                    return error;
+                }
+                lock (_gate)
+                    _reconnects++;
+                SetState(ConnectionState.Connected);
+                return null;
+            }
+        }
+
+        private static bool IsReconnectable(Exception error)
+        {
+            if (!(error is PoseServiceException service))
+                return false;
+            switch (service.StatusCode)
+            {
+                case StatusCode.Unavailable:
+                case StatusCode.Aborted:
+                    return true;
+                case StatusCode.Internal:
+                case StatusCode.Unknown:
+                case StatusCode.Cancelled:
+                    // The transport's own failures (connection reset, server gone) come
+                    // through as these with an I/O or HTTP exception inside.
+                    return HasTransportCause(service);
+                default:
+                    return false;
+            }
+        }
+
+        private static bool HasTransportCause(Exception error)
+        {
+            for (var e = error.InnerException; e != null; e = e.InnerException)
+            {
+                if (IsTransportError(e))
+                    return true;
+                if (e is RpcException rpc && rpc.Status.DebugException != null && IsTransportError(rpc.Status.DebugException))
+                    return true;
+            }
+            return false;
+        }
+
+        private static bool IsTransportError(Exception error) =>
+            error is IOException || error is HttpRequestException || error is System.Net.Sockets.SocketException;
+
+        private void MarkConnected()
+        {
+            bool changed;
+            lock (_gate)
+                changed = _state == ConnectionState.Connecting;
+            if (changed)
+                SetState(ConnectionState.Connected);
+        }
+
+        private void SetState(ConnectionState state)
+        {
+            lock (_gate)
+            {
+                if (_state == state || _state == ConnectionState.Failed ||
+                    (_state == ConnectionState.Closed && state != ConnectionState.Closed))
+                    return;
+                if (_disposed && state != ConnectionState.Closed)
+                    return;
+                _state = state;
+            }
+            var handlers = StateChanged;
+            if (handlers != null)
+            {
+                try
+                {
+                    handlers(state);
+                }
+                catch (Exception)
+                {
+                    // a handler's bug must not break the session
+                }
+            }
+        }
+
+        private void Fail(Exception error)
+        {
+            Waiter[] waiters;
+            lock (_gate)
+            {
+                if (_disposed || _failure != null)
+                    return;
+                _failure = error;
+                _state = ConnectionState.Failed;
+                waiters = _waiters.ToArray();
+                _waiters.Clear();
+            }
+            foreach (var waiter in waiters)
+                waiter.Completion.TrySetException(error);
+            StateChanged?.Invoke(ConnectionState.Failed);
+            var handlers = Faulted;
+            if (handlers != null)
+            {
+                try
+                {
+                    handlers(error);
+                }
+                catch (Exception)
+                {
+                    // a handler's bug must not hide the failure
+                }
+            }
+        }
+
+        private sealed class Waiter
+        {
+            public Waiter(ulong sequence)
+            {
+                Sequence = sequence;
+                Completion = new TaskCompletionSource<SolvedPose>(TaskCreationOptions.RunContinuationsAsynchronously);
+            }
+
+            public ulong Sequence { get; }
+
+            public TaskCompletionSource<SolvedPose> Completion { get; }
+        }
+    }
+}
