@@ -31,6 +31,7 @@ namespace ProtoRes.Posing.Headless
             var refine = options.Integer("refine", 0);
             var warmup = options.Integer("warmup", 30);
             var asJson = options.Flag("json");
+            var latenciesPath = options.Text("latencies", "");
             if (hz <= 0 || seconds <= 0 || radius < 0 || warmup < 0)
                 throw new UsageException("--hz and --seconds must be > 0, --radius and --warmup >= 0");
             var drag = new DragPath(EffectorFile.Read(path), joint, radius, hz);
@@ -66,8 +67,10 @@ namespace ProtoRes.Posing.Headless
                 sentAt[lastSent] = before;
                 var next = start + (long)(k * Stopwatch.Frequency / hz);
                 var wait = next - Stopwatch.GetTimestamp();
+                // Whole milliseconds, rounded up: Thread.Sleep truncates, which would send early
+                // (Python's time.sleep, on the other side of the comparison, never wakes early).
                 if (wait > 0)
-                    Thread.Sleep(TimeSpan.FromSeconds((double)wait / Stopwatch.Frequency));
+                    Thread.Sleep((int)Math.Ceiling(wait * 1000.0 / Stopwatch.Frequency));
             }
             await session.CompleteAsync().ConfigureAwait(false);
             var counters = session.Counters;
@@ -78,6 +81,8 @@ namespace ProtoRes.Posing.Headless
                 .Select(r => (r.At - sentAt[r.Sequence]) * 1000.0 / Stopwatch.Frequency)
                 .ToList();
             var summary = new LatencySummary(latencies);
+            if (latenciesPath.Length > 0)  // one round trip per line, ms, in order of arrival (the benchmark pools runs)
+                System.IO.File.WriteAllLines(latenciesPath, latencies.Select(v => v.ToString("R", CultureInfo.InvariantCulture)));
             var lastAnswered = latest?.Sequence ?? 0;
             if (asJson)
             {

@@ -8,7 +8,7 @@ namespace ProtoRes.Posing.Headless
     ///
     ///   solve --server http://127.0.0.1:50051 --effectors examples/effectors.json [--refine N] [--format table|json] [--token T]
     ///   drag  --server http://127.0.0.1:50051 [--hz 120] [--seconds 5] [--effectors FILE] [--joint rHand]
-    ///         [--radius 0.05] [--refine N] [--json] [--token T]
+    ///         [--radius 0.05] [--refine N] [--warmup 30] [--json] [--latencies FILE] [--token T]
     ///
     /// solve prints the pose in the server's frame (right-handed, Y up, metres; quaternions x y z w).
     /// drag moves one hand's position target along a circle (one turn per second) and prints the
@@ -19,7 +19,7 @@ namespace ProtoRes.Posing.Headless
         private const string Usage =
             "usage: protores-headless solve --server URL --effectors FILE [--refine N] [--format table|json] [--token T]\n" +
             "       protores-headless drag --server URL [--hz 120] [--seconds 5] [--effectors FILE] [--joint rHand]\n" +
-            "                              [--radius 0.05] [--refine N] [--json] [--token T]";
+            "                              [--radius 0.05] [--refine N] [--warmup 30] [--json] [--latencies FILE] [--token T]";
 
         private static async Task<int> Main(string[] args)
         {
