@@ -1,8 +1,10 @@
-// Edit-mode tests for the Unity Test Framework (Window > General > Test Runner). They run
-// only inside Unity, which this project's machines do not have: nothing here has been run.
-// The same properties are tested on every build by the xunit suite in
-// unity_client/dotnet/ProtoRes.Posing.Tests; these exist so a person with Unity can check
-// that the core compiled by Unity (its asmdef, its C# compiler) behaves the same.
+// Edit-mode tests for the Unity Test Framework (Window > General > Test Runner). Unity is
+// not on this project's machines, so they have never run under Unity (and nothing in CI
+// runs them); they were only compiled once with C# 9 beside the core's CoordinateFrames and
+// a two-member NUnit stand-in, and passed there. The same properties are tested on every
+// build by the xunit suite in unity_client/dotnet/ProtoRes.Posing.Tests; these exist so a
+// person with Unity can check that the core as Unity compiles it (its asmdef, its compiler,
+// Mono) behaves the same.
 using System;
 using System.Numerics;
 using NUnit.Framework;
