@@ -10,21 +10,24 @@ namespace ProtoRes.Posing.Headless
     /// on http:// addresses), which the core never creates itself (Unity injects YAHH instead).</summary>
     internal static class Connection
     {
-        public static Task<PoseClient> OpenAsync(CommandLine options, CancellationToken cancellationToken = default)
+        /// <summary>Reads --server and --token (before the caller rejects unknown options).</summary>
+        public static PoseClientOptions ReadOptions(CommandLine options)
         {
             var text = options.Text("server", "http://127.0.0.1:50051");
             if (!text.Contains("://", StringComparison.Ordinal))
                 text = "http://" + text;  // "127.0.0.1:50051" as the Python CLI accepts it
             if (!Uri.TryCreate(text, UriKind.Absolute, out var address))
                 throw new UsageException($"--server {text}: not an address like http://127.0.0.1:50051");
-            var clientOptions = new PoseClientOptions
+            return new PoseClientOptions
             {
                 Address = address,
                 HttpHandler = new SocketsHttpHandler(),
                 DisposeHttpHandler = true,
                 Token = options.Text("token", "") is var token && token.Length > 0 ? token : null,
             };
-            return PoseClient.ConnectAsync(clientOptions, cancellationToken);
         }
+
+        public static Task<PoseClient> OpenAsync(PoseClientOptions options, CancellationToken cancellationToken = default) =>
+            PoseClient.ConnectAsync(options, cancellationToken);
     }
 }

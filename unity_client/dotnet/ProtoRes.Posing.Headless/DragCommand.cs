@@ -35,8 +35,9 @@ namespace ProtoRes.Posing.Headless
             if (hz <= 0 || seconds <= 0 || radius < 0 || warmup < 0)
                 throw new UsageException("--hz and --seconds must be > 0, --radius and --warmup >= 0");
             var drag = new DragPath(EffectorFile.Read(path), joint, radius, hz);
-            using var client = await Connection.OpenAsync(options).ConfigureAwait(false);
+            var clientOptions = Connection.ReadOptions(options);
             options.RejectUnknown();
+            using var client = await Connection.OpenAsync(clientOptions).ConfigureAwait(false);
             var sessionOptions = new DragSessionOptions
             {
                 DefaultOptions = new SolveOptions { ReturnGlobal = true, RefineIterations = refine },

@@ -47,7 +47,8 @@ namespace ProtoRes.Posing.Headless
                 Console.Error.WriteLine($"protores-headless: {error.Message}\n{Usage}");
                 return 2;
             }
-            catch (Exception error) when (error is Client.PoseServiceException || error is EffectorFileException)
+            catch (Exception error) when (error is Client.PoseServiceException || error is Client.ProtocolMismatchException ||
+                                          error is EffectorFileException || error is InvalidOperationException)
             {
                 Console.Error.WriteLine($"protores-headless: {error.Message}");
                 return 1;

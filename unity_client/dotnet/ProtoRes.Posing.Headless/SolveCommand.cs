@@ -20,8 +20,9 @@ namespace ProtoRes.Posing.Headless
             if (refine < -1)
                 throw new UsageException($"--refine {refine}: use -1 (off), 0 (server default) or N > 0");
             var effectors = EffectorFile.Read(path);
-            using var client = await Connection.OpenAsync(options).ConfigureAwait(false);
+            var clientOptions = Connection.ReadOptions(options);
             options.RejectUnknown();
+            using var client = await Connection.OpenAsync(clientOptions).ConfigureAwait(false);
             var pose = await client.SolveAsync(effectors, new SolveOptions { ReturnGlobal = true, RefineIterations = refine })
                 .ConfigureAwait(false);
             var names = client.Skeleton.JointNames;
