@@ -204,7 +204,7 @@ def main(argv=None) -> int:
     print(f"# .NET SDK {dotnet_version}; Python {platform.python_version()}, grpcio {grpc.__version__}; "
           f"{time.strftime('%Y-%m-%d %H:%M:%S %Z')}")
     print()
-    print(f"| run | sent | answered | skipped | dropped | last answered | p50 ms | p95 ms | p99 ms |")
+    print("| run | sent | answered | skipped | dropped | last answered | p50 ms | p95 ms | p99 ms |")
     print("| --- | ---: | ---: | ---: | ---: | --- | ---: | ---: | ---: |")
     pooled = {"C#": [], "Python": []}
     for client, round_, r in runs:
