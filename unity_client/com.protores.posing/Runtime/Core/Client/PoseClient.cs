@@ -68,8 +68,6 @@ namespace ProtoRes.Posing.Client
             {
                 HttpHandler = options.DisposeHttpHandler ? handler : new KeepHandlerAlive(handler),
                 MaxReceiveMessageSize = options.MaxReceiveMessageBytes,
-                // Cancelling through our token is the caller's choice, not a server status.
-                ThrowOperationCanceledOnCancellation = true,
             });
             try
             {
@@ -104,6 +102,11 @@ namespace ProtoRes.Posing.Client
             {
                 var response = await Stub.SolveAsync(request, _headers, Deadline(), cancellationToken).ConfigureAwait(false);
                 return SolvedPose.FromMessage(response);
+            }
+            catch (RpcException error) when (cancellationToken.IsCancellationRequested)
+            {
+                // The caller cancelled: that is not a server status.
+                throw new OperationCanceledException("the call was cancelled", error, cancellationToken);
             }
             catch (RpcException error)
             {
@@ -190,6 +193,11 @@ namespace ProtoRes.Posing.Client
                 info = await stub.GetInfoAsync(new GetInfoRequest(), headers, DateTime.UtcNow + options.CallDeadline,
                     cancellationToken).ConfigureAwait(false);
             }
+            catch (RpcException error) when (cancellationToken.IsCancellationRequested)
+            {
+                // The caller cancelled: that is not a server status.
+                throw new OperationCanceledException("the call was cancelled", error, cancellationToken);
+            }
             catch (RpcException error)
             {
                 throw new PoseServiceException("GetInfo", error.StatusCode,
@@ -207,6 +215,11 @@ namespace ProtoRes.Posing.Client
                 var message = await stub.GetSkeletonAsync(new GetSkeletonRequest(), headers,
                     DateTime.UtcNow + options.CallDeadline, cancellationToken).ConfigureAwait(false);
                 return ServerSkeleton.FromMessage(message);
+            }
+            catch (RpcException error) when (cancellationToken.IsCancellationRequested)
+            {
+                // The caller cancelled: that is not a server status.
+                throw new OperationCanceledException("the call was cancelled", error, cancellationToken);
             }
             catch (RpcException error)
             {
