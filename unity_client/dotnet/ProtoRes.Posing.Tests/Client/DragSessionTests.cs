@@ -1,0 +1,263 @@
+using System;
+using System.Collections.Concurrent;
+using System.Collections.Generic;
+using System.Diagnostics;
+using System.IO;
+using System.Linq;
+using System.Threading;
+using System.Threading.Tasks;
+using Grpc.Core;
+using ProtoRes.Posing.Client;
+using ProtoRes.Posing.Kinematics;
+using Protores.V1;
+using Xunit;
+using Xunit.Abstractions;
+
+namespace ProtoRes.Posing.Tests.Client
+{
+    /// <summary><see cref="DragSession"/> over a real server's <c>SolveStream</c>.</summary>
+    public class DragSessionTests : IClassFixture<PoseServerFixture>
+    {
+        private static readonly TimeSpan Generous = TimeSpan.FromSeconds(60);
+        private readonly PoseServerFixture _fixture;
+        private readonly ITestOutputHelper _output;
+
+        public DragSessionTests(PoseServerFixture fixture, ITestOutputHelper output)
+        {
+            _fixture = fixture;
+            _output = output;
+        }
+
+        [Fact]
+        public async Task A120HzDragOfFiveSecondsKeepsTheCountersBalancedAndAnswersTheLastRequest()
+        {
+            using var client = await _fixture.ConnectAsync();
+            using var session = client.StartDrag();
+            var answeredEvents = 0;
+            session.Answered += _ => Interlocked.Increment(ref answeredEvents);
+            const int sends = 600;
+            var clock = Stopwatch.StartNew();
+            ulong last = 0;
+            for (var i = 0; i < sends; i++)
+            {
+                // Paced at 120 Hz against the wall clock; late ticks are fine (2 busy cores).
+                var due = TimeSpan.FromSeconds(i / 120.0) - clock.Elapsed;
+                if (due > TimeSpan.Zero)
+                    await Task.Delay(due);
+                var sequence = session.Send(Poses.Reach(i / (double)sends));
+                Assert.Equal(last + 1, sequence);
+                last = sequence;
+            }
+            var answer = await session.WaitForAnswerAsync(last, Generous);
+            Assert.Equal(last, answer.Sequence);
+            Assert.Equal(19, answer.LocalRotations.Count);
+            var counters = session.Counters;
+            _output.WriteLine($"120 Hz x 600 in {clock.Elapsed.TotalSeconds:F1} s: {counters}");
+            Assert.Equal((ulong)sends, counters.Sent);
+            Assert.True(counters.IsBalanced, counters.ToString());
+            Assert.Equal(ConnectionState.Connected, session.State);
+            Assert.Same(answer, session.Latest);
+
+            await session.CompleteAsync();
+            counters = session.Counters;
+            Assert.True(counters.IsBalanced, counters.ToString());
+            Assert.Equal(last, session.Latest!.Sequence);
+            Assert.Equal(ConnectionState.Closed, session.State);
+            Assert.Equal((long)counters.Answered, Volatile.Read(ref answeredEvents));
+            Assert.Throws<InvalidOperationException>(() => session.Send(Poses.Reach(0)));
+        }
+
+        [Fact]
+        public async Task ConcurrentSendFromFourThreadsIsSafe()
+        {
+            using var client = await _fixture.ConnectAsync();
+            using var session = client.StartDrag(new DragSessionOptions { DefaultOptions = new SolveOptions { ReturnGlobal = false } });
+            var sequences = new ConcurrentBag<ulong>();
+            var threads = Enumerable.Range(0, 4).Select(t => new Thread(() =>
+            {
+                for (var i = 0; i < 150; i++)
+                {
+                    sequences.Add(session.Send(Poses.Reach((t * 150 + i) / 600.0)));
+                    if (i % 10 == 0)
+                        Thread.Sleep(1);
+                }
+            })).ToList();
+            threads.ForEach(t => t.Start());
+            threads.ForEach(t => t.Join());
+            Assert.Equal(Enumerable.Range(1, 600).Select(i => (ulong)i), sequences.OrderBy(s => s));
+            var last = session.LastSent;
+            Assert.Equal(600ul, last);
+            var answer = await session.WaitForAnswerAsync(last, Generous);
+            Assert.Equal(last, answer.Sequence);
+            Assert.Null(answer.GlobalPositions); // the session's default options were used
+            var counters = session.Counters;
+            Assert.Equal(600ul, counters.Sent);
+            Assert.True(counters.IsBalanced, counters.ToString());
+            await session.CompleteAsync();
+            Assert.True(session.Counters.IsBalanced, session.Counters.ToString());
+        }
+
+        [Fact]
+        public async Task CompleteAsyncWaitsForTheAnswerToTheLastRequest()
+        {
+            using var client = await _fixture.ConnectAsync();
+            using var session = client.StartDrag();
+            for (var i = 0; i < 20; i++)
+                session.Send(Poses.Reach(i / 20.0));
+            await session.CompleteAsync().WaitAsync(Generous);
+            Assert.Equal(20ul, session.Latest!.Sequence);
+            Assert.True(session.Counters.IsBalanced, session.Counters.ToString());
+            // An answer already there satisfies any earlier sequence.
+            Assert.Equal(20ul, (await session.WaitForAnswerAsync(3, TimeSpan.FromSeconds(1))).Sequence);
+        }
+
+        [Fact]
+        public async Task AnInvalidRequestFailsTheSessionWithTheServersMessageAndNoReconnect()
+        {
+            using var client = await _fixture.ConnectAsync();
+            using var session = client.StartDrag();
+            var faulted = new TaskCompletionSource<Exception>(TaskCreationOptions.RunContinuationsAsynchronously);
+            session.Faulted += e => faulted.TrySetResult(e);
+            var ok = session.Send(Poses.Reach(0.5));
+            await session.WaitForAnswerAsync(ok, Generous);
+            var bad = new List<Effector>(Poses.Reach(0.5)) { EffectorFactory.Rotation("hip", default) };
+            var sequence = session.Send(bad);
+            var error = Assert.IsType<PoseServiceException>(await faulted.Task.WaitAsync(Generous));
+            Assert.Equal(StatusCode.InvalidArgument, error.StatusCode);
+            Assert.Contains($"request sequence {sequence}: effectors[3].rotation: zero quaternion", error.Detail);
+            Assert.Equal(ConnectionState.Failed, session.State);
+            Assert.Same(error, session.Failure);
+            Assert.Equal(0, session.Counters.Reconnects);
+            await Assert.ThrowsAsync<PoseServiceException>(() => session.WaitForAnswerAsync(sequence, TimeSpan.FromSeconds(5)));
+            Assert.Throws<InvalidOperationException>(() => session.Send(Poses.Reach(0.5)));
+        }
+
+        [Fact]
+        public async Task WaitingForAnAnswerThatNeverComesTimesOutAsDeadlineExceeded()
+        {
+            using var client = await _fixture.ConnectAsync();
+            using var session = client.StartDrag();
+            var error = await Assert.ThrowsAsync<PoseServiceException>(() => session.WaitForAnswerAsync(1, TimeSpan.FromMilliseconds(200)));
+            Assert.Equal(StatusCode.DeadlineExceeded, error.StatusCode);
+            Assert.Contains("sequence 1", error.Message);
+        }
+
+        [Fact]
+        public async Task DisposeMidStreamReturnsWithinOneSecond()
+        {
+            using var client = await _fixture.ConnectAsync();
+            var session = client.StartDrag();
+            for (var i = 0; i < 50; i++)
+                session.Send(Poses.Reach(i / 50.0));
+            await session.WaitForAnswerAsync(1, Generous);
+            var waiting = session.WaitForAnswerAsync(1_000_000, Generous);
+            for (var i = 0; i < 50; i++)
+                session.Send(Poses.Reach(i / 50.0));
+            var clock = Stopwatch.StartNew();
+            session.Dispose();
+            clock.Stop();
+            _output.WriteLine($"Dispose mid-stream: {clock.Elapsed.TotalMilliseconds:F0} ms");
+            Assert.True(clock.Elapsed < TimeSpan.FromSeconds(1), $"Dispose took {clock.Elapsed}");
+            Assert.Equal(ConnectionState.Closed, session.State);
+            await Assert.ThrowsAsync<ObjectDisposedException>(() => waiting.WaitAsync(Generous));
+            Assert.Throws<ObjectDisposedException>(() => session.Send(Poses.Reach(0)));
+            // The client is unharmed.
+            var pose = await client.SolveAsync(Poses.Reach(0.3));
+            Assert.Equal(19, pose.LocalRotations.Count);
+        }
+
+        [Fact]
+        public async Task AStalledConnectionHoldsAtMostOneUnsentRequestAndBoundedMemory()
+        {
+            using var proxy = new StallingTcpProxy(_fixture.Server.Port);
+            using var client = await PoseClient.ConnectAsync(_fixture.Options(proxy.Uri));
+            var session = client.StartDrag();
+            await session.WaitForAnswerAsync(session.Send(Poses.Reach(0)), Generous);
+            proxy.Stall();
+            var effectors = Poses.Reach(0.5);
+
+            // Bursts until the transport stops taking writes (HTTP/2 flow control and socket
+            // buffers full): the writer's one pending write then hardly ever completes.
+            ulong sentBeforeMeasuring = 1;
+            for (var round = 0; round < 100; round++)
+            {
+                var writtenBefore = session.Counters.Written;
+                for (var i = 0; i < 2_000; i++)
+                    session.Send(effectors);
+                sentBeforeMeasuring += 2_000;
+                await Task.Delay(50);
+                if (session.Counters.Written - writtenBefore <= 1)
+                    break;
+            }
+            var before = GC.GetTotalMemory(forceFullCollection: true);
+            var writtenBeforeMeasuring = session.Counters.Written;
+            var maxUnsent = 0;
+            for (var i = 0; i < 100_000; i++)
+            {
+                session.Send(effectors);
+                if ((i & 1023) == 0)
+                    maxUnsent = Math.Max(maxUnsent, session.UnsentCount);
+            }
+            await Task.Delay(300);
+            var after = GC.GetTotalMemory(forceFullCollection: true);
+            var counters = session.Counters;
+            _output.WriteLine($"the writer had taken {writtenBeforeMeasuring} requests when the stall bit; after 100k more sends: {counters}; " +
+                              $"memory growth {(after - before) / 1024.0:F0} KiB; the proxy took {proxy.BytesFromClients} bytes");
+            Assert.Equal(sentBeforeMeasuring + 100_000, counters.Sent);
+            Assert.True(counters.Unsent <= 1 && maxUnsent <= 1, counters.ToString());
+            // Everything not written was dropped in the client: nothing else holds requests.
+            Assert.Equal(counters.Sent, counters.Written + counters.Dropped + (ulong)counters.Unsent);
+            // The transport took (almost) nothing more: the 100k went nowhere but the one slot.
+            Assert.True(counters.Written - writtenBeforeMeasuring < 1_000, counters.ToString());
+            Assert.True(after - before < 4 << 20, $"memory grew by {after - before} bytes");
+
+            var clock = Stopwatch.StartNew();
+            session.Dispose();
+            Assert.True(clock.Elapsed < TimeSpan.FromSeconds(1), $"Dispose on a stalled stream took {clock.Elapsed}");
+        }
+
+        [Fact]
+        public async Task HundredClientAndSessionCyclesLeaveNoThreadsOrHandlesBehind()
+        {
+            async Task Cycle()
+            {
+                using var client = await _fixture.ConnectAsync();
+                using var session = client.StartDrag();
+                var answer = await session.WaitForAnswerAsync(session.Send(Poses.Reach(0.4)), Generous);
+                Assert.Equal(1ul, answer.Sequence);
+            }
+
+            // The thread pool keeps a few idle workers for a while, so some slack; a leak per
+            // cycle would show as 100 or more.
+            const int ThreadSlack = 12, HandleSlack = 16;
+            for (var i = 0; i < 10; i++)
+                await Cycle(); // warm-up: pools, JIT, the first connections
+            var (threadsBefore, handlesBefore) = await SettledCountsAsync(int.MaxValue, int.MaxValue);
+            for (var i = 0; i < 100; i++)
+                await Cycle();
+            var (threadsAfter, handlesAfter) = await SettledCountsAsync(threadsBefore + ThreadSlack, handlesBefore + HandleSlack);
+            _output.WriteLine($"threads {threadsBefore} -> {threadsAfter}, handles {handlesBefore} -> {handlesAfter}");
+            Assert.True(threadsAfter <= threadsBefore + ThreadSlack, $"threads grew {threadsBefore} -> {threadsAfter}");
+            Assert.True(handlesAfter <= handlesBefore + HandleSlack, $"handles grew {handlesBefore} -> {handlesAfter}");
+        }
+
+        /// <summary>Thread and fd counts after GC, polled for up to 10 s until within the given bounds.</summary>
+        private static async Task<(int Threads, int Handles)> SettledCountsAsync(int threadBound, int handleBound)
+        {
+            var clock = Stopwatch.StartNew();
+            while (true)
+            {
+                GC.Collect();
+                GC.WaitForPendingFinalizers();
+                GC.Collect();
+                await Task.Delay(250);
+                int threads;
+                using (var process = Process.GetCurrentProcess())
+                    threads = process.Threads.Count;
+                var handles = Directory.GetFiles("/proc/self/fd").Length;
+                if ((threads <= threadBound && handles <= handleBound) || clock.Elapsed > TimeSpan.FromSeconds(10))
+                    return (threads, handles);
+            }
+        }
+    }
+}
