@@ -43,6 +43,7 @@ namespace ProtoRes.Posing.Client
         private SolvedPose? _latest;
         private bool _completing, _disposed;
         private Exception? _failure;
+        private Exception? _lastBreak;
         private ConnectionState _state = ConnectionState.Connecting;
 
         /// <summary>The newest answer, or null before the first.</summary>
@@ -92,6 +93,12 @@ namespace ProtoRes.Posing.Client
         public Exception? Failure
         {
             get { lock (_gate) return _failure; }
+        }
+
+        /// <summary>Why the most recent stream broke (the session then reconnected or failed); null if none did.</summary>
+        public Exception? LastBreak
+        {
+            get { lock (_gate) return _lastBreak; }
         }
 
         internal DragSession(PoseClient client, DragSessionOptions options)
@@ -265,6 +272,8 @@ namespace ProtoRes.Posing.Client
                     }
                     if (token.IsCancellationRequested)
                         return;
+                    lock (_gate)
+                        _lastBreak = outcome;
                     if (!_options.Reconnect || !_client.Options.Reconnect.Enabled || !IsReconnectable(outcome))
                     {
                         Fail(outcome);
