@@ -75,6 +75,8 @@ namespace ProtoRes.Posing.Tests.Client
             var error = await Assert.ThrowsAsync<PoseServiceException>(() => PoseClient.ConnectAsync(options));
             Assert.Equal(StatusCode.Unavailable, error.StatusCode);
             Assert.Equal("GetInfo", error.Operation);
+            Assert.Equal(options.Address.ToString(), error.Address);
+            Assert.Contains("GetInfo at " + options.Address + " failed (Unavailable)", error.Message);
         }
 
         [Fact]

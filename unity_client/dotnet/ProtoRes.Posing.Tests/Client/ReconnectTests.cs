@@ -1,6 +1,7 @@
 using System;
 using System.Collections.Concurrent;
 using System.Diagnostics;
+using System.IO;
 using System.Linq;
 using System.Net.Http;
 using System.Threading;
@@ -8,6 +9,7 @@ using System.Threading.Tasks;
 using Grpc.Core;
 using ProtoRes.Posing.Client;
 using ProtoRes.Posing.Tests.Support;
+using Protores.V1;
 using Xunit;
 using Xunit.Abstractions;
 
@@ -155,14 +157,62 @@ namespace ProtoRes.Posing.Tests.Client
             }
         }
 
+        [Fact]
+        public async Task AReconnectThatFindsAnotherModelReReadsTheSkeletonAndSaysSo()
+        {
+            // The shipped weights under another name: another model_id ("<name>-<hash>").
+            var directory = Path.Combine(Path.GetTempPath(), "protores-model-" + Guid.NewGuid().ToString("N"));
+            Directory.CreateDirectory(directory);
+            var models = Path.Combine(RepositoryPaths.Root, "server", "protores", "models");
+            File.Copy(Path.Combine(models, "default.pt"), Path.Combine(directory, "renamed.pt"));
+            File.Copy(Path.Combine(models, "default.json"), Path.Combine(directory, "renamed.json"));
+            var server = ProtoresServer.Start();
+            try
+            {
+                var options = new PoseClientOptions
+                {
+                    Address = server.Uri,
+                    HttpHandler = new SocketsHttpHandler(),
+                    DisposeHttpHandler = true,
+                    CallDeadline = TimeSpan.FromSeconds(10),
+                    Reconnect = new ReconnectPolicy { InitialDelay = TimeSpan.FromSeconds(0.05), MaxDelay = TimeSpan.FromSeconds(0.5) },
+                };
+                using var client = await PoseClient.ConnectAsync(options);
+                var oldSkeleton = client.Skeleton;
+                Assert.StartsWith("default-", client.Info.ModelId);
+                var changed = new TaskCompletionSource<ServerInfo>(TaskCreationOptions.RunContinuationsAsynchronously);
+                client.ModelChanged += info => changed.TrySetResult(info);
+                using var session = client.StartDrag();
+                await session.WaitForAnswerAsync(session.Send(Poses.Reach(0.5)), Generous);
+
+                server.Kill();
+                var port = server.Port;
+                server.Dispose();
+                server = StartOnPort(port, "--checkpoint", Path.Combine(directory, "renamed.pt"));
+                var info = await changed.Task.WaitAsync(Generous);
+                Assert.StartsWith("renamed-", info.ModelId);
+                Assert.Same(info, client.Info);
+                Assert.NotSame(oldSkeleton, client.Skeleton); // read again
+                Assert.Equal(oldSkeleton.JointNames, client.Skeleton.JointNames);
+                var sequence = session.Send(Poses.Reach(0.6));
+                var answer = await session.WaitForAnswerAsync(sequence, Generous);
+                Assert.Equal(info.ModelId, answer.ModelId);
+            }
+            finally
+            {
+                server.Dispose();
+                Directory.Delete(directory, true);
+            }
+        }
+
         /// <summary>The port was just freed by a killed server; retry briefly if the OS still holds it.</summary>
-        private static ProtoresServer StartOnPort(int port)
+        private static ProtoresServer StartOnPort(int port, params string[] arguments)
         {
             for (var attempt = 0; ; attempt++)
             {
                 try
                 {
-                    return ProtoresServer.Start(port);
+                    return ProtoresServer.Start(port, arguments);
                 }
                 catch (InvalidOperationException) when (attempt < 5)
                 {

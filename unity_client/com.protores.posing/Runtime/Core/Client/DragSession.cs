@@ -581,17 +581,21 @@ namespace ProtoRes.Posing.Client
                     return;
                 _state = state;
             }
+            RaiseStateChanged(state);
+        }
+
+        private void RaiseStateChanged(ConnectionState state)
+        {
             var handlers = StateChanged;
-            if (handlers != null)
+            if (handlers == null)
+                return;
+            try
             {
-                try
-                {
-                    handlers(state);
-                }
-                catch (Exception)
-                {
-                    // a handler's bug must not break the session
-                }
+                handlers(state);
+            }
+            catch (Exception)
+            {
+                // a handler's bug must not break the session
             }
         }
 
@@ -609,7 +613,7 @@ namespace ProtoRes.Posing.Client
             }
             foreach (var waiter in waiters)
                 waiter.Completion.TrySetException(error);
-            StateChanged?.Invoke(ConnectionState.Failed);
+            RaiseStateChanged(ConnectionState.Failed);
             var handlers = Faulted;
             if (handlers != null)
             {

@@ -200,8 +200,8 @@ namespace ProtoRes.Posing.Client
             }
             catch (RpcException error)
             {
-                throw new PoseServiceException("GetInfo", error.StatusCode,
-                    $"{error.Status.Detail} (server {options.Address})", error);
+                throw new PoseServiceException("GetInfo", error.StatusCode, error.Status.Detail,
+                    options.Address.ToString(), error);
             }
             ProtocolHandshake.Check(info, options.Address.ToString());
             return info;

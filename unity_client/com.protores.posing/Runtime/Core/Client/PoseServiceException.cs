@@ -18,13 +18,26 @@ namespace ProtoRes.Posing.Client
         /// <summary>Which call failed, e.g. "Solve" or "SolveStream".</summary>
         public string Operation { get; }
 
+        /// <summary>The server address the call went to, when known.</summary>
+        public string? Address { get; }
+
         /// <summary>Builds the exception; the message reads "<c>Operation failed (StatusCode): Detail</c>".</summary>
         public PoseServiceException(string operation, StatusCode statusCode, string detail, Exception? innerException = null)
-            : base($"{operation} failed ({statusCode}): {detail}", innerException)
+            : this(operation, statusCode, detail, null, innerException)
+        {
+        }
+
+        /// <summary>
+        /// Builds the exception naming the server: "<c>Operation at ADDRESS failed (StatusCode): Detail</c>".
+        /// <see cref="Detail"/> stays exactly the status detail.
+        /// </summary>
+        public PoseServiceException(string operation, StatusCode statusCode, string detail, string? address, Exception? innerException)
+            : base($"{operation}{(string.IsNullOrEmpty(address) ? "" : " at " + address)} failed ({statusCode}): {detail}", innerException)
         {
             Operation = operation;
             StatusCode = statusCode;
             Detail = detail;
+            Address = address;
         }
 
         /// <summary>Wraps a gRPC failure of <paramref name="operation"/>.</summary>
