@@ -4,6 +4,8 @@ using System.Collections.Generic;
 using System.Diagnostics;
 using System.IO;
 using System.Linq;
+using System.Net.Http;
+using System.Net.Sockets;
 using System.Threading;
 using System.Threading.Tasks;
 using Grpc.Core;
@@ -170,23 +172,51 @@ namespace ProtoRes.Posing.Tests.Client
         public async Task AStalledConnectionHoldsAtMostOneUnsentRequestAndBoundedMemory()
         {
             using var proxy = new StallingTcpProxy(_fixture.Server.Port);
-            using var client = await PoseClient.ConnectAsync(_fixture.Options(proxy.Uri));
+            var options = _fixture.Options(proxy.Uri);
+            options.HttpHandler = new SocketsHttpHandler
+            {
+                // A small send buffer, so the stall bites after a few writes instead of megabytes.
+                ConnectCallback = async (context, cancellationToken) =>
+                {
+                    var socket = new Socket(SocketType.Stream, ProtocolType.Tcp) { NoDelay = true, SendBufferSize = 4096 };
+                    try
+                    {
+                        await socket.ConnectAsync(context.DnsEndPoint, cancellationToken);
+                        return new NetworkStream(socket, ownsSocket: true);
+                    }
+                    catch
+                    {
+                        socket.Dispose();
+                        throw;
+                    }
+                },
+            };
+            using var client = await PoseClient.ConnectAsync(options);
             var session = client.StartDrag();
             await session.WaitForAnswerAsync(session.Send(Poses.Reach(0)), Generous);
             proxy.Stall();
-            var effectors = Poses.Reach(0.5);
+            // The most effectors a request may carry (about 2 KB on the wire), so the
+            // transport's buffers fill after a few thousand writes rather than tens of thousands.
+            var effectors = Enumerable.Range(0, 64)
+                .Select(j => EffectorFactory.Position(client.Skeleton.JointNames[j % 19], new System.Numerics.Vector3(0.01f * j, 1f, 0.2f)))
+                .ToArray();
 
-            // Bursts until the transport stops taking writes (HTTP/2 flow control and socket
-            // buffers full): the writer's one pending write then hardly ever completes.
+            // Send for 100 ms at a time until the transport stops taking writes (HTTP/2 flow
+            // control and socket buffers full): the writer's one pending write then does not
+            // complete, so the newest request stays in the slot.
             ulong sentBeforeMeasuring = 1;
-            for (var round = 0; round < 100; round++)
+            var stallClock = Stopwatch.StartNew();
+            while (true)
             {
-                var writtenBefore = session.Counters.Written;
-                for (var i = 0; i < 2_000; i++)
+                Assert.True(stallClock.Elapsed < Generous, "the stalled transport kept taking writes: " + session.Counters);
+                var burst = Stopwatch.StartNew();
+                while (burst.ElapsedMilliseconds < 100)
+                {
                     session.Send(effectors);
-                sentBeforeMeasuring += 2_000;
-                await Task.Delay(50);
-                if (session.Counters.Written - writtenBefore <= 1)
+                    sentBeforeMeasuring++;
+                }
+                await Task.Delay(200);
+                if (session.UnsentCount == 1)
                     break;
             }
             var before = GC.GetTotalMemory(forceFullCollection: true);
@@ -202,7 +232,9 @@ namespace ProtoRes.Posing.Tests.Client
             var after = GC.GetTotalMemory(forceFullCollection: true);
             var counters = session.Counters;
             _output.WriteLine($"the writer had taken {writtenBeforeMeasuring} requests when the stall bit; after 100k more sends: {counters}; " +
-                              $"memory growth {(after - before) / 1024.0:F0} KiB; the proxy took {proxy.BytesFromClients} bytes");
+                              $"memory growth {(after - before) / 1024.0:F0} KiB; the proxy took {proxy.BytesFromClients} bytes; " +
+                              $"warm-up {stallClock.Elapsed.TotalSeconds:F1} s; state {session.State}; last break: {session.LastBreak?.Message}");
+            Assert.Null(session.LastBreak);
             Assert.Equal(sentBeforeMeasuring + 100_000, counters.Sent);
             Assert.True(counters.Unsent <= 1 && maxUnsent <= 1, counters.ToString());
             // Everything not written was dropped in the client: nothing else holds requests.

@@ -58,6 +58,8 @@ namespace ProtoRes.Posing.Tests.Client
                 {
                     return;
                 }
+                // Small buffers on the client side, so a stall backs up within a few writes.
+                client.ReceiveBufferSize = 4096;
                 var server = new TcpClient();
                 try
                 {
