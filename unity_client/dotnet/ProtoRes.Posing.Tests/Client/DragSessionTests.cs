@@ -37,6 +37,8 @@ namespace ProtoRes.Posing.Tests.Client
             using var session = client.StartDrag();
             var answeredEvents = 0;
             session.Answered += _ => Interlocked.Increment(ref answeredEvents);
+            var roundTrips = new ConcurrentQueue<(ulong Sequence, TimeSpan RoundTrip)>();
+            session.AnsweredWithRoundTrip += (pose, roundTrip) => roundTrips.Enqueue((pose.Sequence, roundTrip));
             const int sends = 600;
             var clock = Stopwatch.StartNew();
             ulong last = 0;
@@ -66,6 +68,15 @@ namespace ProtoRes.Posing.Tests.Client
             Assert.Equal(last, session.Latest!.Sequence);
             Assert.Equal(ConnectionState.Closed, session.State);
             Assert.Equal((long)counters.Answered, Volatile.Read(ref answeredEvents));
+            // Every answer to a request that was written is timed; answers come in order.
+            var timed = roundTrips.ToArray();
+            Assert.InRange(timed.Length, 1, (int)counters.Answered);
+            Assert.Equal(last, timed[^1].Sequence);
+            Assert.True(timed.Zip(timed.Skip(1)).All(p => p.First.Sequence < p.Second.Sequence));
+            Assert.All(timed, t => Assert.True(t.RoundTrip > TimeSpan.Zero && t.RoundTrip < Generous));
+            Assert.Equal(timed[^1].RoundTrip, session.LastRoundTrip);
+            var sorted = timed.Select(t => t.RoundTrip.TotalMilliseconds).OrderBy(x => x).ToArray();
+            _output.WriteLine($"round trip ms: p50 {sorted[sorted.Length / 2]:F2}, p99 {sorted[(int)(sorted.Length * 0.99)]:F2}, max {sorted[^1]:F2} (2 shared cores; not a benchmark)");
             Assert.Throws<InvalidOperationException>(() => session.Send(Poses.Reach(0)));
         }
 

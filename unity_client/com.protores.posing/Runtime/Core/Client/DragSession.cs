@@ -1,5 +1,6 @@
 using System;
 using System.Collections.Generic;
+using System.Diagnostics;
 using System.IO;
 using System.Net.Http;
 using System.Threading;
@@ -22,6 +23,7 @@ namespace ProtoRes.Posing.Client
     public sealed class DragSession : IDisposable
     {
         private static readonly TimeSpan DisposeGrace = TimeSpan.FromMilliseconds(300);
+        private const int MaxTimedInFlight = 1024;
 
         private readonly PoseClient _client;
         private readonly DragSessionOptions _options;
@@ -33,7 +35,12 @@ namespace ProtoRes.Posing.Client
         private readonly Task _run;
 
         private SolveRequest? _unsent;
+        private long _unsentAt;
         private SolveRequest? _lastWritten;
+        private long _lastWrittenAt;
+        private readonly Queue<(ulong Sequence, long SentAt)> _inFlight = new Queue<(ulong, long)>();
+        private ulong _lastTimed;
+        private TimeSpan? _lastRoundTrip;
         private TaskCompletionSource<bool>? _writerWake;
         private AsyncDuplexStreamingCall<SolveRequest, SolveResponse>? _call;
         private ulong _nextSequence;
@@ -54,6 +61,19 @@ namespace ProtoRes.Posing.Client
 
         /// <summary>Raised on a pool thread for every answer, in order. Exceptions thrown by handlers are swallowed.</summary>
         public event Action<SolvedPose>? Answered;
+
+        /// <summary>
+        /// Raised on a pool thread for every answer to a request that was itself written (not
+        /// one standing in for skipped ones), with its round trip: from <see cref="Send"/> to
+        /// the answer's arrival, a reconnect's wait included.
+        /// </summary>
+        public event Action<SolvedPose, TimeSpan>? AnsweredWithRoundTrip;
+
+        /// <summary>The round trip of the newest timed answer (see <see cref="AnsweredWithRoundTrip"/>), else null.</summary>
+        public TimeSpan? LastRoundTrip
+        {
+            get { lock (_gate) return _lastRoundTrip; }
+        }
 
         /// <summary>Raised once, on a pool thread, when the session fails for good (see <see cref="Failure"/>).</summary>
         public event Action<Exception>? Faulted;
@@ -134,6 +154,7 @@ namespace ProtoRes.Posing.Client
                 if (_unsent != null)
                     _dropped++;
                 _unsent = request;
+                _unsentAt = Stopwatch.GetTimestamp();
                 wake = _writerWake;
                 _writerWake = null;
             }
@@ -383,6 +404,15 @@ namespace ProtoRes.Posing.Client
                         next = _unsent;
                         _unsent = null;
                         _lastWritten = next;
+                        _lastWrittenAt = _unsentAt;
+                        if (next.Sequence > _lastTimed)
+                        {
+                            // A resend keeps its first entry (and so its first send time).
+                            _lastTimed = next.Sequence;
+                            _inFlight.Enqueue((next.Sequence, _unsentAt));
+                            if (_inFlight.Count > MaxTimedInFlight)
+                                _inFlight.Dequeue();
+                        }
                         _writtenOnStream++;
                         _written++;
                     }
@@ -426,12 +456,21 @@ namespace ProtoRes.Posing.Client
         private void OnAnswer(SolveResponse response)
         {
             var pose = SolvedPose.FromMessage(response);
+            var arrived = Stopwatch.GetTimestamp();
             List<Waiter>? ready = null;
             var connected = false;
+            TimeSpan? roundTrip = null;
             lock (_gate)
             {
                 if (_disposed)
                     return;
+                while (_inFlight.Count > 0 && _inFlight.Peek().Sequence < pose.Sequence)
+                    _inFlight.Dequeue();
+                if (_inFlight.Count > 0 && _inFlight.Peek().Sequence == pose.Sequence)
+                {
+                    roundTrip = TimeSpan.FromSeconds((arrived - _inFlight.Dequeue().SentAt) / (double)Stopwatch.Frequency);
+                    _lastRoundTrip = roundTrip;
+                }
                 _answered++;
                 _skipped += response.Skipped;
                 _accountedOnStream += 1 + (ulong)response.Skipped;
@@ -453,17 +492,15 @@ namespace ProtoRes.Posing.Client
             if (ready != null)
                 foreach (var waiter in ready)
                     waiter.Completion.TrySetResult(pose);
-            var handlers = Answered;
-            if (handlers != null)
+            try
             {
-                try
-                {
-                    handlers(pose);
-                }
-                catch (Exception)
-                {
-                    // a handler's bug must not break the stream
-                }
+                Answered?.Invoke(pose);
+                if (roundTrip.HasValue)
+                    AnsweredWithRoundTrip?.Invoke(pose, roundTrip.Value);
+            }
+            catch (Exception)
+            {
+                // a handler's bug must not break the stream
             }
         }
 
@@ -478,6 +515,7 @@ namespace ProtoRes.Posing.Client
                 if (_unsent == null && newest != null && (_latest == null || _latest.Sequence < newest.Sequence) && unaccounted > 0)
                 {
                     _unsent = newest;
+                    _unsentAt = _lastWrittenAt;
                     unaccounted--;
                 }
                 _dropped += unaccounted;
