@@ -156,6 +156,25 @@ namespace ProtoRes.Posing.Tests.Client
         }
 
         [Fact]
+        public async Task DisposingTheClientDisposesItsSessionsAndACancelledWaitIsACancellation()
+        {
+            var client = await _fixture.ConnectAsync();
+            var session = client.StartDrag();
+            await session.WaitForAnswerAsync(session.Send(Poses.Reach(0.5)), Generous);
+            using (var cancel = new CancellationTokenSource())
+            {
+                var waiting = session.WaitForAnswerAsync(1_000, Generous, cancel.Token);
+                cancel.Cancel();
+                await Assert.ThrowsAnyAsync<OperationCanceledException>(() => waiting.WaitAsync(Generous));
+            }
+            client.Dispose();
+            Assert.Equal(ConnectionState.Closed, session.State);
+            Assert.Throws<ObjectDisposedException>(() => session.Send(Poses.Reach(0.5)));
+            Assert.Throws<ObjectDisposedException>(() => client.StartDrag());
+            await Assert.ThrowsAsync<ObjectDisposedException>(() => client.SolveAsync(Poses.Reach(0.5)));
+        }
+
+        [Fact]
         public async Task DisposeMidStreamReturnsWithinOneSecond()
         {
             using var client = await _fixture.ConnectAsync();
