@@ -19,6 +19,19 @@ namespace ProtoRes.Posing.Client
     /// (<see cref="StatusCode.Unavailable"/> or a dropped connection) the session waits out
     /// the client's <see cref="ReconnectPolicy"/>, repeats the handshake and resends the
     /// newest unanswered request. Thread-safe.
+    /// <para>
+    /// Accounting: every sent request ends up answered, skipped by the server (it replaced a
+    /// pending one with a newer one) or dropped by the client (replaced in the slot, or
+    /// written to a stream that broke unanswered while a newer one existed), so once the
+    /// newest request is answered <c>Answered + Skipped + Dropped == Sent</c>.
+    /// </para>
+    /// <para>
+    /// Threads: <see cref="Answered"/> and the other events run on pool threads, the reader's
+    /// among them, so keep handlers short (copy the pose, apply it on the main thread, or
+    /// just poll <see cref="Latest"/> once per frame). The stream has no deadline. While the
+    /// server is away, <see cref="CompleteAsync"/> waits for the reconnect (or for the policy
+    /// to give up); <see cref="Dispose"/> never waits more than a moment.
+    /// </para>
     /// </summary>
     public sealed class DragSession : IDisposable
     {
