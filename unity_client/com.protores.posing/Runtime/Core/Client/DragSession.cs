@@ -1,5 +1,6 @@
 using System;
 using System.Collections.Generic;
+using System.Diagnostics;
 using System.IO;
 using System.Net.Http;
 using System.Threading;
@@ -18,10 +19,24 @@ namespace ProtoRes.Posing.Client
     /// (<see cref="StatusCode.Unavailable"/> or a dropped connection) the session waits out
     /// the client's <see cref="ReconnectPolicy"/>, repeats the handshake and resends the
     /// newest unanswered request. Thread-safe.
+    /// <para>
+    /// Accounting: every sent request ends up answered, skipped by the server (it replaced a
+    /// pending one with a newer one) or dropped by the client (replaced in the slot, or
+    /// written to a stream that broke unanswered while a newer one existed), so once the
+    /// newest request is answered <c>Answered + Skipped + Dropped == Sent</c>.
+    /// </para>
+    /// <para>
+    /// Threads: <see cref="Answered"/> and the other events run on pool threads, the reader's
+    /// among them, so keep handlers short (copy the pose, apply it on the main thread, or
+    /// just poll <see cref="Latest"/> once per frame). The stream has no deadline. While the
+    /// server is away, <see cref="CompleteAsync"/> waits for the reconnect (or for the policy
+    /// to give up); <see cref="Dispose"/> never waits more than a moment.
+    /// </para>
     /// </summary>
     public sealed class DragSession : IDisposable
     {
         private static readonly TimeSpan DisposeGrace = TimeSpan.FromMilliseconds(300);
+        private const int MaxTimedInFlight = 1024;
 
         private readonly PoseClient _client;
         private readonly DragSessionOptions _options;
@@ -33,7 +48,12 @@ namespace ProtoRes.Posing.Client
         private readonly Task _run;
 
         private SolveRequest? _unsent;
+        private long _unsentAt;
         private SolveRequest? _lastWritten;
+        private long _lastWrittenAt;
+        private readonly Queue<(ulong Sequence, long SentAt)> _inFlight = new Queue<(ulong, long)>();
+        private ulong _lastTimed;
+        private TimeSpan? _lastRoundTrip;
         private TaskCompletionSource<bool>? _writerWake;
         private AsyncDuplexStreamingCall<SolveRequest, SolveResponse>? _call;
         private ulong _nextSequence;
@@ -43,6 +63,7 @@ namespace ProtoRes.Posing.Client
         private SolvedPose? _latest;
         private bool _completing, _disposed;
         private Exception? _failure;
+        private Exception? _lastBreak;
         private ConnectionState _state = ConnectionState.Connecting;
 
         /// <summary>The newest answer, or null before the first.</summary>
@@ -53,6 +74,19 @@ namespace ProtoRes.Posing.Client
 
         /// <summary>Raised on a pool thread for every answer, in order. Exceptions thrown by handlers are swallowed.</summary>
         public event Action<SolvedPose>? Answered;
+
+        /// <summary>
+        /// Raised on a pool thread for every answer to a request that was itself written (not
+        /// one standing in for skipped ones), with its round trip: from <see cref="Send"/> to
+        /// the answer's arrival, a reconnect's wait included.
+        /// </summary>
+        public event Action<SolvedPose, TimeSpan>? AnsweredWithRoundTrip;
+
+        /// <summary>The round trip of the newest timed answer (see <see cref="AnsweredWithRoundTrip"/>), else null.</summary>
+        public TimeSpan? LastRoundTrip
+        {
+            get { lock (_gate) return _lastRoundTrip; }
+        }
 
         /// <summary>Raised once, on a pool thread, when the session fails for good (see <see cref="Failure"/>).</summary>
         public event Action<Exception>? Faulted;
@@ -94,6 +128,12 @@ namespace ProtoRes.Posing.Client
             get { lock (_gate) return _failure; }
         }
 
+        /// <summary>Why the most recent stream broke (the session then reconnected or failed); null if none did.</summary>
+        public Exception? LastBreak
+        {
+            get { lock (_gate) return _lastBreak; }
+        }
+
         internal DragSession(PoseClient client, DragSessionOptions options)
         {
             _client = client;
@@ -127,6 +167,7 @@ namespace ProtoRes.Posing.Client
                 if (_unsent != null)
                     _dropped++;
                 _unsent = request;
+                _unsentAt = Stopwatch.GetTimestamp();
                 wake = _writerWake;
                 _writerWake = null;
             }
@@ -265,6 +306,8 @@ namespace ProtoRes.Posing.Client
                     }
                     if (token.IsCancellationRequested)
                         return;
+                    lock (_gate)
+                        _lastBreak = outcome;
                     if (!_options.Reconnect || !_client.Options.Reconnect.Enabled || !IsReconnectable(outcome))
                     {
                         Fail(outcome);
@@ -374,6 +417,15 @@ namespace ProtoRes.Posing.Client
                         next = _unsent;
                         _unsent = null;
                         _lastWritten = next;
+                        _lastWrittenAt = _unsentAt;
+                        if (next.Sequence > _lastTimed)
+                        {
+                            // A resend keeps its first entry (and so its first send time).
+                            _lastTimed = next.Sequence;
+                            _inFlight.Enqueue((next.Sequence, _unsentAt));
+                            if (_inFlight.Count > MaxTimedInFlight)
+                                _inFlight.Dequeue();
+                        }
                         _writtenOnStream++;
                         _written++;
                     }
@@ -417,12 +469,21 @@ namespace ProtoRes.Posing.Client
         private void OnAnswer(SolveResponse response)
         {
             var pose = SolvedPose.FromMessage(response);
+            var arrived = Stopwatch.GetTimestamp();
             List<Waiter>? ready = null;
             var connected = false;
+            TimeSpan? roundTrip = null;
             lock (_gate)
             {
                 if (_disposed)
                     return;
+                while (_inFlight.Count > 0 && _inFlight.Peek().Sequence < pose.Sequence)
+                    _inFlight.Dequeue();
+                if (_inFlight.Count > 0 && _inFlight.Peek().Sequence == pose.Sequence)
+                {
+                    roundTrip = TimeSpan.FromSeconds((arrived - _inFlight.Dequeue().SentAt) / (double)Stopwatch.Frequency);
+                    _lastRoundTrip = roundTrip;
+                }
                 _answered++;
                 _skipped += response.Skipped;
                 _accountedOnStream += 1 + (ulong)response.Skipped;
@@ -444,17 +505,15 @@ namespace ProtoRes.Posing.Client
             if (ready != null)
                 foreach (var waiter in ready)
                     waiter.Completion.TrySetResult(pose);
-            var handlers = Answered;
-            if (handlers != null)
+            try
             {
-                try
-                {
-                    handlers(pose);
-                }
-                catch (Exception)
-                {
-                    // a handler's bug must not break the stream
-                }
+                Answered?.Invoke(pose);
+                if (roundTrip.HasValue)
+                    AnsweredWithRoundTrip?.Invoke(pose, roundTrip.Value);
+            }
+            catch (Exception)
+            {
+                // a handler's bug must not break the stream
             }
         }
 
@@ -469,6 +528,7 @@ namespace ProtoRes.Posing.Client
                 if (_unsent == null && newest != null && (_latest == null || _latest.Sequence < newest.Sequence) && unaccounted > 0)
                 {
                     _unsent = newest;
+                    _unsentAt = _lastWrittenAt;
                     unaccounted--;
                 }
                 _dropped += unaccounted;
@@ -572,17 +632,21 @@ namespace ProtoRes.Posing.Client
                     return;
                 _state = state;
             }
+            RaiseStateChanged(state);
+        }
+
+        private void RaiseStateChanged(ConnectionState state)
+        {
             var handlers = StateChanged;
-            if (handlers != null)
+            if (handlers == null)
+                return;
+            try
             {
-                try
-                {
-                    handlers(state);
-                }
-                catch (Exception)
-                {
-                    // a handler's bug must not break the session
-                }
+                handlers(state);
+            }
+            catch (Exception)
+            {
+                // a handler's bug must not break the session
             }
         }
 
@@ -600,7 +664,7 @@ namespace ProtoRes.Posing.Client
             }
             foreach (var waiter in waiters)
                 waiter.Completion.TrySetException(error);
-            StateChanged?.Invoke(ConnectionState.Failed);
+            RaiseStateChanged(ConnectionState.Failed);
             var handlers = Faulted;
             if (handlers != null)
             {
