@@ -1,0 +1,44 @@
+using ProtoRes.Posing.Unity;
+using UnityEditor;
+
+namespace ProtoRes.Posing.Editor
+{
+    /// <summary>
+    /// Closes every gRPC channel before a domain reload, on play-mode changes and on quit (open
+    /// YAHH channels across a reload hang the editor in "Reloading Domain"), stops the local
+    /// server around reloads, and loads the project settings into the runtime defaults.
+    /// </summary>
+    [InitializeOnLoad]
+    public static class PosingLifecycleHooks
+    {
+        static PosingLifecycleHooks()
+        {
+            AssemblyReloadEvents.beforeAssemblyReload += OnBeforeAssemblyReload;
+            EditorApplication.playModeStateChanged += OnPlayModeStateChanged;
+            EditorApplication.quitting += OnQuitting;
+            ProtoResPosingSettings.ApplyToRuntimeDefaults();
+            // Not from inside the static constructor's call stack: starting processes there can run
+            // while the editor is still loading assemblies.
+            EditorApplication.delayCall += LocalServerHost.RestartIfStoppedForReload;
+        }
+
+        private static void OnBeforeAssemblyReload()
+        {
+            PosingConnectionRegistry.DisposeAll();
+            LocalServerHost.StopForReload();
+        }
+
+        private static void OnPlayModeStateChanged(PlayModeStateChange change)
+        {
+            // Leaving edit mode closes the tool's channels; leaving play mode closes the play-mode rigs'.
+            if (change == PlayModeStateChange.ExitingEditMode || change == PlayModeStateChange.ExitingPlayMode)
+                PosingConnectionRegistry.DisposeAll();
+        }
+
+        private static void OnQuitting()
+        {
+            PosingConnectionRegistry.DisposeAll();
+            LocalServerHost.Shutdown();
+        }
+    }
+}

@@ -1,0 +1,426 @@
+using System;
+using System.Collections.Generic;
+using ProtoRes.Posing.Retargeting;
+using ProtoRes.Posing.Unity;
+using UnityEditor;
+using UnityEditor.EditorTools;
+using UnityEngine;
+
+namespace ProtoRes.Posing.Editor
+{
+    /// <summary>
+    /// The scene-view posing tool for <see cref="ProtoResPosingRig"/>: joint dots (click an
+    /// unpinned dot to pin it where it is and select it; click the selected dot to unpin it;
+    /// click another pinned dot to select it), the selected bone's handles (position, rotation,
+    /// look-at target with a line), and a small panel. Dragging a handle streams requests; the
+    /// whole drag (pins and bones) is one undo step. Opening the tool on a rig with no pins pins
+    /// both feet (position and rotation).
+    /// </summary>
+    [EditorTool("ProtoRes Posing", typeof(ProtoResPosingRig))]
+    public sealed class ProtoResPosingTool : EditorTool
+    {
+        private static readonly TimeSpan LastAnswerWait = TimeSpan.FromMilliseconds(300);
+        private static readonly Color FreeDot = new Color(0.85f, 0.85f, 0.85f, 0.9f);
+        private static readonly Color PinnedDot = new Color(1f, 0.55f, 0.1f, 1f);
+        private static readonly Color ActiveDot = new Color(1f, 0.9f, 0.1f, 1f);
+        private static readonly Color LookLine = new Color(0.3f, 0.8f, 1f, 1f);
+
+        private ProtoResPosingRig? _rig;
+        private HumanBodyBones? _activeBone;
+        private bool _dragging;
+        private int _undoGroup;
+        private string? _toolError;
+        private volatile bool _repaintRequested;
+        private PosingConnection? _watched;
+
+        /// <summary>The tool's toolbar entry.</summary>
+        public override GUIContent toolbarIcon => new GUIContent("ProtoRes", "ProtoRes Posing: pin joints and drag");
+
+        /// <summary>Opens: pins the feet on a rig without pins, connects, starts applying answers.</summary>
+        public override void OnActivated()
+        {
+            EditorApplication.update += OnEditorUpdate;
+            Attach(target as ProtoResPosingRig);
+        }
+
+        /// <summary>Closes: finishes a drag in progress and closes the connection.</summary>
+        public override void OnWillBeDeactivated()
+        {
+            EditorApplication.update -= OnEditorUpdate;
+            Detach();
+        }
+
+        private void Attach(ProtoResPosingRig? rig)
+        {
+            _rig = rig;
+            _activeBone = null;
+            _toolError = null;
+            if (rig == null)
+                return;
+            try
+            {
+                if (rig.Pins.Count == 0)
+                {
+                    Undo.RecordObject(rig, "ProtoRes Posing pin feet");
+                    rig.PinFeet();
+                }
+            }
+            catch (InvalidOperationException error)
+            {
+                _toolError = error.Message;
+                return;
+            }
+            Connect(rig);
+        }
+
+        private void Detach()
+        {
+            var rig = _rig;
+            if (rig != null)
+            {
+                if (_dragging)
+                    EndDrag(rig);
+                rig.Disconnect();
+            }
+            Unwatch();
+            _rig = null;
+        }
+
+        private void Connect(ProtoResPosingRig rig)
+        {
+            rig.ConnectAsync(ProtoResPosingSettings.Token).ContinueWith(task =>
+            {
+                // Unity's context: back on the main thread.
+                if (task.Status == System.Threading.Tasks.TaskStatus.RanToCompletion)
+                {
+                    Watch(task.Result);
+                    PosingEditorSolver.SolveNow(rig);
+                }
+                else
+                {
+                    _ = task.Exception;
+                }
+                SceneView.RepaintAll();
+            }, System.Threading.Tasks.TaskScheduler.FromCurrentSynchronizationContext());
+        }
+
+        private void Watch(PosingConnection connection)
+        {
+            Unwatch();
+            _watched = connection;
+            connection.Changed += OnConnectionChanged;
+        }
+
+        private void Unwatch()
+        {
+            if (_watched != null)
+                _watched.Changed -= OnConnectionChanged;
+            _watched = null;
+        }
+
+        // Pool thread: only flag; the main thread repaints.
+        private void OnConnectionChanged() => _repaintRequested = true;
+
+        private void OnEditorUpdate()
+        {
+            var rig = _rig;
+            if (rig == null)
+                return;
+            // A handle let go outside the scene view never delivers MouseUp to us.
+            if (_dragging && GUIUtility.hotControl == 0)
+                EndDrag(rig);
+            var applied = PosingEditorSolver.ApplyPendingWithUndo(rig);
+            if (applied || _repaintRequested)
+            {
+                _repaintRequested = false;
+                SceneView.RepaintAll();
+            }
+        }
+
+        /// <summary>Draws dots, handles and the panel; streams while a handle is dragged.</summary>
+        public override void OnToolGUI(EditorWindow window)
+        {
+            if (!(window is SceneView))
+                return;
+            var rig = target as ProtoResPosingRig;
+            if (rig == null)
+                return;
+            if (rig != _rig)
+            {
+                // The selection moved to another rig while the tool stayed active.
+                Detach();
+                Attach(rig);
+            }
+            HumanoidRigBinding binding;
+            try
+            {
+                binding = rig.Binding;
+            }
+            catch (InvalidOperationException error)
+            {
+                _toolError = error.Message;
+                DrawPanel(rig);
+                return;
+            }
+
+            DrawDots(rig, binding);
+            if (_activeBone.HasValue)
+                DrawActiveHandles(rig, binding, _activeBone.Value);
+
+            var evt = Event.current;
+            if (_dragging && evt.rawType == EventType.MouseUp)
+                EndDrag(rig);
+
+            DrawPanel(rig);
+        }
+
+        private void DrawDots(ProtoResPosingRig rig, HumanoidRigBinding binding)
+        {
+            var evt = Event.current;
+            for (var i = 0; i < binding.Transforms.Count; i++)
+            {
+                var bone = binding.Bones[i];
+                var position = binding.Transforms[i].position;
+                var size = HandleUtility.GetHandleSize(position) * 0.06f;
+                var id = GUIUtility.GetControlID(FocusType.Passive);
+                switch (evt.GetTypeForControl(id))
+                {
+                    case EventType.Layout:
+                        HandleUtility.AddControl(id, HandleUtility.DistanceToCircle(position, size));
+                        break;
+                    case EventType.MouseDown:
+                        if (HandleUtility.nearestControl == id && evt.button == 0 && !evt.alt)
+                        {
+                            OnDotClicked(rig, bone);
+                            evt.Use();
+                        }
+                        break;
+                    case EventType.Repaint:
+                        var pinned = HasPins(rig, bone);
+                        Handles.color = _activeBone == bone ? ActiveDot : pinned ? PinnedDot : FreeDot;
+                        Handles.DotHandleCap(id, position, Quaternion.identity, pinned ? size * 1.3f : size, EventType.Repaint);
+                        break;
+                }
+            }
+        }
+
+        private static bool HasPins(ProtoResPosingRig rig, HumanBodyBones bone)
+        {
+            foreach (var pin in rig.Pins)
+                if (pin.bone == bone)
+                    return true;
+            return false;
+        }
+
+        private void OnDotClicked(ProtoResPosingRig rig, HumanBodyBones bone)
+        {
+            if (HasPins(rig, bone))
+            {
+                if (_activeBone != bone)
+                {
+                    _activeBone = bone;
+                    return;
+                }
+                Undo.RecordObject(rig, "ProtoRes Posing unpin " + bone);
+                rig.Pins.RemoveAll(pin => pin.bone == bone);
+                _activeBone = null;
+            }
+            else
+            {
+                Undo.RecordObject(rig, "ProtoRes Posing pin " + bone);
+                rig.AddPinAtCurrentPose(bone, PinKind.Position);
+                _activeBone = bone;
+            }
+            // The pose follows in the same undo step when the answer comes quickly.
+            PosingEditorSolver.SolveNow(rig);
+        }
+
+        private void DrawActiveHandles(ProtoResPosingRig rig, HumanoidRigBinding binding, HumanBodyBones bone)
+        {
+            var boneTransform = binding.TransformOf(bone);
+            if (boneTransform == null)
+                return;
+            var pins = new List<PosingPinData>();
+            foreach (var pin in rig.Pins)
+                if (pin.bone == bone && pin.enabled)
+                    pins.Add(pin);
+            foreach (var pin in pins)
+            {
+                switch (pin.kind)
+                {
+                    case PinKind.Position:
+                    {
+                        var scene = pin.target != null ? pin.target.position : binding.CharacterToScene(pin.position);
+                        var handleRotation = Tools.pivotRotation == PivotRotation.Local ? boneTransform.rotation : Quaternion.identity;
+                        EditorGUI.BeginChangeCheck();
+                        var moved = Handles.PositionHandle(scene, handleRotation);
+                        if (EditorGUI.EndChangeCheck())
+                        {
+                            BeginDragIfNeeded(rig);
+                            if (pin.target != null)
+                            {
+                                Undo.RecordObject(pin.target, "ProtoRes Posing move target");
+                                pin.target.position = moved;
+                            }
+                            else
+                            {
+                                Undo.RecordObject(rig, "ProtoRes Posing move pin");
+                                pin.position = binding.SceneToCharacter(moved);
+                            }
+                            Stream(rig);
+                        }
+                        break;
+                    }
+                    case PinKind.Rotation:
+                    {
+                        var scene = pin.target != null ? pin.target.rotation : binding.CharacterToScene(pin.rotation);
+                        EditorGUI.BeginChangeCheck();
+                        // RotationHandle takes (rotation, position): the reverse of PositionHandle.
+                        var turned = Handles.RotationHandle(scene, boneTransform.position);
+                        if (EditorGUI.EndChangeCheck())
+                        {
+                            BeginDragIfNeeded(rig);
+                            if (pin.target != null)
+                            {
+                                Undo.RecordObject(pin.target, "ProtoRes Posing turn target");
+                                pin.target.rotation = turned;
+                            }
+                            else
+                            {
+                                Undo.RecordObject(rig, "ProtoRes Posing turn pin");
+                                pin.rotation = binding.SceneToCharacter(turned);
+                            }
+                            Stream(rig);
+                        }
+                        break;
+                    }
+                    case PinKind.LookAt:
+                    {
+                        var scene = pin.target != null ? pin.target.position : binding.CharacterToScene(pin.lookAtPosition);
+                        Handles.color = LookLine;
+                        Handles.DrawDottedLine(boneTransform.position, scene, 4f);
+                        EditorGUI.BeginChangeCheck();
+                        var moved = Handles.PositionHandle(scene, Quaternion.identity);
+                        if (EditorGUI.EndChangeCheck())
+                        {
+                            BeginDragIfNeeded(rig);
+                            if (pin.target != null)
+                            {
+                                Undo.RecordObject(pin.target, "ProtoRes Posing move look target");
+                                pin.target.position = moved;
+                            }
+                            else
+                            {
+                                Undo.RecordObject(rig, "ProtoRes Posing move look target");
+                                pin.lookAtPosition = binding.SceneToCharacter(moved);
+                            }
+                            Stream(rig);
+                        }
+                        break;
+                    }
+                }
+            }
+        }
+
+        private void BeginDragIfNeeded(ProtoResPosingRig rig)
+        {
+            if (_dragging)
+                return;
+            _dragging = true;
+            // One group for the whole drag: every pin change and every applied answer, collapsed at the end.
+            Undo.IncrementCurrentGroup();
+            _undoGroup = Undo.GetCurrentGroup();
+            Undo.SetCurrentGroupName("ProtoRes Posing drag");
+            try
+            {
+                rig.Connection?.BeginDrag();
+            }
+            catch (ObjectDisposedException)
+            {
+                // Closed (domain reload on its way); the drag still moves the pins.
+            }
+        }
+
+        private void Stream(ProtoResPosingRig rig)
+        {
+            var connection = rig.Connection;
+            if (connection == null)
+                return;
+            try
+            {
+                connection.Send(rig.BuildPins(), rig.RefineIterations);
+                _toolError = null;
+            }
+            catch (Exception error) when (error is ArgumentException || error is InvalidOperationException || error is ObjectDisposedException)
+            {
+                _toolError = error.Message;
+            }
+        }
+
+        private void EndDrag(ProtoResPosingRig rig)
+        {
+            _dragging = false;
+            var connection = rig.Connection;
+            if (connection != null)
+            {
+                // Wait briefly for the answer to the last request so it joins this drag's undo step.
+                connection.EndDrag(LastAnswerWait);
+                PosingEditorSolver.ApplyPendingWithUndo(rig);
+            }
+            Undo.CollapseUndoOperations(_undoGroup);
+        }
+
+        private void DrawPanel(ProtoResPosingRig rig)
+        {
+            Handles.BeginGUI();
+            GUILayout.BeginArea(new Rect(10f, 10f, 330f, 420f));
+            using (new GUILayout.VerticalScope(EditorStyles.helpBox))
+            {
+                GUILayout.Label("ProtoRes Posing", EditorStyles.boldLabel);
+                if (!string.IsNullOrEmpty(_toolError))
+                    EditorGUILayout.HelpBox(_toolError, MessageType.Warning);
+                PosingPanelGUI.DrawStatus(rig);
+                if (rig.Connection != null && _watched != rig.Connection)
+                    Watch(rig.Connection);
+                if (PosingPanelGUI.DrawExact(rig))
+                    PosingEditorSolver.SolveNow(rig);
+                if (_activeBone.HasValue)
+                    DrawActiveBoneControls(rig, _activeBone.Value);
+                else
+                    GUILayout.Label("Click a joint dot to pin it.", EditorStyles.miniLabel);
+            }
+            GUILayout.EndArea();
+            Handles.EndGUI();
+        }
+
+        private void DrawActiveBoneControls(ProtoResPosingRig rig, HumanBodyBones bone)
+        {
+            EditorGUILayout.Space();
+            GUILayout.Label(bone.ToString(), EditorStyles.boldLabel);
+            var changed = false;
+            foreach (var pin in rig.Pins.ToArray())
+            {
+                if (pin.bone != bone)
+                    continue;
+                changed |= PosingPanelGUI.DrawPin(rig, pin) != PinEdit.None;
+            }
+            using (new EditorGUILayout.HorizontalScope())
+            {
+                foreach (PinKind kind in Enum.GetValues(typeof(PinKind)))
+                {
+                    using (new EditorGUI.DisabledScope(rig.FindPin(bone, kind) != null))
+                    {
+                        if (GUILayout.Button("+ " + kind))
+                        {
+                            Undo.RecordObject(rig, "ProtoRes Posing pin " + bone);
+                            rig.AddPinAtCurrentPose(bone, kind);
+                            changed = true;
+                        }
+                    }
+                }
+            }
+            if (changed)
+                PosingEditorSolver.SolveNow(rig);
+        }
+    }
+}

@@ -1,0 +1,392 @@
+using System;
+using System.Collections.Generic;
+using System.Diagnostics;
+using System.Net.Http;
+using System.Threading;
+using System.Threading.Tasks;
+using ProtoRes.Posing.Client;
+using ProtoRes.Posing.Kinematics;
+using ProtoRes.Posing.Retargeting;
+using Protores.V1;
+
+namespace ProtoRes.Posing.Unity
+{
+    /// <summary>
+    /// The host object of one character's link to the pose service: owns the
+    /// <see cref="PoseClient"/>, the current <see cref="DragSession"/> and the
+    /// <see cref="Retargeter"/>, and keeps the newest retargeted answer for the main thread.
+    /// </summary>
+    /// <remarks>
+    /// Answers arrive on pool threads; they are retargeted there (pure math) and only parked in
+    /// a latest-wins slot. Transforms are written by the caller on the main thread
+    /// (<see cref="TryTakePose"/>). Every instance registers in <see cref="PosingConnectionRegistry"/>
+    /// so the editor can close all channels before a domain reload.
+    /// </remarks>
+    public sealed class PosingConnection : IDisposable
+    {
+        private readonly object _gate = new object();
+        private readonly object _retargetGate = new object();
+        private readonly PoseClient _client;
+        private readonly HttpMessageHandler _handler;
+        private readonly Stopwatch _clock = Stopwatch.StartNew();
+        private DragSession? _drag;
+        private Dictionary<ulong, (long Stamp, long SentTicks)>? _dragInFlight;
+        private ulong _dragLastSequence;
+        private long _nextStamp;
+        private long _storedStamp = -1;
+        private RetargetedPose? _pending;
+        private double _latencyMs = -1;
+        private string? _lastError;
+        private ulong _sent, _answered, _skipped, _dropped;
+        private bool _disposed;
+
+        private PosingConnection(PoseClient client, HttpMessageHandler handler, Retargeter retargeter, HumanoidRig rig)
+        {
+            _client = client;
+            _handler = handler;
+            Retargeter = retargeter;
+            Rig = rig;
+        }
+
+        /// <summary>The server's skeleton (from the handshake).</summary>
+        public ServerSkeleton Skeleton => _client.Skeleton;
+
+        /// <summary>The server's model id.</summary>
+        public string ModelId => _client.Info.ModelId;
+
+        /// <summary>Maps pins to effectors and answers to bone rotations for this character.</summary>
+        public Retargeter Retargeter { get; }
+
+        /// <summary>The rig the retargeter maps onto.</summary>
+        public HumanoidRig Rig { get; }
+
+        /// <summary>Raised (on any thread) when an answer, an error or a state change arrives; the editor repaints on it.</summary>
+        public event Action? Changed;
+
+        /// <summary>Whether it was disposed (e.g. by <see cref="PosingConnectionRegistry.DisposeAll"/> before a domain reload).</summary>
+        public bool IsDisposed
+        {
+            get { lock (_gate) return _disposed; }
+        }
+
+        /// <summary>Whether a drag stream is open.</summary>
+        public bool IsDragging
+        {
+            get { lock (_gate) return _drag != null; }
+        }
+
+        /// <summary>
+        /// Connects (handshake and skeleton, refusing another protocol major) with a fresh HTTP/2
+        /// handler from <see cref="PosingHttpHandlers"/>, and builds the retargeter.
+        /// </summary>
+        public static async Task<PosingConnection> ConnectAsync(Uri address, string? token, HumanoidRig rig, JointMap jointMap,
+            CancellationToken cancellationToken = default)
+        {
+            var handler = PosingHttpHandlers.Create();
+            PoseClient? client = null;
+            try
+            {
+                var options = new PoseClientOptions
+                {
+                    Address = address,
+                    HttpHandler = handler,
+                    Token = string.IsNullOrEmpty(token) ? null : token,
+                };
+                client = await PoseClient.ConnectAsync(options, cancellationToken).ConfigureAwait(false);
+                var retargeter = new Retargeter(client.Skeleton, rig, jointMap);
+                var connection = new PosingConnection(client, handler, retargeter, rig);
+                PosingConnectionRegistry.Add(connection);
+                return connection;
+            }
+            catch
+            {
+                client?.Dispose();
+                handler.Dispose();
+                throw;
+            }
+        }
+
+        /// <summary>Opens a drag stream (closing one left open); the counters restart.</summary>
+        public void BeginDrag()
+        {
+            DragSession? previous;
+            DragSession session;
+            lock (_gate)
+            {
+                ThrowIfDisposed();
+                previous = _drag;
+                session = _client.StartDrag();
+                var inFlight = new Dictionary<ulong, (long Stamp, long SentTicks)>();
+                session.Answered += pose => OnAnswered(session, inFlight, pose);
+                session.Faulted += error => OnFaulted(error);
+                _drag = session;
+                _dragInFlight = inFlight;
+                _dragLastSequence = 0;
+                _sent = _answered = _skipped = _dropped = 0;
+            }
+            previous?.Dispose();
+            RaiseChanged();
+        }
+
+        /// <summary>
+        /// Sends the pins on the open drag stream (opening one if needed); never blocks; latest
+        /// wins. Returns the request's sequence number, or 0 when there was nothing to send.
+        /// </summary>
+        public ulong Send(IReadOnlyList<PosingPin> pins, int refineIterations)
+        {
+            var effectors = ToEffectors(pins);
+            if (effectors.Count == 0)
+                return 0;
+            if (!IsDragging)
+                BeginDrag();
+            lock (_gate)
+            {
+                ThrowIfDisposed();
+                var session = _drag!;
+                // Held across Send so an answer cannot be looked up before its entry exists.
+                var sequence = session.Send(effectors, new SolveOptions { RefineIterations = refineIterations });
+                _dragInFlight![sequence] = (++_nextStamp, _clock.ElapsedTicks);
+                _dragLastSequence = sequence;
+                return sequence;
+            }
+        }
+
+        /// <summary>
+        /// Ends the drag: waits up to <paramref name="waitForLastAnswer"/> for the answer to the last
+        /// request (so it can be applied inside the drag's undo group), then half-closes the stream
+        /// in the background. Returns whether that answer arrived. Blocks the caller at most that long.
+        /// </summary>
+        public bool EndDrag(TimeSpan waitForLastAnswer)
+        {
+            DragSession? session;
+            ulong last;
+            lock (_gate)
+            {
+                session = _drag;
+                last = _dragLastSequence;
+                _drag = null;
+                _dragInFlight = null;
+            }
+            if (session == null)
+                return true;
+            var answered = last == 0;
+            if (!answered)
+            {
+                try
+                {
+                    // The core never resumes on the caller's context, so waiting here cannot deadlock Unity's main thread.
+                    answered = session.WaitForAnswerAsync(last, waitForLastAnswer).Wait(waitForLastAnswer + TimeSpan.FromMilliseconds(250));
+                }
+                catch (AggregateException error)
+                {
+                    SetError(error.InnerException ?? error);
+                }
+            }
+            CopyCounters(session);
+            Task.Run(async () =>
+            {
+                try
+                {
+                    await session.CompleteAsync().ConfigureAwait(false);
+                }
+                catch (Exception)
+                {
+                    // The stream is being closed anyway; an error here changes nothing for the user.
+                }
+                finally
+                {
+                    session.Dispose();
+                }
+            });
+            RaiseChanged();
+            return answered;
+        }
+
+        /// <summary>
+        /// One unary solve (a pin toggled, a slider released): the answer goes to the same slot
+        /// as stream answers, newest request wins. Returns false on an error (see <see cref="Status"/>).
+        /// </summary>
+        public async Task<bool> SolveOnceAsync(IReadOnlyList<PosingPin> pins, int refineIterations,
+            CancellationToken cancellationToken = default)
+        {
+            var effectors = ToEffectors(pins);
+            if (effectors.Count == 0)
+                return false;
+            long stamp, sentTicks;
+            lock (_gate)
+            {
+                ThrowIfDisposed();
+                stamp = ++_nextStamp;
+                sentTicks = _clock.ElapsedTicks;
+            }
+            try
+            {
+                var pose = await _client.SolveAsync(effectors, new SolveOptions { RefineIterations = refineIterations }, cancellationToken)
+                    .ConfigureAwait(false);
+                Store(Retarget(pose), stamp, sentTicks);
+                return true;
+            }
+            catch (Exception error) when (!(error is OperationCanceledException))
+            {
+                SetError(error);
+                return false;
+            }
+        }
+
+        /// <summary>Main thread: takes the newest retargeted answer not yet taken.</summary>
+        public bool TryTakePose(out RetargetedPose pose)
+        {
+            lock (_gate)
+            {
+                if (_pending == null)
+                {
+                    pose = null!;
+                    return false;
+                }
+                pose = _pending;
+                _pending = null;
+                return true;
+            }
+        }
+
+        /// <summary>A snapshot for display.</summary>
+        public PosingConnectionStatus Status
+        {
+            get
+            {
+                lock (_gate)
+                {
+                    if (_drag != null)
+                        CopyCountersLocked(_drag);
+                    var state = _disposed ? "Closed" : _drag != null ? _drag.State.ToString() : "Connected";
+                    return new PosingConnectionStatus(state, _client.Info.ModelId, _latencyMs, _sent, _answered, _skipped, _dropped,
+                        _lastError);
+                }
+            }
+        }
+
+        private List<Effector> ToEffectors(IReadOnlyList<PosingPin> pins)
+        {
+            var effectors = new List<Effector>(pins.Count);
+            lock (_retargetGate)
+                foreach (var pin in pins)
+                    effectors.Add(Retargeter.ToServer(pin));
+            return effectors;
+        }
+
+        private RetargetedPose Retarget(SolvedPose pose)
+        {
+            lock (_retargetGate)
+                return Retargeter.Apply(pose);
+        }
+
+        private void OnAnswered(DragSession session, Dictionary<ulong, (long Stamp, long SentTicks)> inFlight, SolvedPose pose)
+        {
+            RetargetedPose retargeted;
+            try
+            {
+                retargeted = Retarget(pose);
+            }
+            catch (Exception error)
+            {
+                SetError(error);
+                return;
+            }
+            long stamp, sentTicks;
+            lock (_gate)
+            {
+                if (!inFlight.TryGetValue(pose.Sequence, out var entry))
+                    entry = (_nextStamp, _clock.ElapsedTicks);
+                stamp = entry.Stamp;
+                sentTicks = entry.SentTicks;
+                // Everything up to this answer is answered, skipped or dropped: forget it (keeps the map small).
+                var done = new List<ulong>();
+                foreach (var sequence in inFlight.Keys)
+                    if (sequence <= pose.Sequence)
+                        done.Add(sequence);
+                foreach (var sequence in done)
+                    inFlight.Remove(sequence);
+                if (_drag == session)
+                    CopyCountersLocked(session);
+            }
+            Store(retargeted, stamp, sentTicks);
+        }
+
+        private void Store(RetargetedPose pose, long stamp, long sentTicks)
+        {
+            lock (_gate)
+            {
+                if (stamp <= _storedStamp)
+                    return;
+                _storedStamp = stamp;
+                _pending = pose;
+                _latencyMs = (_clock.ElapsedTicks - sentTicks) * 1000.0 / Stopwatch.Frequency;
+                _lastError = null;
+            }
+            RaiseChanged();
+        }
+
+        private void OnFaulted(Exception error) => SetError(error);
+
+        private void SetError(Exception error)
+        {
+            var text = error is PoseServiceException ? error.Message : error.GetType().Name + ": " + error.Message;
+            lock (_gate)
+                _lastError = text;
+            RaiseChanged();
+        }
+
+        private void CopyCounters(DragSession session)
+        {
+            lock (_gate)
+                CopyCountersLocked(session);
+        }
+
+        private void CopyCountersLocked(DragSession session)
+        {
+            var counters = session.Counters;
+            _sent = counters.Sent;
+            _answered = counters.Answered;
+            _skipped = counters.Skipped;
+            _dropped = counters.Dropped;
+        }
+
+        private void RaiseChanged()
+        {
+            try
+            {
+                Changed?.Invoke();
+            }
+            catch (Exception error)
+            {
+                UnityEngine.Debug.LogException(error);
+            }
+        }
+
+        private void ThrowIfDisposed()
+        {
+            if (_disposed)
+                throw new ObjectDisposedException(nameof(PosingConnection));
+        }
+
+        /// <summary>Closes the drag stream and the channel (returns within about a second, even mid-stream).</summary>
+        public void Dispose()
+        {
+            DragSession? session;
+            lock (_gate)
+            {
+                if (_disposed)
+                    return;
+                _disposed = true;
+                session = _drag;
+                _drag = null;
+                _dragInFlight = null;
+                _pending = null;
+            }
+            PosingConnectionRegistry.Remove(this);
+            session?.Dispose();
+            _client.Dispose();
+            _handler.Dispose();
+        }
+    }
+}

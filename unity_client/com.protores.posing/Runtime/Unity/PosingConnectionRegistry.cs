@@ -1,0 +1,73 @@
+using System;
+using System.Collections.Generic;
+
+namespace ProtoRes.Posing.Unity
+{
+    /// <summary>
+    /// Every live <see cref="PosingConnection"/>, so one call can close them all. The editor calls
+    /// <see cref="DisposeAll"/> before a domain reload, on play-mode changes and on quit: a gRPC
+    /// channel (YAHH's native runtime) left open across a domain reload hangs the editor in
+    /// "Reloading Domain". Players close theirs on <c>Application.quitting</c> and in
+    /// <see cref="ProtoResPosingRig"/>'s OnDisable.
+    /// </summary>
+    public static class PosingConnectionRegistry
+    {
+        private static readonly object Gate = new object();
+        private static readonly HashSet<PosingConnection> Live = new HashSet<PosingConnection>();
+
+        /// <summary>How many connections are open.</summary>
+        public static int Count
+        {
+            get { lock (Gate) return Live.Count; }
+        }
+
+        internal static void Add(PosingConnection connection)
+        {
+            lock (Gate)
+                Live.Add(connection);
+        }
+
+        internal static void Remove(PosingConnection connection)
+        {
+            lock (Gate)
+                Live.Remove(connection);
+        }
+
+        /// <summary>Disposes every open connection (each returns within about a second); returns how many.</summary>
+        public static int DisposeAll()
+        {
+            PosingConnection[] all;
+            lock (Gate)
+            {
+                all = new PosingConnection[Live.Count];
+                Live.CopyTo(all);
+                Live.Clear();
+            }
+            foreach (var connection in all)
+            {
+                try
+                {
+                    connection.Dispose();
+                }
+                catch (Exception error)
+                {
+                    // One broken connection must not keep the others open.
+                    UnityEngine.Debug.LogException(error);
+                }
+            }
+            return all.Length;
+        }
+
+        private static bool _quitHooked;
+
+        [UnityEngine.RuntimeInitializeOnLoadMethod]
+        private static void HookPlayerQuit()
+        {
+            // Statics survive entering play mode when domain reload is off: hook once.
+            if (_quitHooked)
+                return;
+            _quitHooked = true;
+            UnityEngine.Application.quitting += () => DisposeAll();
+        }
+    }
+}
