@@ -1,3 +1,4 @@
+#nullable enable
 namespace ProtoRes.Posing.Editor
 {
     /// <summary>What <see cref="PosingPanelGUI.DrawPin"/> did to a pin.</summary>

@@ -1,3 +1,4 @@
+#nullable enable
 using ProtoRes.Posing.Unity;
 using UnityEditor;
 

@@ -1,3 +1,4 @@
+#nullable enable
 using System;
 using ProtoRes.Posing.Kinematics;
 using ProtoRes.Posing.Retargeting;

@@ -1,3 +1,4 @@
+#nullable enable
 namespace ProtoRes.Posing.Unity
 {
     /// <summary>A snapshot of a <see cref="PosingConnection"/> for display (immutable).</summary>

@@ -1,3 +1,4 @@
+#nullable enable
 namespace ProtoRes.Posing.LocalServer
 {
     /// <summary>Where a <see cref="LocalServerProcess"/> is in its life.</summary>
