@@ -374,7 +374,8 @@ namespace ProtoRes.Posing.Editor
         private void DrawPanel(ProtoResPosingRig rig)
         {
             Handles.BeginGUI();
-            GUILayout.BeginArea(new Rect(10f, 10f, 330f, 420f));
+            // Clear of the Tools overlay docked at the left edge by default.
+            GUILayout.BeginArea(new Rect(60f, 10f, 330f, 420f));
             using (new GUILayout.VerticalScope(EditorStyles.helpBox))
             {
                 GUILayout.Label("ProtoRes Posing", EditorStyles.boldLabel);

@@ -182,6 +182,10 @@ namespace ProtoRes.Posing.Unity
                 {
                     SetError(error.InnerException ?? error);
                 }
+                catch (Exception error) when (error is ObjectDisposedException || error is InvalidOperationException)
+                {
+                    SetError(error);
+                }
             }
             CopyCounters(session);
             Task.Run(async () =>

@@ -49,6 +49,7 @@ namespace ProtoRes.Posing.Unity
         private PosingConnection? _connection;
         private Task<PosingConnection>? _connecting;
         private RetargetedPose? _lastPose;
+        private PosingConnection? _playModeSentOn;
         private readonly List<Vector3> _lastTargetPositions = new List<Vector3>();
         private readonly List<Quaternion> _lastTargetRotations = new List<Quaternion>();
 
@@ -296,8 +297,13 @@ namespace ProtoRes.Posing.Unity
             var connection = Connection;
             if (connection == null)
                 return;
-            if (followTargetsInPlayMode && TargetsMoved())
+            // Once per connection (pins without targets), then whenever a target moves.
+            var moved = TargetsMoved();
+            if (followTargetsInPlayMode && (moved || _playModeSentOn != connection))
+            {
+                _playModeSentOn = connection;
                 connection.Send(BuildPins(), RefineIterations);
+            }
             if (connection.TryTakePose(out var pose))
                 _lastPose = pose;
             // Every frame: the Animator has just overwritten the bones.

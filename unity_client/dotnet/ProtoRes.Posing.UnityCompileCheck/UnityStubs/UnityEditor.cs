@@ -11,7 +11,7 @@ namespace UnityEditor
 {
     public class Editor : ScriptableObject
     {
-        public Object target { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
+        public Object target => throw new NotImplementedException("compile-check stub");
         public SerializedObject serializedObject => throw new NotImplementedException("compile-check stub");
         public virtual void OnInspectorGUI() => throw new NotImplementedException("compile-check stub");
         public virtual bool RequiresConstantRepaint() => throw new NotImplementedException("compile-check stub");
@@ -63,7 +63,7 @@ namespace UnityEditor
 
     public sealed class Tools : ScriptableObject
     {
-        public static PivotRotation pivotRotation { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
+        public static PivotRotation pivotRotation => throw new NotImplementedException("compile-check stub");
     }
 
     public sealed class EditorStyles
@@ -133,7 +133,7 @@ namespace UnityEditor
 
     public sealed class HandleUtility
     {
-        public static int nearestControl { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
+        public static int nearestControl => throw new NotImplementedException("compile-check stub");
         public static float GetHandleSize(Vector3 position) => throw new NotImplementedException("compile-check stub");
         public static void AddControl(int controlId, float distance) => throw new NotImplementedException("compile-check stub");
         public static float DistanceToCircle(Vector3 position, float radius) => throw new NotImplementedException("compile-check stub");

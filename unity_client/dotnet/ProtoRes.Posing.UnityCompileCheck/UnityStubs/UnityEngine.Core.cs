@@ -8,7 +8,7 @@ namespace UnityEngine
 {
     public class Object
     {
-        public string name { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
+        public string name => throw new NotImplementedException("compile-check stub");
         public static bool operator ==(Object? x, Object? y) => throw new NotImplementedException("compile-check stub");
         public static bool operator !=(Object? x, Object? y) => throw new NotImplementedException("compile-check stub");
         public static implicit operator bool(Object? exists) => throw new NotImplementedException("compile-check stub");
@@ -22,6 +22,7 @@ namespace UnityEngine
 
     public class Behaviour : Component
     {
+        public bool enabled { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
         public bool isActiveAndEnabled => throw new NotImplementedException("compile-check stub");
     }
 
@@ -37,17 +38,17 @@ namespace UnityEngine
     {
         public Vector3 position { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
         public Quaternion rotation { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
-        public Vector3 localPosition { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
-        public Quaternion localRotation { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
-        public Vector3 localScale { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
-        public Transform parent { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
+        public Vector3 localPosition => throw new NotImplementedException("compile-check stub");
+        public Quaternion localRotation => throw new NotImplementedException("compile-check stub");
+        public Vector3 localScale => throw new NotImplementedException("compile-check stub");
+        public Transform parent => throw new NotImplementedException("compile-check stub");
         public Vector3 TransformPoint(Vector3 position) => throw new NotImplementedException("compile-check stub");
         public Vector3 InverseTransformPoint(Vector3 position) => throw new NotImplementedException("compile-check stub");
     }
 
     public class Animator : Behaviour
     {
-        public Avatar avatar { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
+        public Avatar avatar => throw new NotImplementedException("compile-check stub");
         public Transform GetBoneTransform(HumanBodyBones humanBoneId) => throw new NotImplementedException("compile-check stub");
     }
 
@@ -130,6 +131,8 @@ namespace UnityEngine
     {
         public const float PI = 3.14159274F;
         public static float Clamp01(float value) => throw new NotImplementedException("compile-check stub");
+        public static float Sin(float f) => throw new NotImplementedException("compile-check stub");
+        public static float Cos(float f) => throw new NotImplementedException("compile-check stub");
     }
 
     public class Debug
@@ -138,6 +141,11 @@ namespace UnityEngine
         public static void LogWarning(object message) => throw new NotImplementedException("compile-check stub");
         public static void LogWarning(object message, Object context) => throw new NotImplementedException("compile-check stub");
         public static void LogException(Exception exception) => throw new NotImplementedException("compile-check stub");
+    }
+
+    public class Time
+    {
+        public static float time => throw new NotImplementedException("compile-check stub");
     }
 
     public class Application

@@ -27,7 +27,6 @@ namespace UnityEngine
     public sealed class Event
     {
         public static Event current => throw new NotImplementedException("compile-check stub");
-        public EventType type => throw new NotImplementedException("compile-check stub");
         public EventType rawType => throw new NotImplementedException("compile-check stub");
         public int button => throw new NotImplementedException("compile-check stub");
         public bool alt => throw new NotImplementedException("compile-check stub");
@@ -37,13 +36,12 @@ namespace UnityEngine
 
     public class GUIUtility
     {
-        public static int hotControl { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
+        public static int hotControl => throw new NotImplementedException("compile-check stub");
         public static int GetControlID(FocusType focus) => throw new NotImplementedException("compile-check stub");
     }
 
     public class GUIContent
     {
-        public GUIContent(string text) => throw new NotImplementedException("compile-check stub");
         public GUIContent(string text, string tooltip) => throw new NotImplementedException("compile-check stub");
     }
 
