@@ -179,5 +179,35 @@ namespace ProtoRes.Posing.Tests.LocalServer
             Assert.Equal(words, argv);
             Assert.Equal(0, server.ExitCode);
         }
+
+        [Fact]
+        public async Task StoppingBeforeReadyFaultsReady()
+        {
+            using var server = LocalServerProcess.Start(Python("-c", "import time; print('warming up', flush=True); time.sleep(120)"));
+            await Task.Delay(500);
+            Assert.Equal(LocalServerState.Starting, server.State);
+            server.Stop();
+            var error = await FaultOf(server.Ready);
+            Assert.Contains("stopped before it was ready", error.Message);
+            Assert.Equal(LocalServerState.Exited, server.State);
+            Assert.Null(server.Address);
+        }
+
+        [Fact]
+        public async Task TheLogKeepsOnlyTheNewestLines()
+        {
+            var options = Python("-c", "import sys\nfor i in range(1000): print('line', i)\nsys.exit(3)");
+            options.LogCapacity = 50;
+            using var server = LocalServerProcess.Start(options);
+            var error = await FaultOf(server.Ready);
+            await Within(server.Exited.ContinueWith(_ => true));
+            Assert.True(server.Log.TotalLines >= 1000, "lines seen: " + server.Log.TotalLines);
+            var kept = server.Log.Tail(int.MaxValue);
+            Assert.Equal(50, kept.Count);
+            Assert.Contains("line 999", kept);
+            Assert.DoesNotContain("line 0", kept);
+            Assert.Contains("line 999", error.Message);
+            Assert.Equal(3, error.ExitCode);
+        }
     }
 }

@@ -47,6 +47,7 @@ namespace ProtoRes.Posing.LocalServer
         private bool _stdoutClosed;
         private bool _stderrClosed;
         private bool _exited;
+        private bool _finishing;
         private bool _disposed;
         private string? _address;
         private int? _exitCode;
@@ -174,7 +175,7 @@ namespace ProtoRes.Posing.LocalServer
                 Note($"could not start '{command.Program}': {error.Message}");
                 lock (_gate)
                 {
-                    _exited = _stdoutClosed = _stderrClosed = true;
+                    _exited = _stdoutClosed = _stderrClosed = _finishing = true;
                 }
                 Fail($"could not start '{command.Program}' ({error.Message}); is it installed and on PATH, or give its full path",
                     null, error);
@@ -247,8 +248,10 @@ namespace ProtoRes.Posing.LocalServer
             Process? process;
             lock (_gate)
             {
-                if (_finished.Task.IsCompleted)
+                // Reached from the pipes closing and from the drain timeout: report once.
+                if (_finishing)
                     return;
+                _finishing = true;
                 process = _process;
             }
             int? code = null;
