@@ -1,9 +1,9 @@
 // PLACEHOLDER UNTIL THE REAL CORE IS MERGED; DELETE THEN (and its line in the csproj).
 // Minimal declarations of just the core contract types the Unity layer uses, written from the
 // contract in the helpers' brief so the Unity layer compiles before the core exists. Every
-// body throws. Where the contract leaves a shape open (HumanoidRig's constructor, JointMap's
-// entries, PosingPin's properties, RetargetedPose's members, the counter types), these are
-// guesses; the lead fixes small mismatches when merging the real core.
+// body throws. Shapes copied (as declarations only) from the public members the "client" and
+// "kin" helpers had committed on h-client / h-kin when this was written; the lead fixes any
+// drift when merging the real core.
 #pragma warning disable CS0067 // events never raised: placeholders
 using System;
 using System.Collections.Generic;
@@ -22,6 +22,7 @@ namespace ProtoRes.Posing.Client
         public Uri Address { get; set; } = new Uri("http://127.0.0.1:50051");
         public HttpMessageHandler? HttpHandler { get; set; }
         public string? Token { get; set; }
+        public bool DisposeHttpHandler { get; set; }
         public TimeSpan CallDeadline { get; set; } = TimeSpan.FromSeconds(5);
     }
 
@@ -52,6 +53,7 @@ namespace ProtoRes.Posing.Client
             throw new NotImplementedException("placeholder");
         public ServerInfo Info => throw new NotImplementedException("placeholder");
         public ServerSkeleton Skeleton => throw new NotImplementedException("placeholder");
+        public event Action<ServerInfo>? ModelChanged;
         public Task<SolvedPose> SolveAsync(IReadOnlyList<Effector> effectors, SolveOptions? options = null, CancellationToken ct = default) =>
             throw new NotImplementedException("placeholder");
         public DragSession StartDrag(DragSessionOptions? options = null) => throw new NotImplementedException("placeholder");
@@ -99,35 +101,46 @@ namespace ProtoRes.Posing.Retargeting
 
     public sealed class PosingPin
     {
+        public PosingPin(string bone, PinKind kind) => throw new NotImplementedException("placeholder");
         public string Bone { get; set; } = "";
         public PinKind Kind { get; set; }
-        public Vector3 Position { get; set; }
+        public Vector3 Target { get; set; }
         public Quaternion Rotation { get; set; } = Quaternion.Identity;
-        public Vector3 LookTarget { get; set; }
         public Vector3 LocalDirection { get; set; } = Vector3.UnitZ;
         public float Looseness { get; set; }
         public float Weight { get; set; } = 1f;
     }
 
+    public sealed class HumanoidBone
+    {
+        public HumanoidBone(string name, int parentIndex, Vector3 restLocalPosition, Quaternion restLocalRotation) =>
+            throw new NotImplementedException("placeholder");
+        public string Name => throw new NotImplementedException("placeholder");
+        public int ParentIndex => throw new NotImplementedException("placeholder");
+    }
+
     public sealed class HumanoidRig
     {
-        public HumanoidRig(IReadOnlyList<string> boneNames, IReadOnlyList<int> parents, IReadOnlyList<Vector3> restLocalPositions,
-            IReadOnlyList<Quaternion> restLocalRotations) => throw new NotImplementedException("placeholder");
-        public IReadOnlyList<string> BoneNames => throw new NotImplementedException("placeholder");
-        public IReadOnlyList<int> Parents => throw new NotImplementedException("placeholder");
+        public HumanoidRig(IReadOnlyList<HumanoidBone> bones) => throw new NotImplementedException("placeholder");
+        public IReadOnlyList<HumanoidBone> Bones => throw new NotImplementedException("placeholder");
+        public int BoneCount => throw new NotImplementedException("placeholder");
+        public int IndexOf(string boneName) => throw new NotImplementedException("placeholder");
     }
 
     public sealed class JointMap
     {
-        public JointMap(IReadOnlyDictionary<string, string> serverJointToBone) => throw new NotImplementedException("placeholder");
         public static JointMap CmuDefault => throw new NotImplementedException("placeholder");
-        public IReadOnlyDictionary<string, string> Entries => throw new NotImplementedException("placeholder");
+        public JointMap Map(string joint, string bone) => throw new NotImplementedException("placeholder");
+        public bool Remove(string joint) => throw new NotImplementedException("placeholder");
     }
 
     public sealed class RetargetedPose
     {
-        public IReadOnlyList<Quaternion> LocalRotations => throw new NotImplementedException("placeholder");
+        public Quaternion[] LocalRotations => throw new NotImplementedException("placeholder");
+        public Quaternion[] WorldRotations => throw new NotImplementedException("placeholder");
+        public int HipsBoneIndex => throw new NotImplementedException("placeholder");
         public Vector3 HipsLocalPosition => throw new NotImplementedException("placeholder");
+        public ulong Sequence => throw new NotImplementedException("placeholder");
     }
 
     public sealed class Retargeter

@@ -16,7 +16,6 @@ namespace ProtoRes.Posing.Unity
     public sealed class HumanoidRigBinding
     {
         private readonly Dictionary<HumanBodyBones, int> _indexByBone;
-        private readonly NQuaternion[] _world;
 
         /// <summary>The rig the core retargets onto (bone names = <see cref="HumanBodyBones"/> names).</summary>
         public HumanoidRig Rig { get; }
@@ -48,7 +47,6 @@ namespace ProtoRes.Posing.Unity
             _indexByBone = new Dictionary<HumanBodyBones, int>();
             for (var i = 0; i < bones.Length; i++)
                 _indexByBone[bones[i]] = i;
-            _world = new NQuaternion[bones.Length];
         }
 
         /// <summary>The rig index of a bone, or -1 when the avatar lacks it.</summary>
@@ -72,25 +70,21 @@ namespace ProtoRes.Posing.Unity
             (Root.rotation.AsNumerics() * characterRotation.AsNumerics()).AsUnity();
 
         /// <summary>
-        /// Writes a retargeted pose: each bone's world rotation from the chain of its humanoid
-        /// parents' local rotations (so non-humanoid Transforms in between keep theirs), and the
-        /// hips' position. Record the Transforms for Undo first (<see cref="Transforms"/>).
+        /// Writes a retargeted pose: each bone's world rotation from the pose's character-space
+        /// rotations (so non-humanoid Transforms in between keep theirs, whatever their rest),
+        /// parents first, then the hips' position. Record the Transforms for Undo first
+        /// (<see cref="Transforms"/>).
         /// </summary>
         public void Apply(RetargetedPose pose)
         {
-            var local = pose.LocalRotations;
-            if (local.Count != Transforms.Count)
-                throw new ArgumentException($"the pose has {local.Count} bone rotations, the rig {Transforms.Count}", nameof(pose));
+            var world = pose.WorldRotations;
+            if (world.Length != Transforms.Count)
+                throw new ArgumentException($"the pose has {world.Length} bone rotations, the rig {Transforms.Count}", nameof(pose));
             var rootRotation = Root.rotation.AsNumerics();
-            var parents = Rig.Parents;
             for (var i = 0; i < Transforms.Count; i++)
-            {
-                var parent = parents[i];
-                // System.Numerics' a * b, like Unity's, applies b first, then a.
-                _world[i] = parent < 0 ? local[i] : _world[parent] * local[i];
-                Transforms[i].rotation = NQuaternion.Normalize(rootRotation * _world[i]).AsUnity();
-            }
-            Transforms[0].position = Root.TransformPoint(pose.HipsLocalPosition.AsUnity());
+                Transforms[i].rotation = NQuaternion.Normalize(rootRotation * world[i]).AsUnity();
+            // The hips bone has no humanoid parent, so its "local" position is in character space.
+            Transforms[pose.HipsBoneIndex].position = Root.TransformPoint(pose.HipsLocalPosition.AsUnity());
         }
 
         /// <summary>The bone's current position in character space.</summary>

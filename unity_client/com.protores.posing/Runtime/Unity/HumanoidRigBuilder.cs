@@ -87,21 +87,21 @@ namespace ProtoRes.Posing.Unity
                     throw new InvalidOperationException($"'{animator.name}': {names[i]} is not below Hips in the hierarchy");
             }
 
-            var restPositions = new NVector3[count];
-            var restRotations = new NQuaternion[count];
+            var rigBones = new HumanoidBone[count];
             for (var i = 0; i < count; i++)
             {
                 var parent = parents[i];
                 if (parent < 0)
                 {
-                    restPositions[i] = restWorld[i].Position;
-                    restRotations[i] = restWorld[i].Rotation;
+                    rigBones[i] = new HumanoidBone(names[i], -1, restWorld[i].Position, restWorld[i].Rotation);
                 }
                 else
                 {
+                    // Relative to the nearest humanoid ancestor: non-humanoid Transforms in between fold in.
                     var inverse = NQuaternion.Inverse(restWorld[parent].Rotation);
-                    restPositions[i] = NVector3.Transform(restWorld[i].Position - restWorld[parent].Position, inverse);
-                    restRotations[i] = NQuaternion.Normalize(inverse * restWorld[i].Rotation);
+                    rigBones[i] = new HumanoidBone(names[i], parent,
+                        NVector3.Transform(restWorld[i].Position - restWorld[parent].Position, inverse),
+                        NQuaternion.Normalize(inverse * restWorld[i].Rotation));
                 }
             }
 
@@ -121,7 +121,7 @@ namespace ProtoRes.Posing.Unity
             {
                 source = "the avatar's T-pose (humanDescription.skeleton)";
             }
-            var rig = new HumanoidRig(names, parents, restPositions, restRotations);
+            var rig = new HumanoidRig(rigBones);
             return new HumanoidRigBinding(rig, root, transforms, bones, source, fromAvatar && missing.Count == 0);
         }
 

@@ -29,6 +29,8 @@ namespace ProtoRes.Posing.Unity
         private readonly object _retargetGate = new object();
         private readonly PoseClient _client;
         private readonly HttpMessageHandler _handler;
+        private readonly JointMap _jointMap;
+        private Retargeter _retargeter;
         private readonly Stopwatch _clock = Stopwatch.StartNew();
         private DragSession? _drag;
         private Dictionary<ulong, (long Stamp, long SentTicks)>? _dragInFlight;
@@ -41,12 +43,14 @@ namespace ProtoRes.Posing.Unity
         private ulong _sent, _answered, _skipped, _dropped;
         private bool _disposed;
 
-        private PosingConnection(PoseClient client, HttpMessageHandler handler, Retargeter retargeter, HumanoidRig rig)
+        private PosingConnection(PoseClient client, HttpMessageHandler handler, Retargeter retargeter, HumanoidRig rig, JointMap jointMap)
         {
             _client = client;
             _handler = handler;
-            Retargeter = retargeter;
+            _retargeter = retargeter;
+            _jointMap = jointMap;
             Rig = rig;
+            client.ModelChanged += OnModelChanged;
         }
 
         /// <summary>The server's skeleton (from the handshake).</summary>
@@ -55,8 +59,11 @@ namespace ProtoRes.Posing.Unity
         /// <summary>The server's model id.</summary>
         public string ModelId => _client.Info.ModelId;
 
-        /// <summary>Maps pins to effectors and answers to bone rotations for this character.</summary>
-        public Retargeter Retargeter { get; }
+        /// <summary>Maps pins to effectors and answers to bone rotations for this character (rebuilt when the server's model changes).</summary>
+        public Retargeter Retargeter
+        {
+            get { lock (_retargetGate) return _retargeter; }
+        }
 
         /// <summary>The rig the retargeter maps onto.</summary>
         public HumanoidRig Rig { get; }
@@ -95,7 +102,7 @@ namespace ProtoRes.Posing.Unity
                 };
                 client = await PoseClient.ConnectAsync(options, cancellationToken).ConfigureAwait(false);
                 var retargeter = new Retargeter(client.Skeleton, rig, jointMap);
-                var connection = new PosingConnection(client, handler, retargeter, rig);
+                var connection = new PosingConnection(client, handler, retargeter, rig, jointMap);
                 PosingConnectionRegistry.Add(connection);
                 return connection;
             }
@@ -138,7 +145,7 @@ namespace ProtoRes.Posing.Unity
             var effectors = ToEffectors(pins);
             if (effectors.Count == 0)
                 return 0;
-            if (!IsDragging)
+            if (!IsDragging || SessionIsOver())
                 BeginDrag();
             lock (_gate)
             {
@@ -150,6 +157,13 @@ namespace ProtoRes.Posing.Unity
                 _dragLastSequence = sequence;
                 return sequence;
             }
+        }
+
+        // A session that failed for good (or was closed) refuses Send: a new one takes over.
+        private bool SessionIsOver()
+        {
+            lock (_gate)
+                return _drag != null && (_drag.State == ConnectionState.Failed || _drag.State == ConnectionState.Closed);
         }
 
         /// <summary>
@@ -275,14 +289,32 @@ namespace ProtoRes.Posing.Unity
             var effectors = new List<Effector>(pins.Count);
             lock (_retargetGate)
                 foreach (var pin in pins)
-                    effectors.Add(Retargeter.ToServer(pin));
+                    effectors.Add(_retargeter.ToServer(pin));
             return effectors;
         }
 
         private RetargetedPose Retarget(SolvedPose pose)
         {
             lock (_retargetGate)
-                return Retargeter.Apply(pose);
+                return _retargeter.Apply(pose);
+        }
+
+        // Pool thread: a reconnect found another model; its skeleton is already read.
+        private void OnModelChanged(ServerInfo info)
+        {
+            try
+            {
+                var retargeter = new Retargeter(_client.Skeleton, Rig, _jointMap);
+                lock (_retargetGate)
+                    _retargeter = retargeter;
+            }
+            catch (ArgumentException error)
+            {
+                SetError(new InvalidOperationException(
+                    $"the server now serves model '{info.ModelId}', whose skeleton this character's joint map does not fit: {error.Message}", error));
+                return;
+            }
+            RaiseChanged();
         }
 
         private void OnAnswered(DragSession session, Dictionary<ulong, (long Stamp, long SentTicks)> inFlight, SolvedPose pose)
@@ -389,6 +421,7 @@ namespace ProtoRes.Posing.Unity
                 _pending = null;
             }
             PosingConnectionRegistry.Remove(this);
+            _client.ModelChanged -= OnModelChanged;
             session?.Dispose();
             _client.Dispose();
             _handler.Dispose();

@@ -118,24 +118,20 @@ namespace ProtoRes.Posing.Unity
             _binding = null;
         }
 
-        /// <summary>The default joint map with this component's overrides applied.</summary>
+        /// <summary>The default joint map with this component's overrides applied (the retargeter checks it on connect).</summary>
         public JointMap BuildJointMap()
         {
-            if (jointMapOverrides.Count == 0)
-                return JointMap.CmuDefault;
-            var entries = new Dictionary<string, string>(StringComparer.Ordinal);
-            foreach (var pair in JointMap.CmuDefault.Entries)
-                entries[pair.Key] = pair.Value;
+            var map = JointMap.CmuDefault; // a fresh copy each time
             foreach (var entry in jointMapOverrides)
             {
                 if (string.IsNullOrWhiteSpace(entry.serverJoint))
                     continue;
                 if (entry.unmapped)
-                    entries.Remove(entry.serverJoint.Trim());
+                    map.Remove(entry.serverJoint.Trim());
                 else
-                    entries[entry.serverJoint.Trim()] = entry.bone.ToString();
+                    map.Map(entry.serverJoint.Trim(), entry.bone.ToString());
             }
-            return new JointMap(entries);
+            return map;
         }
 
         /// <summary>
@@ -194,10 +190,8 @@ namespace ProtoRes.Posing.Unity
             {
                 if (!data.enabled || binding.IndexOf(data.bone) < 0)
                     continue;
-                var pin = new PosingPin
+                var pin = new PosingPin(data.bone.ToString(), data.kind)
                 {
-                    Bone = data.bone.ToString(),
-                    Kind = data.kind,
                     Looseness = Mathf.Clamp01(data.looseness),
                     Weight = Mathf.Clamp01(data.weight),
                     LocalDirection = data.localDirection.AsNumerics(),
@@ -206,13 +200,13 @@ namespace ProtoRes.Posing.Unity
                 switch (data.kind)
                 {
                     case PinKind.Position:
-                        pin.Position = (target != null ? binding.SceneToCharacter(target.position) : data.position).AsNumerics();
+                        pin.Target = (target != null ? binding.SceneToCharacter(target.position) : data.position).AsNumerics();
                         break;
                     case PinKind.Rotation:
                         pin.Rotation = (target != null ? binding.SceneToCharacter(target.rotation) : data.rotation).AsNumerics();
                         break;
                     case PinKind.LookAt:
-                        pin.LookTarget = (target != null ? binding.SceneToCharacter(target.position) : data.lookAtPosition).AsNumerics();
+                        pin.Target = (target != null ? binding.SceneToCharacter(target.position) : data.lookAtPosition).AsNumerics();
                         break;
                 }
                 list.Add(pin);
