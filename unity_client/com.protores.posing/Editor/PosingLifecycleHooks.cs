@@ -25,7 +25,7 @@ namespace ProtoRes.Posing.Editor
 
         private static void OnBeforeAssemblyReload()
         {
-            PosingConnectionRegistry.DisposeAll();
+            PosingConnectionRegistry.DisposeAll(UnityEngine.Debug.LogException);
             LocalServerHost.StopForReload();
         }
 
@@ -33,12 +33,12 @@ namespace ProtoRes.Posing.Editor
         {
             // Leaving edit mode closes the tool's channels; leaving play mode closes the play-mode rigs'.
             if (change == PlayModeStateChange.ExitingEditMode || change == PlayModeStateChange.ExitingPlayMode)
-                PosingConnectionRegistry.DisposeAll();
+                PosingConnectionRegistry.DisposeAll(UnityEngine.Debug.LogException);
         }
 
         private static void OnQuitting()
         {
-            PosingConnectionRegistry.DisposeAll();
+            PosingConnectionRegistry.DisposeAll(UnityEngine.Debug.LogException);
             LocalServerHost.Shutdown();
         }
     }

@@ -18,6 +18,8 @@ namespace ProtoRes.Posing.Unity
     /// <see cref="Retargeter"/>, and keeps the newest retargeted answer for the main thread.
     /// </summary>
     /// <remarks>
+    /// Engine-free (no UnityEngine): the HTTP/2 handler is passed in, so this class is tested
+    /// with plain .NET against the real server and could live in the core.
     /// Answers arrive on pool threads; they are retargeted there (pure math) and only parked in
     /// a latest-wins slot. Transforms are written by the caller on the main thread
     /// (<see cref="TryTakePose"/>). Every instance registers in <see cref="PosingConnectionRegistry"/>
@@ -84,13 +86,14 @@ namespace ProtoRes.Posing.Unity
         }
 
         /// <summary>
-        /// Connects (handshake and skeleton, refusing another protocol major) with a fresh HTTP/2
-        /// handler from <see cref="PosingHttpHandlers"/>, and builds the retargeter.
+        /// Connects (handshake and skeleton, refusing another protocol major) over
+        /// <paramref name="handler"/> (in Unity from <c>PosingHttpHandlers.Create()</c>; owned and
+        /// disposed by the connection, also when connecting fails), and builds the retargeter
+        /// (which checks the joint map against the server's skeleton and the rig).
         /// </summary>
-        public static async Task<PosingConnection> ConnectAsync(Uri address, string? token, HumanoidRig rig, JointMap jointMap,
-            CancellationToken cancellationToken = default)
+        public static async Task<PosingConnection> ConnectAsync(Uri address, string? token, HttpMessageHandler handler,
+            HumanoidRig rig, JointMap jointMap, CancellationToken cancellationToken = default)
         {
-            var handler = PosingHttpHandlers.Create();
             PoseClient? client = null;
             try
             {
@@ -394,9 +397,9 @@ namespace ProtoRes.Posing.Unity
             {
                 Changed?.Invoke();
             }
-            catch (Exception error)
+            catch (Exception)
             {
-                UnityEngine.Debug.LogException(error);
+                // A subscriber's bug must not break the answer path (it runs on the stream's thread).
             }
         }
 

@@ -8,8 +8,9 @@ namespace ProtoRes.Posing.Unity
     /// Every live <see cref="PosingConnection"/>, so one call can close them all. The editor calls
     /// <see cref="DisposeAll"/> before a domain reload, on play-mode changes and on quit: a gRPC
     /// channel (YAHH's native runtime) left open across a domain reload hangs the editor in
-    /// "Reloading Domain". Players close theirs on <c>Application.quitting</c> and in
-    /// <see cref="ProtoResPosingRig"/>'s OnDisable.
+    /// "Reloading Domain". Players close theirs on <c>Application.quitting</c> (see
+    /// <c>PosingPlayerLifecycle</c>) and in <see cref="ProtoResPosingRig"/>'s OnDisable.
+    /// Engine-free.
     /// </summary>
     public static class PosingConnectionRegistry
     {
@@ -34,8 +35,11 @@ namespace ProtoRes.Posing.Unity
                 Live.Remove(connection);
         }
 
-        /// <summary>Disposes every open connection (each returns within about a second); returns how many.</summary>
-        public static int DisposeAll()
+        /// <summary>
+        /// Disposes every open connection (each returns within about a second); returns how many.
+        /// A connection that throws does not keep the others open: its error goes to <paramref name="onError"/>.
+        /// </summary>
+        public static int DisposeAll(Action<Exception>? onError = null)
         {
             PosingConnection[] all;
             lock (Gate)
@@ -52,23 +56,10 @@ namespace ProtoRes.Posing.Unity
                 }
                 catch (Exception error)
                 {
-                    // One broken connection must not keep the others open.
-                    UnityEngine.Debug.LogException(error);
+                    onError?.Invoke(error);
                 }
             }
             return all.Length;
-        }
-
-        private static bool _quitHooked;
-
-        [UnityEngine.RuntimeInitializeOnLoadMethod]
-        private static void HookPlayerQuit()
-        {
-            // Statics survive entering play mode when domain reload is off: hook once.
-            if (_quitHooked)
-                return;
-            _quitHooked = true;
-            UnityEngine.Application.quitting += () => DisposeAll();
         }
     }
 }

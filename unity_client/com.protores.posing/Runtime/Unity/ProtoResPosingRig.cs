@@ -155,7 +155,8 @@ namespace ProtoRes.Posing.Unity
             try
             {
                 var binding = Binding;
-                var connection = await PosingConnection.ConnectAsync(EffectiveServerAddress, token, binding.Rig, BuildJointMap());
+                var address = EffectiveServerAddress;
+                var connection = await PosingConnection.ConnectAsync(address, token, PosingHttpHandlers.Create(), binding.Rig, BuildJointMap());
                 if (this == null || !isActiveAndEnabled)
                 {
                     // Disabled or destroyed while connecting: do not leave a channel behind.
