@@ -148,5 +148,7 @@ namespace ProtoRes.Posing.Retargeting
         public Retargeter(ServerSkeleton skeleton, HumanoidRig rig, JointMap map) => throw new NotImplementedException("placeholder");
         public RetargetedPose Apply(SolvedPose pose) => throw new NotImplementedException("placeholder");
         public Effector ToServer(PosingPin pin) => throw new NotImplementedException("placeholder");
+        public HumanoidRig Rig => throw new NotImplementedException("placeholder");
+        public int JointOfBone(int bone) => throw new NotImplementedException("placeholder");
     }
 }

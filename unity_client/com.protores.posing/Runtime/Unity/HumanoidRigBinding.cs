@@ -70,19 +70,22 @@ namespace ProtoRes.Posing.Unity
             (Root.rotation.AsNumerics() * characterRotation.AsNumerics()).AsUnity();
 
         /// <summary>
-        /// Writes a retargeted pose: each bone's world rotation from the pose's character-space
-        /// rotations (so non-humanoid Transforms in between keep theirs, whatever their rest),
-        /// parents first, then the hips' position. Record the Transforms for Undo first
-        /// (<see cref="Transforms"/>).
+        /// Writes a retargeted pose: the world rotation of each bone a server joint drives
+        /// (<paramref name="driven"/>; null = every bone) from the pose's character-space rotations,
+        /// parents first, then the hips' position. Bones no joint drives (fingers, eyes, toes,
+        /// shoulders, UpperChest with the default map) are left as they are, so hand-posed fingers
+        /// survive a solve; world rotations make the driven bones right whatever those in between
+        /// hold. Record the Transforms for Undo first (<see cref="Transforms"/>).
         /// </summary>
-        public void Apply(RetargetedPose pose)
+        public void Apply(RetargetedPose pose, IReadOnlyList<bool>? driven = null)
         {
             var world = pose.WorldRotations;
             if (world.Length != Transforms.Count)
                 throw new ArgumentException($"the pose has {world.Length} bone rotations, the rig {Transforms.Count}", nameof(pose));
             var rootRotation = Root.rotation.AsNumerics();
             for (var i = 0; i < Transforms.Count; i++)
-                Transforms[i].rotation = NQuaternion.Normalize(rootRotation * world[i]).AsUnity();
+                if (driven == null || driven[i] || i == pose.HipsBoneIndex)
+                    Transforms[i].rotation = NQuaternion.Normalize(rootRotation * world[i]).AsUnity();
             // The hips bone has no humanoid parent, so its "local" position is in character space.
             Transforms[pose.HipsBoneIndex].position = Root.TransformPoint(pose.HipsLocalPosition.AsUnity());
         }

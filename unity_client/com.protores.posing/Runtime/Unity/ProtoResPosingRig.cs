@@ -50,6 +50,8 @@ namespace ProtoRes.Posing.Unity
         private Task<PosingConnection>? _connecting;
         private RetargetedPose? _lastPose;
         private PosingConnection? _playModeSentOn;
+        private Retargeter? _drivenFor;
+        private bool[]? _driven;
         private readonly List<Vector3> _lastTargetPositions = new List<Vector3>();
         private readonly List<Quaternion> _lastTargetRotations = new List<Quaternion>();
 
@@ -267,11 +269,28 @@ namespace ProtoRes.Posing.Unity
             return false;
         }
 
-        /// <summary>Main thread: writes a pose to the bones (the editor records them for Undo first).</summary>
+        /// <summary>Main thread: writes a pose to the bones a server joint drives (the editor records them for Undo first).</summary>
         public void ApplyPose(RetargetedPose pose)
         {
-            Binding.Apply(pose);
+            Binding.Apply(pose, DrivenBones());
             _lastPose = pose;
+        }
+
+        // Which rig bones the current retargeter drives from a server joint (null: unknown, write all);
+        // cached per retargeter, as play mode asks every frame.
+        private bool[]? DrivenBones()
+        {
+            var retargeter = Connection?.Retargeter;
+            if (retargeter == null)
+                return null;
+            if (retargeter != _drivenFor || _driven == null)
+            {
+                _driven = new bool[retargeter.Rig.BoneCount];
+                for (var b = 0; b < _driven.Length; b++)
+                    _driven[b] = retargeter.JointOfBone(b) >= 0;
+                _drivenFor = retargeter;
+            }
+            return _driven;
         }
 
         private void Start()
@@ -303,7 +322,7 @@ namespace ProtoRes.Posing.Unity
                 _lastPose = pose;
             // Every frame: the Animator has just overwritten the bones.
             if (_lastPose != null)
-                Binding.Apply(_lastPose);
+                Binding.Apply(_lastPose, DrivenBones());
         }
 
         private bool TargetsMoved()
