@@ -181,6 +181,9 @@ namespace ProtoRes.Posing.Editor
             for (var i = 0; i < binding.Transforms.Count; i++)
             {
                 var bone = binding.Bones[i];
+                // Only joints the map can pin get a dot (no fingers, eyes, jaw ...).
+                if (!rig.CanPin(bone, PinKind.Position) && !HasPins(rig, bone))
+                    continue;
                 var position = binding.Transforms[i].position;
                 var size = HandleUtility.GetHandleSize(position) * 0.06f;
                 var id = GUIUtility.GetControlID(FocusType.Passive);
@@ -410,7 +413,7 @@ namespace ProtoRes.Posing.Editor
             {
                 foreach (PinKind kind in Enum.GetValues(typeof(PinKind)))
                 {
-                    using (new EditorGUI.DisabledScope(rig.FindPin(bone, kind) != null))
+                    using (new EditorGUI.DisabledScope(rig.FindPin(bone, kind) != null || !rig.CanPin(bone, kind)))
                     {
                         if (GUILayout.Button("+ " + kind))
                         {

@@ -130,6 +130,8 @@ namespace ProtoRes.Posing.Retargeting
     public sealed class JointMap
     {
         public static JointMap CmuDefault => throw new NotImplementedException("placeholder");
+        public IReadOnlyDictionary<string, string> Bones => throw new NotImplementedException("placeholder");
+        public IReadOnlyDictionary<string, string> Points => throw new NotImplementedException("placeholder");
         public JointMap Map(string joint, string bone) => throw new NotImplementedException("placeholder");
         public bool Remove(string joint) => throw new NotImplementedException("placeholder");
     }

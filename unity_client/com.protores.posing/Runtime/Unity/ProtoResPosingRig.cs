@@ -51,6 +51,8 @@ namespace ProtoRes.Posing.Unity
         private RetargetedPose? _lastPose;
         private PosingConnection? _playModeSentOn;
         private Retargeter? _drivenFor;
+        private HashSet<string>? _jointBones;
+        private HashSet<string>? _pointBones;
         private bool[]? _driven;
         private readonly List<Vector3> _lastTargetPositions = new List<Vector3>();
         private readonly List<Quaternion> _lastTargetRotations = new List<Quaternion>();
@@ -118,6 +120,29 @@ namespace ProtoRes.Posing.Unity
         {
             Disconnect();
             _binding = null;
+            _jointBones = _pointBones = null;
+        }
+
+        /// <summary>
+        /// Whether the joint map lets this bone carry a pin of this kind: any kind on a bone a
+        /// server joint drives, position only on a point entry (the toes), none elsewhere.
+        /// </summary>
+        public bool CanPin(HumanBodyBones bone, PinKind kind)
+        {
+            if (_jointBones == null || _pointBones == null)
+            {
+                var map = BuildJointMap();
+                _jointBones = new HashSet<string>(map.Bones.Values, StringComparer.Ordinal);
+                _pointBones = new HashSet<string>(map.Points.Values, StringComparer.Ordinal);
+            }
+            var name = bone.ToString();
+            return _jointBones.Contains(name) || (kind == PinKind.Position && _pointBones.Contains(name));
+        }
+
+        private void OnValidate()
+        {
+            // The inspector changed the overrides: recompute what can be pinned.
+            _jointBones = _pointBones = null;
         }
 
         /// <summary>The default joint map with this component's overrides applied (the retargeter checks it on connect).</summary>
