@@ -209,5 +209,23 @@ namespace ProtoRes.Posing.Tests.LocalServer
             Assert.Contains("line 999", error.Message);
             Assert.Equal(3, error.ExitCode);
         }
+
+        [Fact]
+        public void TheSingleStringFallbackSplitsIntoTheSameArgv()
+        {
+            // What a runtime without ProcessStartInfo.ArgumentList gets instead.
+            var words = new[] { "plain", "a b", "", "tab\there", "q\"uote", "back\\slash", "ends\\", "\\\"", "\\\\\"x", "C:\\dir\\x.pt", "it's" };
+            var command = new LocalServerCommand(ProtoresServer.Python,
+                new[] { "-c", "import sys, json; print(json.dumps(sys.argv[1:]))" }.Concat(words).ToArray());
+            var start = new System.Diagnostics.ProcessStartInfo(command.Program, command.ArgumentsAsProcessString())
+            {
+                RedirectStandardOutput = true,
+                UseShellExecute = false,
+            };
+            using var process = System.Diagnostics.Process.Start(start)!;
+            var output = process.StandardOutput.ReadToEnd();
+            Assert.True(process.WaitForExit(60_000));
+            Assert.Equal(words, JsonSerializer.Deserialize<string[]>(output));
+        }
     }
 }

@@ -126,6 +126,51 @@ namespace ProtoRes.Posing.LocalServer
             return text.ToString();
         }
 
+        /// <summary>
+        /// The arguments joined into one string by the rules <c>ProcessStartInfo.Arguments</c> is
+        /// split with (Windows' MSVCRT rules, which .NET also uses on macOS and Linux): words with
+        /// whitespace or quotes go in double quotes, a quote becomes <c>\"</c>, and backslashes
+        /// are doubled only where they precede a quote. Used when a runtime lacks
+        /// <c>ProcessStartInfo.ArgumentList</c>.
+        /// </summary>
+        public string ArgumentsAsProcessString()
+        {
+            var text = new StringBuilder();
+            foreach (var argument in Arguments)
+            {
+                if (text.Length > 0)
+                    text.Append(' ');
+                AppendProcessArgument(text, argument);
+            }
+            return text.ToString();
+        }
+
+        private static void AppendProcessArgument(StringBuilder text, string argument)
+        {
+            if (argument.Length > 0 && argument.IndexOfAny(new[] { ' ', '\t', '\n', '\v', '"' }) < 0)
+            {
+                text.Append(argument);
+                return;
+            }
+            text.Append('"');
+            var backslashes = 0;
+            foreach (var c in argument)
+            {
+                if (c == '\\')
+                {
+                    backslashes++;
+                    continue;
+                }
+                // Backslashes before a quote are escapes; elsewhere they are literal.
+                text.Append('\\', c == '"' ? 2 * backslashes + 1 : backslashes);
+                text.Append(c);
+                backslashes = 0;
+            }
+            // Before the closing quote they must be doubled.
+            text.Append('\\', 2 * backslashes);
+            text.Append('"');
+        }
+
         private static string Quote(string word)
         {
             if (word.Length > 0 && word.IndexOfAny(new[] { ' ', '\t', '\n', '\r', '"', '\'' }) < 0)

@@ -145,8 +145,16 @@ namespace ProtoRes.Posing.LocalServer
                 RedirectStandardInput = false,
                 CreateNoWindow = true,
             };
-            foreach (var argument in command.Arguments)
-                start.ArgumentList.Add(argument);
+            try
+            {
+                AddArgumentList(start, command.Arguments);
+            }
+            catch (Exception missing) when (missing is MissingMethodException || missing is NotSupportedException
+                                            || missing is NotImplementedException)
+            {
+                // A runtime without ArgumentList (an old Mono): one string, split by the same rules.
+                start.Arguments = command.ArgumentsAsProcessString();
+            }
             if (!string.IsNullOrEmpty(Options.WorkingDirectory))
                 start.WorkingDirectory = Options.WorkingDirectory;
             if (!Options.Environment.ContainsKey("PYTHONUNBUFFERED"))
@@ -196,6 +204,14 @@ namespace ProtoRes.Posing.LocalServer
                 if (Fail($"'{command}' printed no ready line within {Options.ReadyTimeout.TotalSeconds:0.#} s; it was killed", null, null))
                     KillNow();
             }, TaskScheduler.Default);
+        }
+
+        // Separate and never inlined, so a runtime lacking ArgumentList fails here, where the caller catches it.
+        [System.Runtime.CompilerServices.MethodImpl(System.Runtime.CompilerServices.MethodImplOptions.NoInlining)]
+        private static void AddArgumentList(ProcessStartInfo start, System.Collections.Generic.IReadOnlyList<string> arguments)
+        {
+            foreach (var argument in arguments)
+                start.ArgumentList.Add(argument);
         }
 
         private void OnLine(string? line, bool isStdout)
