@@ -1,6 +1,7 @@
 #nullable enable
 using System;
 using System.Collections.Generic;
+using ProtoRes.Posing.RestPose;
 using ProtoRes.Posing.Retargeting;
 using UnityEngine;
 using NVector3 = System.Numerics.Vector3;
@@ -18,13 +19,6 @@ namespace ProtoRes.Posing.Unity
     /// </summary>
     public static class HumanoidRigBuilder
     {
-        private struct Rest
-        {
-            public NVector3 Position;
-            public NQuaternion Rotation;
-            public NVector3 Scale;
-        }
-
         /// <summary>Builds the binding; throws <see cref="InvalidOperationException"/> when the Animator is not a valid Humanoid.</summary>
         public static HumanoidRigBinding Build(Animator animator)
         {
@@ -65,7 +59,7 @@ namespace ProtoRes.Posing.Unity
             var bones = new HumanBodyBones[count];
             var names = new string[count];
             var parents = new int[count];
-            var restWorld = new Rest[count];
+            var restWorld = new NodeTransform[count];
             var indexByTransform = new Dictionary<Transform, int>();
             for (var i = 0; i < count; i++)
             {
@@ -98,10 +92,8 @@ namespace ProtoRes.Posing.Unity
                 else
                 {
                     // Relative to the nearest humanoid ancestor: non-humanoid Transforms in between fold in.
-                    var inverse = NQuaternion.Inverse(restWorld[parent].Rotation);
-                    rigBones[i] = new HumanoidBone(names[i], parent,
-                        NVector3.Transform(restWorld[i].Position - restWorld[parent].Position, inverse),
-                        NQuaternion.Normalize(inverse * restWorld[i].Rotation));
+                    var (position, rotation) = RestPoseComposer.Relative(restWorld[parent], restWorld[i]);
+                    rigBones[i] = new HumanoidBone(names[i], parent, position, rotation);
                 }
             }
 
@@ -133,49 +125,32 @@ namespace ProtoRes.Posing.Unity
             return depth;
         }
 
-        // Composes the avatar's rest locals from just below the character root down to the bone.
-        private static Rest RestInCharacterSpace(Transform bone, Transform root, Dictionary<string, SkeletonBone> restByName,
+        // The avatar's rest locals from just below the character root down to the bone, composed.
+        private static NodeTransform RestInCharacterSpace(Transform bone, Transform root, Dictionary<string, SkeletonBone> restByName,
             List<string> missing)
         {
-            var chain = new List<Transform>();
+            var chain = new List<NodeTransform>();
             for (var up = bone; up != null && up != root; up = up.parent)
-                chain.Add(up);
-            var rest = new Rest { Position = NVector3.Zero, Rotation = NQuaternion.Identity, Scale = NVector3.One };
-            for (var k = chain.Count - 1; k >= 0; k--)
             {
-                var node = chain[k];
-                NVector3 localPosition;
-                NQuaternion localRotation;
-                NVector3 localScale;
-                if (restByName.TryGetValue(node.name, out var entry))
+                if (restByName.TryGetValue(up.name, out var entry))
                 {
-                    localPosition = entry.position.AsNumerics();
-                    localRotation = entry.rotation.AsNumerics();
-                    localScale = entry.scale.AsNumerics();
+                    chain.Add(new NodeTransform(entry.position.AsNumerics(), entry.rotation.AsNumerics(), entry.scale.AsNumerics()));
                 }
                 else
                 {
-                    if (k == 0)
-                        missing.Add(node.name);
-                    localPosition = node.localPosition.AsNumerics();
-                    localRotation = node.localRotation.AsNumerics();
-                    localScale = node.localScale.AsNumerics();
+                    if (up == bone)
+                        missing.Add(up.name);
+                    chain.Add(new NodeTransform(up.localPosition.AsNumerics(), up.localRotation.AsNumerics(), up.localScale.AsNumerics()));
                 }
-                rest.Position += NVector3.Transform(rest.Scale * localPosition, rest.Rotation);
-                rest.Rotation = NQuaternion.Normalize(rest.Rotation * localRotation);
-                rest.Scale *= localScale;
             }
-            return rest;
+            chain.Reverse();
+            return RestPoseComposer.Compose(chain);
         }
 
-        private static Rest CurrentInCharacterSpace(Transform bone, Transform root)
+        private static NodeTransform CurrentInCharacterSpace(Transform bone, Transform root)
         {
-            return new Rest
-            {
-                Position = root.InverseTransformPoint(bone.position).AsNumerics(),
-                Rotation = NQuaternion.Normalize(NQuaternion.Inverse(root.rotation.AsNumerics()) * bone.rotation.AsNumerics()),
-                Scale = NVector3.One,
-            };
+            return new NodeTransform(root.InverseTransformPoint(bone.position).AsNumerics(),
+                NQuaternion.Normalize(NQuaternion.Inverse(root.rotation.AsNumerics()) * bone.rotation.AsNumerics()), NVector3.One);
         }
     }
 }
