@@ -35,8 +35,7 @@ namespace ProtoRes.Posing.Unity
         private Retargeter _retargeter;
         private readonly Stopwatch _clock = Stopwatch.StartNew();
         private DragSession? _drag;
-        private Dictionary<ulong, (long Stamp, long SentTicks)>? _dragInFlight;
-        private ulong _dragLastSequence;
+        private DragState? _dragState;
         private long _nextStamp;
         private long _storedStamp = -1;
         private RetargetedPose? _pending;
@@ -127,12 +126,11 @@ namespace ProtoRes.Posing.Unity
                 ThrowIfDisposed();
                 previous = _drag;
                 session = _client.StartDrag();
-                var inFlight = new Dictionary<ulong, (long Stamp, long SentTicks)>();
-                session.Answered += pose => OnAnswered(session, inFlight, pose);
-                session.Faulted += error => OnFaulted(error);
+                var state = new DragState();
+                session.Answered += pose => OnAnswered(session, state, pose);
+                session.Faulted += error => OnFaulted(state, error);
                 _drag = session;
-                _dragInFlight = inFlight;
-                _dragLastSequence = 0;
+                _dragState = state;
                 _sent = _answered = _skipped = _dropped = 0;
             }
             previous?.Dispose();
@@ -156,8 +154,9 @@ namespace ProtoRes.Posing.Unity
                 var session = _drag!;
                 // Held across Send so an answer cannot be looked up before its entry exists.
                 var sequence = session.Send(effectors, new SolveOptions { RefineIterations = refineIterations });
-                _dragInFlight![sequence] = (++_nextStamp, _clock.ElapsedTicks);
-                _dragLastSequence = sequence;
+                var state = _dragState!;
+                state.InFlight[sequence] = (++_nextStamp, _clock.ElapsedTicks);
+                state.LastSent = sequence;
                 return sequence;
             }
         }
@@ -177,32 +176,27 @@ namespace ProtoRes.Posing.Unity
         public bool EndDrag(TimeSpan waitForLastAnswer)
         {
             DragSession? session;
-            ulong last;
+            DragState? state;
+            bool answered;
             lock (_gate)
             {
                 session = _drag;
-                last = _dragLastSequence;
+                state = _dragState;
                 _drag = null;
-                _dragInFlight = null;
-            }
-            if (session == null)
-                return true;
-            var answered = last == 0;
-            if (!answered)
-            {
-                try
+                _dragState = null;
+                if (session == null || state == null)
+                    return true;
+                // Wait for OUR handler to have parked the answer, not just for the session to have
+                // it: the session completes its waiters before it raises Answered.
+                var deadline = _clock.Elapsed + waitForLastAnswer;
+                while (state.Handled < state.LastSent && !state.Failed)
                 {
-                    // The core never resumes on the caller's context, so waiting here cannot deadlock Unity's main thread.
-                    answered = session.WaitForAnswerAsync(last, waitForLastAnswer).Wait(waitForLastAnswer + TimeSpan.FromMilliseconds(250));
+                    var left = deadline - _clock.Elapsed;
+                    if (left <= TimeSpan.Zero)
+                        break;
+                    Monitor.Wait(_gate, left);
                 }
-                catch (AggregateException error)
-                {
-                    SetError(error.InnerException ?? error);
-                }
-                catch (Exception error) when (error is ObjectDisposedException || error is InvalidOperationException)
-                {
-                    SetError(error);
-                }
+                answered = state.Handled >= state.LastSent;
             }
             CopyCounters(session);
             Task.Run(async () =>
@@ -320,9 +314,9 @@ namespace ProtoRes.Posing.Unity
             RaiseChanged();
         }
 
-        private void OnAnswered(DragSession session, Dictionary<ulong, (long Stamp, long SentTicks)> inFlight, SolvedPose pose)
+        private void OnAnswered(DragSession session, DragState state, SolvedPose pose)
         {
-            RetargetedPose retargeted;
+            RetargetedPose? retargeted = null;
             try
             {
                 retargeted = Retarget(pose);
@@ -330,26 +324,32 @@ namespace ProtoRes.Posing.Unity
             catch (Exception error)
             {
                 SetError(error);
-                return;
             }
             long stamp, sentTicks;
             lock (_gate)
             {
-                if (!inFlight.TryGetValue(pose.Sequence, out var entry))
+                if (!state.InFlight.TryGetValue(pose.Sequence, out var entry))
                     entry = (_nextStamp, _clock.ElapsedTicks);
                 stamp = entry.Stamp;
                 sentTicks = entry.SentTicks;
                 // Everything up to this answer is answered, skipped or dropped: forget it (keeps the map small).
                 var done = new List<ulong>();
-                foreach (var sequence in inFlight.Keys)
+                foreach (var sequence in state.InFlight.Keys)
                     if (sequence <= pose.Sequence)
                         done.Add(sequence);
                 foreach (var sequence in done)
-                    inFlight.Remove(sequence);
+                    state.InFlight.Remove(sequence);
                 if (_drag == session)
                     CopyCountersLocked(session);
             }
-            Store(retargeted, stamp, sentTicks);
+            if (retargeted != null)
+                Store(retargeted, stamp, sentTicks);
+            lock (_gate)
+            {
+                if (pose.Sequence > state.Handled)
+                    state.Handled = pose.Sequence;
+                Monitor.PulseAll(_gate);
+            }
         }
 
         private void Store(RetargetedPose pose, long stamp, long sentTicks)
@@ -366,7 +366,16 @@ namespace ProtoRes.Posing.Unity
             RaiseChanged();
         }
 
-        private void OnFaulted(Exception error) => SetError(error);
+        private void OnFaulted(DragState state, Exception error)
+        {
+            lock (_gate)
+            {
+                // EndDrag must not wait for an answer that will never come.
+                state.Failed = true;
+                Monitor.PulseAll(_gate);
+            }
+            SetError(error);
+        }
 
         private void SetError(Exception error)
         {
@@ -420,14 +429,24 @@ namespace ProtoRes.Posing.Unity
                 _disposed = true;
                 session = _drag;
                 _drag = null;
-                _dragInFlight = null;
+                _dragState = null;
                 _pending = null;
+                Monitor.PulseAll(_gate);
             }
             PosingConnectionRegistry.Remove(this);
             _client.ModelChanged -= OnModelChanged;
             session?.Dispose();
             _client.Dispose();
             _handler.Dispose();
+        }
+
+        // Per drag stream: what was sent, and how far our answer handler has got.
+        private sealed class DragState
+        {
+            public readonly Dictionary<ulong, (long Stamp, long SentTicks)> InFlight = new Dictionary<ulong, (long Stamp, long SentTicks)>();
+            public ulong LastSent;
+            public ulong Handled;
+            public bool Failed;
         }
     }
 }
