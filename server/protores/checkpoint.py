@@ -157,6 +157,12 @@ def load_checkpoint(path: PathLike, device: Union[str, torch.device] = "cpu") ->
         raise ProtoresError(f"{weights_path}: cannot read checkpoint weights ({type(exc).__name__}: {exc})") from None
     if not isinstance(state, dict):
         raise ProtoresError(f"{weights_path}: expected a state dict of tensors")
+    for name, tensor in state.items():
+        # What a diverged run writes: it would load, run and answer NaN.
+        if isinstance(tensor, torch.Tensor) and tensor.is_floating_point() and not bool(torch.isfinite(tensor).all()):
+            bad = int((~torch.isfinite(tensor)).sum())
+            raise ProtoresError(f"{weights_path}: tensor '{name}' holds {bad} non-finite value(s) "
+                                "(NaN or infinity: a diverged training run?); refusing to load it")
     try:
         model.load_state_dict(state, strict=True)
     except RuntimeError as exc:

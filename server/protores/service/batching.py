@@ -31,9 +31,13 @@ import numpy as np
 from ..effectors import EffectorBatch
 from ..errors import ProtoresError
 
-__all__ = ["SolveJob", "SolvedPose", "Batcher"]
+__all__ = ["SolveJob", "SolvedPose", "Batcher", "NonFiniteSolution"]
 
 log = logging.getLogger("protores.service")
+
+
+class NonFiniteSolution(RuntimeError):
+    """The network (or refinement) gave NaN or infinity: the server's fault, never sent as OK."""
 
 
 @dataclass
@@ -178,5 +182,10 @@ class Batcher:
         self.passes += 1
         self.solved += len(jobs)
         for i, job in enumerate(jobs):
+            if not (np.isfinite(root[i]).all() and np.isfinite(local[i]).all() and np.isfinite(positions[i]).all()
+                    and np.isfinite(rotations[i]).all()):
+                job.finish(error=NonFiniteSolution("the solver produced non-finite values (NaN or infinity); "
+                                                   "nothing was sent"))
+                continue
             job.finish(SolvedPose(root[i], local[i], positions[i], rotations[i],
                                   float(result.solve_seconds), len(jobs), iterations))

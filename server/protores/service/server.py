@@ -9,9 +9,11 @@ NOT_SERVING, new calls are refused, calls in progress get ``--grace`` seconds, e
 from __future__ import annotations
 
 import argparse
+import ipaddress
 import logging
 import os
 import signal
+import ssl
 import sys
 import threading
 import time
@@ -79,7 +81,7 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--refine-iterations", type=int, default=DEFAULT_REFINE_ITERATIONS,
                         help="refinement iterations for requests that ask for the default "
                              f"(refine_iterations = 0); default {DEFAULT_REFINE_ITERATIONS} = off")
-    parser.add_argument("--token", default=os.environ.get("PROTORES_TOKEN") or None,
+    parser.add_argument("--token", default=os.environ.get("PROTORES_TOKEN"),
                         help="require metadata 'authorization: Bearer TOKEN' on every call but health "
                              "(default: $PROTORES_TOKEN, which keeps the token out of the process list)")
     parser.add_argument("--tls-cert", default=None, help="PEM certificate chain (enables TLS; needs --tls-key)")
@@ -109,10 +111,44 @@ def _check_config(config: ServiceConfig) -> None:
         raise ProtoresError(f"--workers must be >= 2, got {config.workers}")
     if config.max_request_bytes < 1024:
         raise ProtoresError(f"--max-request-bytes must be >= 1024, got {config.max_request_bytes}")
-    if config.token is not None and (not config.token or any(c.isspace() for c in config.token)):
-        raise ProtoresError("--token must be non-empty and contain no whitespace")
+    if config.token is not None and not config.token:
+        # Silently serving without authentication would be the wrong way to fail.
+        raise ProtoresError("the token is empty (--token '' or PROTORES_TOKEN set to ''): an empty token "
+                            "would turn authentication off; give a token or unset PROTORES_TOKEN")
+    if config.token is not None and any(c.isspace() for c in config.token):
+        raise ProtoresError("--token (or PROTORES_TOKEN) must contain no whitespace")
     if (config.tls_cert is None) != (config.tls_key is None):
         raise ProtoresError("--tls-cert and --tls-key go together")
+    if config.tls_cert is not None:
+        _check_tls_pair(config.tls_cert, config.tls_key)
+
+
+def _check_tls_pair(cert: str, key: str) -> None:
+    """Names the real problem with a certificate/key pair (grpc only fails to bind)."""
+    _read_pem(cert, "--tls-cert")
+    _read_pem(key, "--tls-key")
+
+    def no_password():
+        raise ProtoresError(f"--tls-key {key}: the key is encrypted; give an unencrypted PEM key")
+
+    try:
+        ssl.SSLContext(ssl.PROTOCOL_TLS_SERVER).load_cert_chain(cert, key, password=no_password)
+    except ssl.SSLError as exc:
+        reason = exc.reason or str(exc)
+        if "KEY_VALUES_MISMATCH" in str(reason).upper():
+            raise ProtoresError(f"--tls-key {key} does not belong to --tls-cert {cert} "
+                                "(key values mismatch: swapped files or another certificate's key?)") from None
+        raise ProtoresError(f"--tls-cert {cert} / --tls-key {key}: not a usable certificate and key "
+                            f"({reason})") from None
+
+
+def _is_loopback(host: str) -> bool:
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host.strip("[]")).is_loopback
+    except ValueError:
+        return False
 
 
 def _read_pem(path: str, flag: str) -> bytes:
@@ -253,6 +289,9 @@ def start_server(config: ServiceConfig, solver=None) -> RunningServer:
     if port == 0:
         batcher.stop()
         raise ProtoresError(f"cannot listen on {address} (address in use or not available)")
+    if not _is_loopback(config.host) and not config.token and not config.tls_cert:
+        log.warning("protores serve: WARNING: listening on %s without --token or TLS: anyone who can reach "
+                    "this port can call it, unauthenticated and in plaintext", address)
     threads_before = set(threading.enumerate())
     server.start()
     library_threads = [thread for thread in threading.enumerate()
@@ -264,9 +303,9 @@ def start_server(config: ServiceConfig, solver=None) -> RunningServer:
 def run(args: argparse.Namespace) -> int:
     logging.basicConfig(level=logging.INFO, format="%(message)s", stream=sys.stderr)
     config = _config_from_args(args)
-    running = start_server(config)
     # The handler only records the signal: it runs on the main thread between bytecodes,
     # so taking any lock there (Event.set) can deadlock against the main thread's wait.
+    # Installed before the model loads, so a stop during start-up is a clean exit 0 too.
     received = []
 
     def request_stop(signum, frame):
@@ -274,6 +313,15 @@ def run(args: argparse.Namespace) -> int:
 
     signal.signal(signal.SIGTERM, request_stop)
     signal.signal(signal.SIGINT, request_stop)
+    log.info("protores serve: loading the model (%s)", config.checkpoint or "shipped default")
+    running = start_server(config)
+    if received:
+        log.info("protores serve: stop requested during start-up; stopping")
+        running.stop(0.0)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        log.info("protores serve: stopped")
+        return 0
     log.info("protores serve: model %s, %d joints, max batch %d, refine default %d%s%s",
              running.servicer._info.model_id, running.servicer._info.num_joints, config.max_batch,
              config.refine_iterations, ", TLS" if config.tls_cert else "",

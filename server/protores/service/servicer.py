@@ -18,7 +18,7 @@ from ..errors import ProtoresError
 from ..v1 import protores_pb2 as pb
 from ..v1 import protores_pb2_grpc as pb_grpc
 from . import PROTOCOL_MAJOR, PROTOCOL_VERSION, SERVICE_NAME
-from .batching import Batcher, SolveJob
+from .batching import Batcher, NonFiniteSolution, SolveJob
 from .conversion import fill_response, skeleton_to_message
 from .validation import RequestError, ValidRequest, validate_request
 
@@ -132,6 +132,8 @@ class PoseServicer(pb_grpc.PoseServiceServicer):
     def _abort_for(error: BaseException, context) -> None:
         if isinstance(error, (RequestError, ProtoresError)):
             context.abort(grpc.StatusCode.INVALID_ARGUMENT, str(error))
+        if isinstance(error, NonFiniteSolution):
+            context.abort(grpc.StatusCode.INTERNAL, str(error))
         context.abort(grpc.StatusCode.INTERNAL, f"solve failed: {type(error).__name__}")
 
     # ------------------------------------------------------------ RPCs
@@ -263,13 +265,15 @@ class TokenInterceptor(grpc.ServerInterceptor):
     """
 
     def __init__(self, token: str):
-        self._expected = f"Bearer {token}".encode()
+        self._expected = token.encode()
 
     def _allowed(self, metadata) -> bool:
         for key, value in metadata or ():
             if key == "authorization":
                 given = value.encode() if isinstance(value, str) else value
-                return hmac.compare_digest(given, self._expected)
+                # RFC 7235: the scheme is case-insensitive ("bearer" too); the token is not.
+                scheme, _, credentials = given.strip().partition(b" ")
+                return scheme.lower() == b"bearer" and hmac.compare_digest(credentials.strip(), self._expected)
         return False
 
     def intercept_service(self, continuation, handler_call_details):
