@@ -1,4 +1,5 @@
 #nullable enable
+using ProtoRes.Posing.Session;
 using ProtoRes.Posing.Unity;
 using UnityEditor;
 

@@ -1,5 +1,6 @@
 #nullable enable
 using System;
+using ProtoRes.Posing.Session;
 using ProtoRes.Posing.Kinematics;
 using ProtoRes.Posing.Retargeting;
 using ProtoRes.Posing.Unity;

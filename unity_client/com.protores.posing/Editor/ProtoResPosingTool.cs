@@ -1,6 +1,7 @@
 #nullable enable
 using System;
 using System.Collections.Generic;
+using ProtoRes.Posing.Session;
 using ProtoRes.Posing.Retargeting;
 using ProtoRes.Posing.Unity;
 using UnityEditor;

@@ -2,6 +2,7 @@
 using System;
 using System.Collections.Generic;
 using System.Threading.Tasks;
+using ProtoRes.Posing.Session;
 using ProtoRes.Posing.Retargeting;
 using UnityEngine;
 

@@ -2,14 +2,14 @@
 using System;
 using System.Collections.Generic;
 
-namespace ProtoRes.Posing.Unity
+namespace ProtoRes.Posing.Session
 {
     /// <summary>
     /// Every live <see cref="PosingConnection"/>, so one call can close them all. The editor calls
     /// <see cref="DisposeAll"/> before a domain reload, on play-mode changes and on quit: a gRPC
     /// channel (YAHH's native runtime) left open across a domain reload hangs the editor in
     /// "Reloading Domain". Players close theirs on <c>Application.quitting</c> (see
-    /// <c>PosingPlayerLifecycle</c>) and in <see cref="ProtoResPosingRig"/>'s OnDisable.
+    /// <c>PosingPlayerLifecycle</c>) and in the <c>ProtoResPosingRig</c> component's OnDisable.
     /// Engine-free.
     /// </summary>
     public static class PosingConnectionRegistry

@@ -10,7 +10,7 @@ using ProtoRes.Posing.Kinematics;
 using ProtoRes.Posing.Retargeting;
 using Protores.V1;
 
-namespace ProtoRes.Posing.Unity
+namespace ProtoRes.Posing.Session
 {
     /// <summary>
     /// The host object of one character's link to the pose service: owns the

@@ -1,5 +1,5 @@
 #nullable enable
-namespace ProtoRes.Posing.Unity
+namespace ProtoRes.Posing.Session
 {
     /// <summary>A snapshot of a <see cref="PosingConnection"/> for display (immutable).</summary>
     public sealed class PosingConnectionStatus

@@ -1,11 +1,5 @@
-// Tests of the Unity layer's engine-free host object (Runtime/Unity/PosingConnection*.cs)
-// against the real server. They need the real core (PoseClient, Retargeter, ...) and the
-// "kin" helper's Support/SyntheticRigs.cs, which this branch does not have yet: until the
-// core is merged the file compiles to nothing. To enable: merge the core, compile
-// PosingConnection.cs, PosingConnectionStatus.cs and PosingConnectionRegistry.cs into the
-// tests (or move them into Runtime/Core: they use no UnityEngine), then delete this #if.
-// Run so (5 passed) in a scratch tree merging this branch with h-kin 58441cb and h-client 43decd5.
-#if PROTORES_POSING_CONNECTION_TESTS
+// Tests of the engine-free host object (Runtime/Core/Session/PosingConnection*.cs) that the
+// Unity layer drives, against the real server.
 using System;
 using System.Collections.Generic;
 using System.Diagnostics;
@@ -13,13 +7,13 @@ using System.Net.Http;
 using System.Numerics;
 using System.Threading;
 using System.Threading.Tasks;
+using ProtoRes.Posing.Session;
 using ProtoRes.Posing.Kinematics;
 using ProtoRes.Posing.Retargeting;
 using ProtoRes.Posing.Tests.Support;
-using ProtoRes.Posing.Unity;
 using Xunit;
 
-namespace ProtoRes.Posing.Tests.UnityLayer
+namespace ProtoRes.Posing.Tests.Session
 {
     /// <summary>One real server for the class.</summary>
     public sealed class PosingConnectionServer : IDisposable
@@ -45,7 +39,7 @@ namespace ProtoRes.Posing.Tests.UnityLayer
         private async Task<PosingConnection> ConnectAsync(Uri? address = null)
         {
             var map = JointMap.CmuDefault;
-            using var probe = await Client.PoseClient.ConnectAsync(new Client.PoseClientOptions
+            using var probe = await ProtoRes.Posing.Client.PoseClient.ConnectAsync(new ProtoRes.Posing.Client.PoseClientOptions
             {
                 Address = _fixture.Server.Uri,
                 HttpHandler = new SocketsHttpHandler(),
@@ -163,4 +157,3 @@ namespace ProtoRes.Posing.Tests.UnityLayer
         }
     }
 }
-#endif
