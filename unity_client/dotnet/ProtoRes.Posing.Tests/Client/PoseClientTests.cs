@@ -164,7 +164,7 @@ namespace ProtoRes.Posing.Tests.Client
         public async Task TheExampleFileSolvesToTheSameFloatsAsThePythonClient()
         {
             var file = Path.Combine(RepositoryPaths.Root, "examples", "effectors.json");
-            var effectors = EffectorJson.Read(file);
+            var effectors = EffectorFile.Read(file);
             Assert.Equal(6, effectors.Count);
             using var client = await _fixture.ConnectAsync();
             // Refinement off explicitly: the network's answer alone, no iteration-order effects.
