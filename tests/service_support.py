@@ -13,7 +13,7 @@ import sys
 import threading
 import time
 from pathlib import Path
-from typing import List, Optional
+from typing import List, Optional, Sequence
 
 from protores.checkpoint import DEFAULT_CHECKPOINT
 
@@ -30,12 +30,15 @@ def shipped_checkpoint() -> Path:
 class ServerProcess:
     """A running ``protores serve``; ``address``, ``port``, ``stderr_text()``, ``stop()``."""
 
-    def __init__(self, args: List[str], startup_timeout: float = 60.0):
-        env = dict(os.environ, PYTHONUNBUFFERED="1")
+    def __init__(self, args: List[str], startup_timeout: float = 60.0,
+                 launcher: Sequence[str] = ("-m", "protores.cli"), env: Optional[dict] = None):
+        """``launcher``: the ``python`` arguments before ``serve`` (see ``runtime_only``);
+        ``env``: extra environment variables."""
+        env = dict(os.environ, PYTHONUNBUFFERED="1", **(env or {}))
         env.setdefault("OMP_NUM_THREADS", "1")
         env.pop("PROTORES_TOKEN", None)  # tests pass --token themselves
         self.process = subprocess.Popen(
-            [sys.executable, "-m", "protores.cli", "serve", *args],
+            [sys.executable, *launcher, "serve", *args],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=str(REPO),
         )
         self._stderr: List[str] = []

@@ -11,7 +11,7 @@ from protores.kinematics import forward_kinematics
 from protores.model import ARCHITECTURES, ModelOutput
 from protores.skeleton import Skeleton
 
-import protores_training.baselines as baselines
+import protores.networks as baselines
 from protores_training.benchmark_files import make_benchmark, load_benchmark
 
 ARCHS = ["transformer", "masked_fcr"]

@@ -14,7 +14,7 @@ from protores.effectors import LOOK_AT, POSITION, ROTATION, Effector, EffectorBa
 from protores.errors import ProtoresError
 from protores.rotations import matrix_to_rotation_6d, quaternion_to_matrix
 from protores.service.batching import Batcher, SolveJob
-from protores.service.conversion import effector_to_message, skeleton_from_message, skeleton_to_message
+from protores.wire import effector_to_message, skeleton_from_message, skeleton_to_message
 from protores.service.validation import RequestError, quaternion_to_6d, validate_request
 from protores.solver import Solver
 from protores.v1 import protores_pb2 as pb

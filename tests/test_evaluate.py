@@ -9,7 +9,7 @@ from protores.cli import main as protores_main
 from protores.model import ARCHITECTURES, ProtoRes, resolve_config
 from protores.skeleton import Skeleton
 
-import protores_training.baselines  # noqa: F401  (registers the baselines)
+import protores.networks  # noqa: F401  (registers the baselines)
 from protores_training.benchmark_files import make_benchmark
 
 

@@ -31,11 +31,10 @@ import numpy as np
 
 from .effectors import Effector
 from .errors import ProtoresError
-from .service import PROTOCOL_MAJOR
-from .service.conversion import effector_to_message, skeleton_from_message
 from .skeleton import Skeleton
 from .v1 import protores_pb2 as pb
 from .v1 import protores_pb2_grpc as pb_grpc
+from .wire import PROTOCOL_MAJOR, effector_to_message, skeleton_from_message
 
 __all__ = [
     "PoseClient",

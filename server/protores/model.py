@@ -28,7 +28,9 @@ Conventions: right-handed, Y up, metres; matrices act on column vectors.
 
 Architectures are registered by name (``ARCHITECTURES``) so checkpoints can rebuild any
 of them; every one is built as ``Cls(config, skeleton)`` and maps an
-:class:`~protores.effectors.EffectorBatch` to a :class:`ModelOutput`.
+:class:`~protores.effectors.EffectorBatch` to a :class:`ModelOutput`. ProtoRes registers
+here; the paper's baseline networks in :mod:`protores.networks` (loaded on first need by
+:func:`find_architecture`).
 """
 from __future__ import annotations
 
@@ -110,15 +112,11 @@ def register_architecture(name: str, cls: Type[nn.Module]) -> Type[nn.Module]:
 def find_architecture(name: str) -> Optional[Type[nn.Module]]:
     """The class registered as ``name``, or ``None``.
 
-    The baselines live in the training package and register when it is imported, so an
-    unknown name triggers that import once (a runtime without the training package just
-    finds nothing).
+    The baseline networks (:mod:`protores.networks`) build on this module's pieces, so
+    they cannot be imported here at load time; an unknown name imports them once.
     """
     if name not in ARCHITECTURES:
-        try:
-            importlib.import_module("protores_training.baselines")
-        except ImportError:
-            pass
+        importlib.import_module("protores.networks")
     return ARCHITECTURES.get(name)
 
 

@@ -2,7 +2,6 @@
 
 * :mod:`.validation` — wire requests → checked :class:`~protores.effectors.EffectorBatch`
   rows, or a message naming the bad effector and field.
-* :mod:`.conversion` — skeletons, solve results and effectors to and from messages.
 * :mod:`.batching` — the worker that gathers concurrent requests into one forward pass.
 * :mod:`.servicer` — the ``protores.v1.PoseService`` implementation, latest-wins
   streams and the token check.
@@ -10,9 +9,6 @@
   ``protores serve`` command.
 
 Nothing here imports matplotlib, tqdm or the training package; health checking and
-reflection are optional (imported only when installed).
+reflection are optional (imported only when installed). The protocol's version, type
+mapping and message conversion live in :mod:`protores.wire`, which the client shares.
 """
-
-PROTOCOL_MAJOR = 1
-PROTOCOL_VERSION = f"protores.v1/{PROTOCOL_MAJOR}"
-SERVICE_NAME = "protores.v1.PoseService"

@@ -26,7 +26,7 @@ import grpc
 
 from ..errors import ProtoresError
 from ..v1 import protores_pb2 as pb
-from . import SERVICE_NAME
+from ..wire import SERVICE_NAME
 from .batching import Batcher
 from .servicer import PoseServicer, TokenInterceptor, pose_service_handler
 

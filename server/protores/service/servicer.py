@@ -17,9 +17,8 @@ from .. import __version__
 from ..errors import ProtoresError
 from ..v1 import protores_pb2 as pb
 from ..v1 import protores_pb2_grpc as pb_grpc
-from . import PROTOCOL_MAJOR, PROTOCOL_VERSION, SERVICE_NAME
+from ..wire import PROTOCOL_MAJOR, PROTOCOL_VERSION, SERVICE_NAME, fill_response, skeleton_to_message
 from .batching import Batcher, NonFiniteSolution, SolveJob
-from .conversion import fill_response, skeleton_to_message
 from .validation import RequestError, ValidRequest, validate_request
 
 __all__ = ["PoseServicer", "StreamSession", "TokenInterceptor", "Undecodable", "pose_service_handler"]

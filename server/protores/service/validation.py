@@ -15,18 +15,12 @@ from typing import Dict, Sequence
 import numpy as np
 import torch
 
-from ..effectors import LOOK_AT, POSITION, ROTATION, EffectorBatch
-from ..v1 import protores_pb2 as pb
+from ..effectors import LOOK_AT, ROTATION, EffectorBatch
+from ..wire import WIRE_TO_KIND
 
 __all__ = ["RequestError", "ValidRequest", "validate_request", "MAX_COORDINATE",
            "MAX_REFINE_ITERATIONS", "WIRE_TO_KIND", "quaternion_to_6d"]
 
-# Wire enum value -> the model's effector type id (wire value minus one).
-WIRE_TO_KIND = {
-    pb.EFFECTOR_TYPE_POSITION: POSITION,
-    pb.EFFECTOR_TYPE_ROTATION: ROTATION,
-    pb.EFFECTOR_TYPE_LOOK_AT: LOOK_AT,
-}
 # Largest accepted |coordinate| in metres (and |tolerance|): far beyond any pose, small
 # enough that float32 arithmetic in the network cannot overflow.
 MAX_COORDINATE = 1.0e4

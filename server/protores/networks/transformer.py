@@ -12,7 +12,7 @@ Translation invariance and the output assembly (GPD root, FK) are the same as Pr
 (:func:`protores.model.positional_centroid`, :func:`protores.model.pose_from_decoders`).
 Conventions: right-handed, Y up, metres; matrices act on column vectors.
 
-Training-only code: it may use APIs newer than the runtime's torch 1.13.
+Runtime code (checkpoints of it are servable): it must run on torch 1.13 as well as 2.x.
 """
 from __future__ import annotations
 
@@ -22,9 +22,9 @@ from typing import Dict, Optional
 import torch
 from torch import nn
 
-from protores.effectors import EffectorBatch
-from protores.errors import ProtoresError
-from protores.model import (
+from ..effectors import EffectorBatch
+from ..errors import ProtoresError
+from ..model import (
     IDENTITY_6D,
     ModelOutput,
     attach_skeleton,
@@ -32,7 +32,7 @@ from protores.model import (
     pose_from_decoders,
     positional_centroid,
 )
-from protores.skeleton import Skeleton
+from ..skeleton import Skeleton
 
 __all__ = ["EffectorTransformer", "TRANSFORMER_DEFAULT_CONFIG", "TRANSFORMER_PRESETS"]
 

@@ -1,4 +1,9 @@
-"""Between wire messages and the runtime's objects (skeletons, poses, effectors).
+"""The wire protocol's Python side, shared by the server (:mod:`protores.service`) and
+the client (:mod:`protores.client`): its version, the effector-type mapping, and
+conversion between messages and the runtime's objects (skeletons, poses, effectors).
+
+Depends only on the generated code (:mod:`protores.v1`) and the runtime's data types,
+never on the service package, so a client does not load the server.
 
 Wire layout (see ``proto/protores/v1/protores.proto``): packed float arrays, joint-major,
 quaternions ``(x, y, z, w)``, metres, right-handed, Y up. The same conventions as the
@@ -10,23 +15,35 @@ from typing import Optional
 
 import numpy as np
 
-from ..effectors import LOOK_AT, POSITION, ROTATION, Effector
-from ..skeleton import Skeleton
-from ..v1 import protores_pb2 as pb
+from .effectors import LOOK_AT, POSITION, ROTATION, Effector
+from .skeleton import Skeleton
+from .v1 import protores_pb2 as pb
 
 __all__ = [
+    "PROTOCOL_MAJOR",
+    "PROTOCOL_VERSION",
+    "SERVICE_NAME",
+    "KIND_TO_WIRE",
+    "WIRE_TO_KIND",
     "skeleton_to_message",
     "skeleton_from_message",
     "effector_to_message",
     "fill_response",
-    "KIND_TO_WIRE",
 ]
 
+# A client refuses a server whose GetInfo reports another major version.
+PROTOCOL_MAJOR = 1
+PROTOCOL_VERSION = f"protores.v1/{PROTOCOL_MAJOR}"
+SERVICE_NAME = "protores.v1.PoseService"
+
+# The runtime's effector type id -> wire enum value (wire value = type id + 1; 0 is
+# EFFECTOR_TYPE_UNSPECIFIED).
 KIND_TO_WIRE = {
     POSITION: pb.EFFECTOR_TYPE_POSITION,
     ROTATION: pb.EFFECTOR_TYPE_ROTATION,
     LOOK_AT: pb.EFFECTOR_TYPE_LOOK_AT,
 }
+WIRE_TO_KIND = {wire: kind for kind, wire in KIND_TO_WIRE.items()}
 
 
 def skeleton_to_message(skeleton: Skeleton) -> "pb.Skeleton":

@@ -18,8 +18,8 @@ from typing import Dict, Optional
 import torch
 from torch import nn
 
-from protores.effectors import EffectorBatch
-from protores.model import (
+from ..effectors import EffectorBatch
+from ..model import (
     IDENTITY_6D,
     PRESETS as PROTORES_PRESETS,
     FCResidualStack,
@@ -30,7 +30,7 @@ from protores.model import (
     positional_centroid,
     resolve_config as resolve_protores_config,
 )
-from protores.skeleton import Skeleton
+from ..skeleton import Skeleton
 
 __all__ = ["MaskedFCR", "SLOT_FEATURES"]
 
