@@ -3,7 +3,8 @@
 # numpy 1.24): a --system-site-packages venv, the project installed --no-deps, nothing from
 # PyPI. Installs the packages with apt where they are missing.
 #
-#   bash .ci/debian12.sh service   # only the service tests (the runtime promise)
+#   bash .ci/debian12.sh service   # only the service tests (the runtime promise), with the
+#                                  # training package unimportable (tests/runtime_only.py)
 #   bash .ci/debian12.sh full      # the README's default suite, then the slow tests
 #
 # Leaves the venv at .venv-debian12 (the C# tests use its python to run the server).
@@ -28,7 +29,9 @@ python -c "import torch, grpc, google.protobuf as pb, numpy; print('torch', torc
 python -m pip install -q --no-deps --no-build-isolation -e .
 case "$suite" in
     service)
-        python -m pytest -m "service and not slow" -p no:cacheprovider
+        # The runtime alone: protores_training blocked, its test modules not collected.
+        PYTHONPATH="$PWD/tests${PYTHONPATH:+:$PYTHONPATH}" \
+            python -m pytest -m "service and not slow" -p no:cacheprovider -p runtime_only
         ;;
     full)
         echo "== Debian packages: default test suite (README: python -m pytest)"

@@ -14,6 +14,7 @@ Two uses:
 """
 from __future__ import annotations
 
+import ast
 import os
 import sys
 from importlib.abc import MetaPathFinder
@@ -64,5 +65,29 @@ def launcher(names: Sequence[str]) -> List[str]:
     return ["-c", code]
 
 
+def _imports_at_top_level(path: Path, names: frozenset) -> bool:
+    """Whether module ``path`` imports one of ``names`` in its own body (not in a function)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"), str(path))
+    for node in tree.body:
+        if isinstance(node, ast.Import):
+            found = [alias.name for alias in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            found = [node.module]
+        else:
+            continue
+        if any(name.split(".")[0] in names for name in found):
+            return True
+    return False
+
+
 def pytest_configure(config) -> None:
     block(TRAINING, os.environ.get(RECORD_ENV))
+
+
+def pytest_ignore_collect(collection_path, config):
+    """Test modules of the training package (they import it at the top) are not collected;
+    any other test that reaches for it fails, which is the point of this run."""
+    path = Path(collection_path)
+    if path.suffix == ".py" and path.name.startswith("test_"):
+        return True if _imports_at_top_level(path, frozenset(TRAINING)) else None
+    return None

@@ -47,7 +47,7 @@ def test_solve_writes_a_consistent_pose_json(server, capsys, tmp_path):
     assert pose["effectors"] == json.loads(EXAMPLE.read_text())["effectors"]
 
 
-@pytest.mark.service
+# Not a service test: reading the BVH back needs the training package's reader.
 def test_solve_writes_a_bvh_that_reads_back_to_the_same_pose(server, capsys, tmp_path):
     bvh = pytest.importorskip("protores_training.bvh")
     code, _, err = _solve(capsys, server, "--effectors", str(EXAMPLE), "--out", str(tmp_path / "pose.json"))

@@ -45,14 +45,17 @@ def client(server):
 
 @pytest.fixture(scope="module")
 def requests():
-    """``[(EffectorBatch of one request, wire effectors)]`` from random-08 (positions + rotations)."""
-    from protores_training.benchmark_files import load_benchmark_file
+    """``[(EffectorBatch of one request, wire effectors)]`` from random-08 (positions + rotations).
 
-    bench = load_benchmark_file(BENCH / "random-08.npz")
+    Read with numpy, not the training package's reader: this is a service test, which
+    must run where only the runtime is installed (``.ci/debian12.sh service``)."""
+    dtypes = {"joint_ids": torch.int64, "types": torch.int64, "data": torch.float32,
+              "tolerances": torch.float32, "weights": torch.float32}
+    with np.load(BENCH / "random-08.npz", allow_pickle=False) as archive:
+        arrays = {name: torch.from_numpy(archive[name][POSES]).to(dtype) for name, dtype in dtypes.items()}
     out = []
-    for i in POSES:
-        batch = EffectorBatch(*(getattr(bench.effectors, name)[i:i + 1]
-                                for name in ("joint_ids", "types", "data", "tolerances", "weights")))
+    for i in range(len(POSES)):
+        batch = EffectorBatch(*(arrays[name][i:i + 1] for name in dtypes))
         wire = []
         for joint, kind, row in zip(batch.joint_ids[0].tolist(), batch.types[0].tolist(), batch.data[0].double()):
             if kind == POSITION:
