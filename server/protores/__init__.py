@@ -6,12 +6,17 @@ Layout (each module can be read on its own):
 * :mod:`protores.skeleton` — the :class:`~protores.skeleton.Skeleton` a model carries.
 * :mod:`protores.kinematics` — forward kinematics, mirroring, vertical rotation.
 * :mod:`protores.effectors` — effectors as objects and as padded tensor batches.
-* :mod:`protores.model` — the ProtoRes network; :mod:`protores.checkpoint` — its files.
+* :mod:`protores.model` — the ProtoRes network and the architecture registry;
+  :mod:`protores.networks` — the paper's baseline networks; :mod:`protores.checkpoint` —
+  their files.
 * :mod:`protores.solver` — effectors in, pose out (the network, then optional refinement).
-* :mod:`protores.service` — the gRPC server; :mod:`protores.client` — its Python client.
-* :mod:`protores.cli` — the ``protores`` command.
+* :mod:`protores.wire` — the wire protocol's version and message conversion;
+  :mod:`protores.service` — the gRPC server; :mod:`protores.client` — its Python client.
+* :mod:`protores.cli` — the ``protores`` command (other packages add commands through
+  the ``protores.commands`` entry-point group).
 
 Convention everywhere: right-handed, Y up, metres, quaternions ``(x, y, z, w)``.
+The runtime never imports the training package; training builds on the runtime.
 """
 
 __version__ = "0.1.0"

@@ -71,7 +71,7 @@ def _plugin_commands() -> Dict[str, Command]:
             continue
         try:
             command = entry.load()
-        except ImportError:  # declared by an install whose package is gone: not available
+        except (ImportError, AttributeError):  # declared by an install whose code is gone
             continue
         # By shape, not isinstance: under ``python -m protores.cli`` this module is
         # ``__main__`` and the plugin's ``Command`` is another copy of the class.
