@@ -18,13 +18,12 @@ import pytest
 import torch
 
 import runtime_only
+from protores.cli import TRAINING_COMMANDS, available_commands
 from protores.client import PoseClient
 from protores.effectors import LOOK_AT, POSITION, Effector, EffectorBatch
 from protores.rotations import quaternion_to_matrix
 from protores.solver import Solver
 from service_support import REPO, ServerProcess, shipped_checkpoint
-
-pytestmark = pytest.mark.service
 
 RUNTIME = REPO / "server" / "protores"
 TRAINING_PACKAGE = "protores_training"
@@ -57,6 +56,7 @@ def _training_attempts(record: Path):
     return [name for name in _refused(record) if name.split(".")[0] == TRAINING_PACKAGE]
 
 
+@pytest.mark.service
 def test_no_runtime_module_names_the_training_package():
     # Text, not just import statements: importlib.import_module("...") and entry strings count.
     offenders = [str(path.relative_to(REPO)) for path in sorted(RUNTIME.rglob("*.py"))
@@ -64,6 +64,7 @@ def test_no_runtime_module_names_the_training_package():
     assert offenders == []
 
 
+@pytest.mark.service
 def test_every_runtime_module_and_network_loads_without_training_or_extras(tmp_path):
     record = tmp_path / "refused.txt"
     code = (
@@ -84,6 +85,7 @@ def test_every_runtime_module_and_network_loads_without_training_or_extras(tmp_p
     assert _training_attempts(record) == []  # not even a caught attempt
 
 
+@pytest.mark.service
 def test_training_commands_say_they_need_the_training_package(tmp_path):
     record = tmp_path / "refused.txt"
     code = ("from protores.cli import main\n"
@@ -98,6 +100,7 @@ def test_training_commands_say_they_need_the_training_package(tmp_path):
     assert "  serve " in done.stdout and "need the training package" in done.stdout
 
 
+@pytest.mark.service
 def test_render_without_matplotlib_names_the_missing_package(tmp_path):
     code = (f"from protores.cli import main\n"
             f"print('CODE', main(['render', {str(tmp_path / 'pose.json')!r}, '-o', {str(tmp_path / 'p.png')!r}]))\n")
@@ -108,6 +111,7 @@ def test_render_without_matplotlib_names_the_missing_package(tmp_path):
             "(install 'protores[render]' or 'protores[train]')") in done.stderr
 
 
+@pytest.mark.service
 def test_serves_and_solves_without_training_or_extras(tmp_path):
     record = tmp_path / "refused.txt"
     server = ServerProcess(["--port", "0", "--threads", "1", "--checkpoint", str(shipped_checkpoint())],
@@ -134,3 +138,13 @@ def test_serves_and_solves_without_training_or_extras(tmp_path):
     # It looked for the optional services (so the blocker was in force) and never for training.
     assert "grpc_health.v1" in refused or "grpc_health" in refused
     assert _training_attempts(record) == []
+
+
+# Not a service test: it is about the training package being installed.
+def test_the_training_package_registers_its_commands_through_the_entry_point_group():
+    commands = available_commands()
+    assert list(commands) == ["data", "train", "bench", "eval", "serve", "solve", "render"], (
+        "the protores.commands entry points are missing: re-run 'pip install -e .' for this checkout")
+    assert {name: commands[name].module for name in TRAINING_COMMANDS} == {
+        "data": "protores_training.data_cli", "train": "protores_training.train",
+        "bench": "protores_training.benchmark_files", "eval": "protores_training.evaluate"}
