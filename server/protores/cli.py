@@ -82,7 +82,8 @@ def _plugin_commands() -> Dict[str, Command]:
 
 
 def available_commands() -> Dict[str, Command]:
-    """Every command this installation has: plugins' in declared order, then the runtime's."""
+    """Every command this installation has: the training package's in workflow order (data,
+    train, bench, eval), any other plugin's by name, then the runtime's."""
     plugins = _plugin_commands()
     ordered = {name: plugins.pop(name) for name in TRAINING_COMMANDS if name in plugins}
     ordered.update(sorted(plugins.items()))
