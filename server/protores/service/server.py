@@ -5,6 +5,7 @@ check, TLS, message-size limits, and — when their packages are installed — t
 health service and server reflection. When ready it prints exactly one line to stdout,
 ``protores: listening on HOST:PORT``. SIGINT/SIGTERM stop it gracefully: health turns
 NOT_SERVING, new calls are refused, calls in progress get ``--grace`` seconds, exit 0.
+With ``--processes N`` (N > 1, Linux) :mod:`.processes` runs N such servers on one port.
 """
 from __future__ import annotations
 
@@ -63,6 +64,7 @@ class ServiceConfig:
     max_request_bytes: int = DEFAULT_MAX_REQUEST_BYTES
     workers: int = DEFAULT_WORKERS
     grace: float = 5.0
+    processes: int = 1
 
 
 def configure_parser(parser: argparse.ArgumentParser) -> None:
@@ -92,6 +94,10 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
                         help=f"server threads = most calls and streams served at once (default {DEFAULT_WORKERS})")
     parser.add_argument("--grace", type=float, default=5.0,
                         help="seconds calls in progress get to finish on SIGINT/SIGTERM (default 5)")
+    parser.add_argument("--processes", type=int, default=1,
+                        help="server processes sharing the port (SO_REUSEPORT, Linux only), each with its "
+                             "own model and --threads torch threads; a connection, and so a stream, stays "
+                             "with the process that accepted it (default 1)")
 
 
 def _config_from_args(args: argparse.Namespace) -> ServiceConfig:
@@ -107,6 +113,12 @@ def _check_config(config: ServiceConfig) -> None:
         raise ProtoresError(f"--batch-window-ms must be >= 0, got {config.batch_window_ms}")
     if config.refine_iterations < 0:
         raise ProtoresError(f"--refine-iterations must be >= 0, got {config.refine_iterations}")
+    if config.processes < 1:
+        raise ProtoresError(f"--processes must be >= 1, got {config.processes}")
+    if config.processes > 1 and not sys.platform.startswith("linux"):
+        # Elsewhere SO_REUSEPORT does not spread connections over the listeners.
+        raise ProtoresError(f"--processes {config.processes} needs Linux (SO_REUSEPORT load balancing); "
+                            f"this is {sys.platform}: run one process per port instead")
     if config.workers < 2:
         raise ProtoresError(f"--workers must be >= 2, got {config.workers}")
     if config.max_request_bytes < 1024:
@@ -236,8 +248,12 @@ class RunningServer:
         return True
 
 
-def start_server(config: ServiceConfig, solver=None) -> RunningServer:
-    """Load the model (unless ``solver`` is given), bind, start; return the handle."""
+def start_server(config: ServiceConfig, solver=None, reuse_port: bool = False) -> RunningServer:
+    """Load the model (unless ``solver`` is given), bind, start; return the handle.
+
+    ``reuse_port`` shares the port with other processes (a worker of ``--processes``,
+    whose supervisor has checked that the port was free); otherwise a port in use fails.
+    """
     _check_config(config)
     if solver is None:
         import torch
@@ -270,7 +286,8 @@ def start_server(config: ServiceConfig, solver=None) -> RunningServer:
         options=[
             ("grpc.max_receive_message_length", limit),
             ("grpc.max_send_message_length", 16 << 20),
-            ("grpc.so_reuseport", 0),  # a port in use must be an error, not shared
+            # A port in use must be an error, not shared, unless the supervisor shares it.
+            ("grpc.so_reuseport", 1 if reuse_port else 0),
         ],
         maximum_concurrent_rpcs=config.workers,
     )
@@ -303,6 +320,15 @@ def start_server(config: ServiceConfig, solver=None) -> RunningServer:
 def run(args: argparse.Namespace) -> int:
     logging.basicConfig(level=logging.INFO, format="%(message)s", stream=sys.stderr)
     config = _config_from_args(args)
+    if config.processes > 1:
+        from .processes import serve_processes
+
+        return serve_processes(config)
+    return serve(config, announce=lambda address: print(f"protores: listening on {address}", flush=True))
+
+
+def serve(config: ServiceConfig, announce, reuse_port: bool = False) -> int:
+    """Serve until SIGINT/SIGTERM; ``announce(address)`` once ready. Returns the exit status."""
     # The handler only records the signal: it runs on the main thread between bytecodes,
     # so taking any lock there (Event.set) can deadlock against the main thread's wait.
     # Installed before the model loads, so a stop during start-up is a clean exit 0 too.
@@ -313,8 +339,12 @@ def run(args: argparse.Namespace) -> int:
 
     signal.signal(signal.SIGTERM, request_stop)
     signal.signal(signal.SIGINT, request_stop)
+    if hasattr(signal, "pthread_sigmask"):
+        # A --processes supervisor starts its workers with these blocked, so that a stop
+        # arriving before this point is held for the handler rather than killing them.
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGTERM, signal.SIGINT})
     log.info("protores serve: loading the model (%s)", config.checkpoint or "shipped default")
-    running = start_server(config)
+    running = start_server(config, reuse_port=reuse_port)
     if received:
         log.info("protores serve: stop requested during start-up; stopping")
         running.stop(0.0)
@@ -326,7 +356,7 @@ def run(args: argparse.Namespace) -> int:
              running.servicer._info.model_id, running.servicer._info.num_joints, config.max_batch,
              config.refine_iterations, ", TLS" if config.tls_cert else "",
              ", token required" if config.token else "")
-    print(f"protores: listening on {running.address}", flush=True)
+    announce(running.address)
     while not received:
         time.sleep(0.1)  # a signal interrupts the sleep and runs the handler
     log.info("protores serve: stopping (grace %.1f s)", config.grace)
