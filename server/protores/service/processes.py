@@ -61,22 +61,26 @@ def serve_processes(config: ServiceConfig) -> int:
     """Run ``config.processes`` workers on one port until SIGINT/SIGTERM; the exit status."""
     _check_config(config)
     received: List[int] = []
+    previous = {signum: signal.getsignal(signum) for signum in STOP_SIGNALS}
     with _reserve_port(config.host, config.port) as port:
         for signum in STOP_SIGNALS:  # record only, as in serve(): the main loop acts on it
             signal.signal(signum, lambda signum, frame: received.append(signum))
         address = _format_address(config.host, port)
-        log.info("protores serve: starting %d processes on %s", config.processes, address)
         worker_config = dataclasses.replace(config, port=port, processes=1)
         group = _WorkerGroup(worker_config, config.processes)
+        log.info("protores serve: started %d processes on %s (pids %s); each loads the model",
+                 config.processes, address, ", ".join(str(worker.pid) for worker in group.workers))
         try:
             status = group.supervise(received, announce=lambda: print(f"{READY_PREFIX}{address}", flush=True))
         finally:
             group.kill_leftovers()
+    if group.error is not None:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+        raise ProtoresError(group.error)
     # Stopped: late signals must not turn the exit status into death by signal.
     for signum in STOP_SIGNALS:
         signal.signal(signum, signal.SIG_IGN)
-    if group.error is not None:
-        raise ProtoresError(group.error)
     log.info("protores serve: stopped")
     return status
 
