@@ -10,7 +10,9 @@ Three kinds (the integer is the model's type id and the wire enum's value minus 
 
 ``tolerance`` (metres-like noise std the model was trained with; 0 = strict) and
 ``weight`` (blend weight; 0 removes the effector, which is also how batches are padded)
-go with every effector.
+go with every effector. Only the ratios of one request's weights matter: the solver
+divides them by their largest (:meth:`EffectorBatch.with_relative_weights`), so 1e-12 and
+1 mean the same for a single effector.
 
 :class:`EffectorBatch` is the tensor form the network, refinement and losses share:
 ``B`` requests padded to ``N`` effectors each. Its ``data`` row is the model input of
@@ -19,7 +21,7 @@ columns); look-at ``[target x, y, z, local direction x, y, z]``.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import List, Optional, Sequence, Union
 
 import torch
@@ -69,6 +71,9 @@ class EffectorBatch:
         data: ``(B, N, 6)`` float, the model-input row.
         tolerances: ``(B, N)`` float, >= 0.
         weights: ``(B, N)`` float, >= 0; 0 marks padding.
+        validated: set by :func:`protores.service.validation.validate_request`, which has
+            checked everything :meth:`protores.solver.Solver.check` checks (against the
+            served skeleton) and made the weights relative; the solver then skips both.
     """
 
     joint_ids: torch.Tensor
@@ -76,6 +81,7 @@ class EffectorBatch:
     data: torch.Tensor
     tolerances: torch.Tensor
     weights: torch.Tensor
+    validated: bool = False
 
     @property
     def batch_size(self) -> int:
@@ -93,7 +99,20 @@ class EffectorBatch:
             self.data.to(**float_kw),
             self.tolerances.to(**float_kw),
             self.weights.to(**float_kw),
+            self.validated,
         )
+
+    def with_relative_weights(self) -> "EffectorBatch":
+        """The same batch with each request's weights divided by its largest weight.
+
+        Blend weights are relative: dividing them all by one number must not change a
+        pose, yet the network's weighted means and refinement's cost see absolute values
+        (and float32 cannot hold tiny ones exactly). The largest weight of a request
+        becomes 1; an all-zero request stays all zero.
+        """
+        largest = self.weights.amax(dim=1, keepdim=True)
+        scale = torch.where(largest > 0, largest, torch.ones_like(largest))
+        return replace(self, weights=self.weights / scale)
 
     # ---------------------------------------------------------------- helpers
     def mask(self, kind: int) -> torch.Tensor:
@@ -144,7 +163,10 @@ class EffectorBatch:
 
     @staticmethod
     def concatenate(batches: Sequence["EffectorBatch"]) -> "EffectorBatch":
-        """Stack batches along B, padding each to the largest N with weight-0 rows."""
+        """Stack batches along B, padding each to the largest N with weight-0 rows.
+
+        The result is ``validated`` only when every part is.
+        """
         n = max(batch.num_effectors for batch in batches)
 
         def pad(t: torch.Tensor, width: int) -> torch.Tensor:
@@ -157,5 +179,6 @@ class EffectorBatch:
             *(
                 torch.cat([pad(getattr(batch, name), n) for batch in batches], dim=0)
                 for name in ("joint_ids", "types", "data", "tolerances", "weights")
-            )
+            ),
+            validated=all(batch.validated for batch in batches),
         )

@@ -230,11 +230,13 @@ def weighted_mean_rows(values: torch.Tensor, weights: torch.Tensor) -> torch.Ten
     """Blend-weighted mean over the row axis: ``sum_i w_i v_i / sum_i w_i``.
 
     ``values (B, N, D)``, ``weights (B, N)`` → ``(B, D)``. Rows of weight 0 contribute
-    nothing; an all-zero weight row gives 0 (not NaN).
+    nothing; an all-zero weight row gives 0 (not NaN). Scaling all weights of a row by
+    any positive number leaves its mean unchanged (no floor on the sum: a floor made
+    tiny weights shrink the mean towards 0).
     """
     total = (values * weights.unsqueeze(-1)).sum(dim=1)
     norm = weights.sum(dim=1, keepdim=True)
-    return total / norm.clamp_min(1e-8)
+    return total / torch.where(norm > 0, norm, torch.ones_like(norm))
 
 
 def positional_centroid(effectors: EffectorBatch) -> torch.Tensor:

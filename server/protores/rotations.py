@@ -127,7 +127,11 @@ _SHEPPERD_CACHE: dict = {}
 def _shepperd_constants(like: torch.Tensor):
     key = (like.dtype, like.device)
     if key not in _SHEPPERD_CACHE:
-        _SHEPPERD_CACHE[key] = (_SHEPPERD_MATRIX.to(like), _SHEPPERD_CONSTANT.to(like))
+        # Made outside inference mode whatever the caller's mode: a tensor created under
+        # torch.inference_mode can never take part in autograd, and this cache outlives
+        # the call (the first solve in a process would break every later backward pass).
+        with torch.inference_mode(False):
+            _SHEPPERD_CACHE[key] = (_SHEPPERD_MATRIX.to(like), _SHEPPERD_CONSTANT.to(like))
     return _SHEPPERD_CACHE[key]
 
 
@@ -141,7 +145,9 @@ def matrix_to_quaternion(matrix: torch.Tensor) -> torch.Tensor:
     batch_shape = matrix.shape[:-2]
     weights, constant = _shepperd_constants(matrix)
     rows = torch.addmm(constant, matrix.reshape(-1, 9), weights).reshape(-1, 4, 4)
-    best = rows.diagonal(dim1=-2, dim2=-1).argmax(dim=-1)
+    # argmax over the strided diagonal view is about twice as slow at batch 64 (19 joints)
+    # as copying the 4 diagonal entries out first (benchmarks/bench_solve_speed.py).
+    best = rows.diagonal(dim1=-2, dim2=-1).contiguous().argmax(dim=-1)
     row = torch.gather(rows, 1, best.view(-1, 1, 1).expand(-1, 1, 4)).squeeze(1)
     # Dividing by the row's norm undoes its scale 4·|q_k|; taking the sign of its w entry
     # (4·q_k·w) as well leaves w >= 0.
