@@ -288,6 +288,10 @@ class ProtoRes(nn.Module):
     ``config`` is resolved through :func:`resolve_config` (missing keys take defaults).
     """
 
+    # Its forward branches only on shapes, never on values, so a trace per shape is exact
+    # (protores.fast_forward traces architectures that say so).
+    traceable = True
+
     def __init__(self, config: Dict, skeleton: Skeleton):
         super().__init__()
         cfg = resolve_config(config)

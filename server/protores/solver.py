@@ -1,9 +1,11 @@
 """Effectors in, pose out: the network, then (optionally) exact-effector refinement.
 
 :class:`Solver` wraps a loaded checkpoint for the service and the CLI. It checks a
-request against the model's skeleton, runs the network under ``torch.inference_mode``
-and, when asked, refines the pose with :func:`protores.refine.refine_pose` (imported
-only then, since it needs autograd).
+request against the model's skeleton (unless :mod:`protores.service.validation` already
+did), makes the blend weights relative, runs the network under ``torch.inference_mode``
+— traced by :class:`protores.fast_forward.FastForward` where it can be, eagerly
+otherwise — and, when asked, refines the pose with :func:`protores.refine.refine_pose`
+(imported only then, since it needs autograd).
 
 Outputs follow the project conventions: right-handed, Y up, metres, quaternions
 ``(x, y, z, w)`` with ``w >= 0``; local rotations are in the parent's frame (the root's
@@ -22,6 +24,7 @@ import torch
 from .checkpoint import DEFAULT_CHECKPOINT, checkpoint_paths, load_checkpoint
 from .effectors import EffectorBatch
 from .errors import ProtoresError
+from .fast_forward import FastForward, jit_disabled_by_env
 from .rotations import matrix_to_quaternion
 from .skeleton import Skeleton
 
@@ -40,7 +43,8 @@ class SolveResult:
         local_rotations: ``(B, J, 4)`` quaternions ``(x, y, z, w)``.
         global_positions: ``(B, J, 3)`` metres.
         global_rotations: ``(B, J, 4)`` quaternions ``(x, y, z, w)``.
-        solve_seconds: wall time of network plus refinement.
+        solve_seconds: wall time of the whole :meth:`Solver.solve` call: checks,
+            network, refinement and quaternion conversions.
     """
 
     root_positions: torch.Tensor
@@ -67,13 +71,17 @@ class Solver:
         max_effectors: the most effectors one request may carry (64).
         default_refine_iterations: refinement iterations the caller's "default" means.
         metadata: the checkpoint's JSON metadata.
+        forward: the :class:`~protores.fast_forward.FastForward` that runs the network
+            (``jit=False``, or ``PROTORES_NO_JIT=1`` in the environment, keeps it eager).
     """
 
     max_effectors = MAX_EFFECTORS
 
     def __init__(self, model: torch.nn.Module, metadata: Dict, model_id: str,
-                 device: Union[str, torch.device] = "cpu", default_refine_iterations: int = 0):
+                 device: Union[str, torch.device] = "cpu", default_refine_iterations: int = 0,
+                 jit: Optional[bool] = None):
         self.model = model.eval()
+        self.forward = FastForward(self.model, enabled=not jit_disabled_by_env() if jit is None else jit)
         self.metadata = metadata
         self.model_id = model_id
         self.device = torch.device(device)
@@ -84,10 +92,11 @@ class Solver:
 
     @classmethod
     def load(cls, path=None, device: Union[str, torch.device] = "cpu", threads: Optional[int] = None,
-             default_refine_iterations: int = 0) -> "Solver":
+             default_refine_iterations: int = 0, jit: Optional[bool] = None) -> "Solver":
         """Load checkpoint ``path`` (``None``: the shipped model) onto ``device``.
 
-        ``threads`` sets torch's intra-op thread count (``None`` leaves it alone).
+        ``threads`` sets torch's intra-op thread count (``None`` leaves it alone);
+        ``jit`` turns the traced forward on or off (``None``: on unless ``PROTORES_NO_JIT``).
         """
         if threads is not None:
             if int(threads) < 1:
@@ -98,7 +107,7 @@ class Solver:
         weights_path, _ = checkpoint_paths(path)
         model_id = f"{weights_path.stem}-{_weights_hash(weights_path)}"
         return cls(model, metadata, model_id, device=device,
-                   default_refine_iterations=default_refine_iterations)
+                   default_refine_iterations=default_refine_iterations, jit=jit)
 
     # ------------------------------------------------------------ checking
     def check(self, batch: EffectorBatch) -> None:
@@ -133,27 +142,33 @@ class Solver:
 
     # ------------------------------------------------------------ solving
     def solve(self, batch: EffectorBatch, refine_iterations: int = 0) -> SolveResult:
-        """Solve ``B`` requests; ``refine_iterations > 0`` refines towards the effectors."""
-        self.check(batch)
+        """Solve ``B`` requests; ``refine_iterations > 0`` refines towards the effectors.
+
+        A batch marked ``validated`` (by the service's request validation) is not checked
+        again and already has relative weights.
+        """
         start = time.perf_counter()
+        if not batch.validated:
+            self.check(batch)
+            batch = batch.with_relative_weights()
         batch = batch.to(self.device, torch.float32)
         with torch.inference_mode():
-            out = self.model(batch)
-            local, root = out.local_rotations, out.root_positions
-            global_rot, global_pos = out.global_rotations, out.global_positions
-        if refine_iterations and refine_iterations > 0:
+            pose = self.forward(batch)
+        refine = bool(refine_iterations and refine_iterations > 0)
+        if not refine:
+            root, local_q, global_pos, global_q = (pose.root_positions, pose.local_quaternions,
+                                                   pose.global_positions, pose.global_quaternions)
+        else:
             from .refine import refine_pose_with_world  # imported only when used
 
             # Refinement hands back the FK of its answer too (it computed it): no second FK.
             local, root, global_rot, global_pos = refine_pose_with_world(
-                local, root, batch, self._offsets, self._parents, int(refine_iterations))
-        with torch.inference_mode():
-            result = SolveResult(
-                root_positions=root.float(),
-                local_rotations=matrix_to_quaternion(local).float(),
-                global_positions=global_pos.float(),
-                global_rotations=matrix_to_quaternion(global_rot).float(),
-                solve_seconds=0.0,
-            )
+                pose.local_matrices, pose.root_positions, batch, self._offsets, self._parents,
+                int(refine_iterations))
+            with torch.inference_mode():
+                local_q, global_q = matrix_to_quaternion(local), matrix_to_quaternion(global_rot)
+        result = SolveResult(root_positions=root.float(), local_rotations=local_q.float(),
+                             global_positions=global_pos.float(), global_rotations=global_q.float(),
+                             solve_seconds=0.0)
         result.solve_seconds = time.perf_counter() - start
         return result

@@ -4,7 +4,9 @@ Every rule raises :class:`RequestError` with a message that names the effector a
 field (``"effectors[3].rotation: zero quaternion"``); the servicer answers it with
 ``INVALID_ARGUMENT``. What passes is safe to hand to the solver: finite numbers within
 :data:`MAX_COORDINATE`, unit quaternions and directions, known joints, non-negative
-tolerances and weights, and at least one effector with a positive weight.
+tolerances and weights, and at least one effector with a positive weight. Weights are
+made relative (divided by the request's largest), so only their ratios matter. The batch
+is marked ``validated`` so the solver does not check it a second time.
 """
 from __future__ import annotations
 
@@ -195,8 +197,12 @@ def validate_request(request, joint_index: Dict[str, int], max_effectors: int) -
             if weight < 0:
                 raise RequestError(f"{field}.weight: {weight:g} is negative")
         weights.append(weight)
-    if not any(w > 0 for w in weights):
+    largest = max(weights)
+    if not largest > 0:
         raise RequestError("effectors: every weight is 0; at least one effector must count")
+    # Weights are relative: divided by the largest here, in double precision, so that a
+    # tiny one (1e-12, or one below float32's range) means what 1 means.
+    weights = [w / largest for w in weights]
 
     # Two arrays, the fields are views of them: numpy builds an array from lists far
     # faster than torch.tensor does, and from_numpy shares its memory.
@@ -204,5 +210,5 @@ def validate_request(request, joint_index: Dict[str, int], max_effectors: int) -
         [[row + (t, w) for row, t, w in zip(rows, tolerances, weights)]], dtype=np.float32))  # (1, N, 8)
     ids = torch.from_numpy(np.array([[joint_ids], [kinds]], dtype=np.int64))  # (2, 1, N)
     batch = EffectorBatch(joint_ids=ids[0], types=ids[1], data=numbers[..., :6],
-                          tolerances=numbers[..., 6], weights=numbers[..., 7])
+                          tolerances=numbers[..., 6], weights=numbers[..., 7], validated=True)
     return ValidRequest(int(request.sequence), batch, bool(options.return_global), refine)

@@ -1,0 +1,207 @@
+"""The serving forward pass as a traced TorchScript graph, with the eager code as fallback.
+
+At batch 1 a solve is a few hundred small torch operations, and what they cost is
+Python dispatch rather than arithmetic. :class:`FastForward` records the network and
+both quaternion conversions once with ``torch.jit.trace``, then ``torch.jit.freeze``
+(weights become constants) and ``torch.jit.optimize_for_inference``, and runs that
+graph instead (``benchmarks/bench_solve_speed.py`` measures both side by side).
+
+Shapes: ``torch.jit.trace`` records tensor sizes as graph operations, and this
+forward branches on shapes only where the batch has 2,048 poses or more (the forward
+kinematics' large-batch layout), so **one** trace serves every batch of 1–64 requests
+with 1–64 effectors. Nothing is padded. Each new ``(B, N)`` is nonetheless checked once
+against the eager forward on the first real batch of that shape before the graph is
+trusted with it (a shape that disagreed stays eager). Measured on the shipped model: the
+one graph runs as fast as graphs traced for each shape, where one graph per shape
+bucket would cost 5–7 MB and 0.1–0.5 s each (49 buckets: about 0.3 GB, seconds of
+tracing).
+
+Fallbacks: the eager path runs when the fast path is turned off (``jit=False`` or the
+environment variable ``PROTORES_NO_JIT=1``), when the architecture does not declare
+itself traceable (a class attribute ``traceable = True``; tracing silently freezes
+data-dependent branches, so only architectures known to have none opt in), for shapes
+beyond 64 × 64, and when tracing fails or the graph disagrees with the eager forward
+(logged once).
+"""
+from __future__ import annotations
+
+import logging
+import os
+import threading
+import warnings
+from typing import Dict, NamedTuple, Optional, Tuple
+
+import torch
+from torch import nn
+
+from .effectors import EffectorBatch
+from .rotations import matrix_to_quaternion
+
+__all__ = ["PoseTensors", "FastForward", "eager_pose", "pose_difference", "jit_disabled_by_env",
+           "MAX_TRACED_BATCH", "MAX_TRACED_EFFECTORS"]
+
+log = logging.getLogger("protores.fast_forward")
+
+# The largest batch and effector count run traced (the service's limits); beyond them the
+# forward kinematics may take its other, large-batch branch, so they run eagerly.
+MAX_TRACED_BATCH = 64
+MAX_TRACED_EFFECTORS = 64
+_FIELDS = ("joint_ids", "types", "data", "tolerances", "weights")
+
+
+class PoseTensors(NamedTuple):
+    """One forward pass: matrices for refinement, quaternions for the answer."""
+
+    root_positions: torch.Tensor  # (B, 3)
+    local_matrices: torch.Tensor  # (B, J, 3, 3)
+    global_positions: torch.Tensor  # (B, J, 3)
+    global_matrices: torch.Tensor  # (B, J, 3, 3)
+    local_quaternions: torch.Tensor  # (B, J, 4)
+    global_quaternions: torch.Tensor  # (B, J, 4)
+
+
+def jit_disabled_by_env() -> bool:
+    """``PROTORES_NO_JIT`` set to anything but ``""``/``0`` turns the fast path off."""
+    return os.environ.get("PROTORES_NO_JIT", "").strip() not in ("", "0")
+
+
+class _PoseGraph(nn.Module):
+    """The forward pass on plain tensors (what tracing needs): model, then conversions."""
+
+    def __init__(self, model: nn.Module):
+        super().__init__()
+        self.model = model
+
+    def forward(self, joint_ids, types, data, tolerances, weights) -> Tuple[torch.Tensor, ...]:
+        out = self.model(EffectorBatch(joint_ids, types, data, tolerances, weights))
+        return (out.root_positions, out.local_rotations, out.global_positions, out.global_rotations,
+                matrix_to_quaternion(out.local_rotations), matrix_to_quaternion(out.global_rotations))
+
+
+def _inputs(batch: EffectorBatch) -> Tuple[torch.Tensor, ...]:
+    return tuple(getattr(batch, name) for name in _FIELDS)
+
+
+def eager_pose(model: nn.Module, batch: EffectorBatch) -> PoseTensors:
+    """The reference forward pass (no tracing); call under ``torch.inference_mode``."""
+    return PoseTensors(*_PoseGraph(model)(*_inputs(batch)))
+
+
+def pose_difference(a: PoseTensors, b: PoseTensors) -> float:
+    """Largest element difference of two forward passes, beyond float32 rounding.
+
+    Quaternions compare up to sign (``q`` and ``-q`` are one rotation; ``w`` near 0 may
+    round either way), everything else element by element, relative to 1 or the value.
+    """
+    worst = 0.0
+    for name, x, y in zip(PoseTensors._fields, a, b):
+        if not x.numel():
+            continue
+        error = (x - y).abs()
+        if name.endswith("quaternions"):
+            error = torch.minimum(error.sum(-1), (x + y).abs().sum(-1))
+            x = x.norm(dim=-1)
+        worst = max(worst, float((error / x.abs().clamp_min(1.0)).max()))
+    return worst
+
+
+# The graph must match the eager forward to this (relative, float32) on each new shape.
+AGREEMENT = 1e-5
+
+
+def _tracing_batch(num_joints: int, device) -> EffectorBatch:
+    """A fixed 2 x 3 batch of every effector type (sizes other than 1, so no size-1 case
+    can be mistaken for a constant); only shapes matter for the trace itself."""
+    joint_ids = torch.tensor([[0, 1 % num_joints, 2 % num_joints], [3 % num_joints, 0, 1 % num_joints]])
+    types = torch.tensor([[0, 1, 2], [2, 0, 1]])
+    data = torch.tensor([0.1, 1.0, 0.2, 0.0, 0.0, 1.0]).repeat(2, 3, 1)
+    return EffectorBatch(joint_ids.to(device), types.to(device), data.to(device),
+                         torch.full((2, 3), 0.01, device=device), torch.ones(2, 3, device=device))
+
+
+class FastForward:
+    """Runs a model's forward (plus quaternion conversions) traced where it can.
+
+    ``FastForward(model, enabled)``; call it with a float32 :class:`EffectorBatch` on the
+    model's device under ``torch.inference_mode``. ``describe()`` says which path runs.
+    """
+
+    def __init__(self, model: nn.Module, enabled: bool = True):
+        self.model = model
+        self._module = _PoseGraph(model).eval()
+        self.enabled = bool(enabled) and bool(getattr(model, "traceable", False))
+        self._graph: Optional[torch.jit.ScriptModule] = None
+        self._traced = False  # tracing was attempted (it happens once)
+        self._checked: Dict[Tuple[int, int], bool] = {}  # (B, N) -> graph agrees there
+        self._lock = threading.Lock()
+
+    def describe(self) -> str:
+        """``"eager"``, or ``"traced"`` and how many shapes it has been checked on."""
+        if not self.enabled or (self._traced and self._graph is None):
+            return "eager"
+        return f"traced ({sum(self._checked.values())} shapes checked)"
+
+    def uses_graph_for(self, batch_size: int, num_effectors: int) -> bool:
+        """Whether a batch of this shape runs on the traced graph (after its first solve)."""
+        return self._graph is not None and self._checked.get((batch_size, num_effectors), False)
+
+    def __call__(self, batch: EffectorBatch) -> PoseTensors:
+        shape = (batch.batch_size, batch.num_effectors)
+        if not (self.enabled and 1 <= shape[0] <= MAX_TRACED_BATCH and 1 <= shape[1] <= MAX_TRACED_EFFECTORS):
+            return eager_pose(self.model, batch)
+        graph = self.prepare()
+        agrees = self._checked.get(shape)
+        if graph is None or agrees is False:
+            return eager_pose(self.model, batch)
+        inputs = _inputs(batch)
+        if agrees is None:
+            return self._check_shape(graph, batch, shape)
+        return PoseTensors(*graph(*inputs))
+
+    def prepare(self) -> Optional[torch.jit.ScriptModule]:
+        """Trace now if not yet done (e.g. at start-up); the graph, or ``None`` if eager."""
+        if not self.enabled:
+            return None
+        if not self._traced:
+            with self._lock:
+                if not self._traced:  # another thread may have traced it meanwhile
+                    self._graph = self._trace()
+                    self._traced = True
+        return self._graph
+
+    # ------------------------------------------------------------ internals
+    def _check_shape(self, graph, batch: EffectorBatch, shape: Tuple[int, int]) -> PoseTensors:
+        """First batch of a new shape: run both paths, trust the graph there if they agree."""
+        expected = eager_pose(self.model, batch)
+        got = PoseTensors(*graph(*_inputs(batch)))
+        difference = pose_difference(expected, got)
+        agrees = difference <= AGREEMENT
+        if not agrees:
+            log.warning("protores: the traced forward pass differs from the eager one by %g for "
+                        "batch %d x %d effectors; that shape runs eagerly", difference, *shape)
+        self._checked[shape] = agrees
+        return expected
+
+    def _trace(self) -> Optional[torch.jit.ScriptModule]:
+        """A frozen, optimised trace of the forward, or ``None`` (logged) if tracing fails."""
+        device = self.model.offsets.device if hasattr(self.model, "offsets") else torch.device("cpu")
+        num_joints = int(getattr(self.model, "num_joints", 4))
+        try:
+            # Tracing must record ordinary tensors whatever mode the caller is in.
+            with torch.inference_mode(False), torch.no_grad(), warnings.catch_warnings():
+                # The trace warns where Python reads sizes (FK's branches): expected here.
+                warnings.simplefilter("ignore", torch.jit.TracerWarning)
+                inputs = _inputs(_tracing_batch(num_joints, device))
+                traced = torch.jit.trace(self._module, inputs, check_trace=False)
+                graph = torch.jit.freeze(traced.eval())
+                try:
+                    graph = torch.jit.optimize_for_inference(graph)
+                except Exception as exc:  # some builds lack a pass; the frozen graph is fine
+                    log.info("optimize_for_inference unavailable (%s); using the frozen trace", exc)
+                # The first runs of a TorchScript graph profile and optimise it: do them now.
+                for _ in range(2):
+                    graph(*inputs)
+        except Exception as exc:
+            log.warning("protores: tracing the forward pass failed (%s); solving eagerly", exc)
+            return None
+        return graph
