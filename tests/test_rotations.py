@@ -172,3 +172,20 @@ def test_hypothesis_every_conversion_round_trips(quaternion, order):
     assert torch.allclose(rot.rotation_6d_to_matrix(rot.matrix_to_rotation_6d(m)), m, atol=TOL)
     assert torch.allclose(rot.axis_angle_to_matrix(rot.matrix_to_axis_angle(m)), m, atol=TOL)
     assert torch.allclose(rot.euler_to_matrix(rot.matrix_to_euler(m, order), order), m, atol=TOL)
+
+
+def test_autograd_through_matrix_to_quaternion_after_a_solve():
+    """The conversion's cached constants must not be inference tensors: a solve (which
+    runs under torch.inference_mode) used to break every later backward pass."""
+    from protores.effectors import POSITION, Effector, EffectorBatch
+    from protores.solver import Solver
+
+    rot._SHEPPERD_CACHE.clear()  # as in a fresh process
+    Solver.load().solve(EffectorBatch.from_effectors([[Effector(0, POSITION, position=[0, 1, 0])]]))
+    with torch.inference_mode():  # what the eager solve path does
+        rot.matrix_to_quaternion(random_rotations(2).float())
+    axis_angle = torch.tensor([[0.3, -0.2, 0.1]], requires_grad=True)
+    rot.matrix_to_quaternion(rot.axis_angle_to_matrix(axis_angle))[..., :3].sum().backward()
+    # d/da of sin(|a|/2) a/|a| summed is finite and close to 1/2 per axis near zero
+    assert axis_angle.grad is not None and bool(torch.isfinite(axis_angle.grad).all())
+    torch.testing.assert_close(axis_angle.grad, torch.full((1, 3), 0.5), atol=0.05, rtol=0)
