@@ -1,16 +1,30 @@
-"""Solve latency of ProtoRes sizes on this CPU: batch 1, a few effectors, in-process.
+"""Solve latency of ProtoRes sizes on this CPU, eager beside traced, in one process.
 
 Times :meth:`protores.solver.Solver.solve` (request check, network, FK, quaternion
-conversion; no gRPC) for each preset on the dataset's skeleton, and optionally the
-shipped checkpoint, and prints a table of median and 90th-percentile milliseconds.
+conversions; no gRPC) for each preset on the dataset's skeleton, and optionally the
+shipped checkpoint, at each batch size, with three solvers on the same model
+interleaved call by call (so the machine's other load hits them alike):
+
+* ``eager``: ``Solver(jit=False)``, the plain PyTorch forward;
+* ``traced``: the default fast path (``protores.fast_forward``: one frozen,
+  ``optimize_for_inference``-d trace of the forward and both conversions);
+* ``traced, validated``: the same with a batch the service's validation marked as
+  checked, so ``Solver.check`` is skipped (what the server does).
+
+A second table times ``matrix_to_quaternion``'s candidate choice (``argmax`` over the
+strided diagonal as before, and over a contiguous copy as now) at batch 1 and 64.
 
     python benchmarks/bench_solve_speed.py --data data/cmu --threads 1
-    python benchmarks/bench_solve_speed.py --data data/cmu --presets tiny,small --shipped
+    python benchmarks/bench_solve_speed.py --shipped --presets "" --batch-sizes 1,64
 """
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
+import os
+import platform
+import subprocess
 import time
 
 import numpy as np
@@ -18,28 +32,80 @@ import torch
 
 from protores.effectors import POSITION, Effector, EffectorBatch
 from protores.model import ProtoRes, count_parameters, resolve_config
+from protores.rotations import _shepperd_constants, axis_angle_to_matrix, matrix_to_quaternion
 from protores.skeleton import Skeleton
 from protores.solver import Solver
 
+SOLVERS = ("eager", "traced", "traced, validated")
 
-def five_point_request(skeleton: Skeleton) -> EffectorBatch:
-    """Positions on chest, both hands and both feet (or the first five joints)."""
+
+def cpu_model() -> str:
+    try:
+        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
+        for line in out.splitlines():
+            if line.startswith("Model name:"):
+                return line.split(":", 1)[1].strip()
+    except (OSError, subprocess.CalledProcessError):
+        pass
+    return platform.processor() or "unknown CPU"
+
+
+def five_point_request(skeleton: Skeleton, batch_size: int) -> EffectorBatch:
+    """Positions on chest, both hands and both feet (or the first five joints), ``B`` times."""
     wanted = ["chest", "rHand", "lHand", "rFoot", "lFoot"]
     joints = [skeleton.names.index(n) for n in wanted if n in skeleton.names] or list(range(5))
     rest = np.cumsum(skeleton.offsets, axis=0)  # rough positions, the values do not matter
-    return EffectorBatch.from_effectors([[Effector(j, POSITION, position=rest[j].tolist()) for j in joints]])
+    request = [Effector(j, POSITION, position=rest[j].tolist()) for j in joints]
+    return EffectorBatch.from_effectors([request] * batch_size)
 
 
-def time_solver(solver: Solver, batch: EffectorBatch, repeats: int) -> tuple:
+def time_interleaved(calls: dict, repeats: int) -> dict:
+    """p50 and p90 milliseconds of each zero-argument call, run in turn ``repeats`` times."""
     for _ in range(20):
-        solver.solve(batch)
-    times = []
+        for call in calls.values():
+            call()
+    times = {name: [] for name in calls}
     for _ in range(repeats):
-        start = time.perf_counter()
-        solver.solve(batch)
-        times.append(time.perf_counter() - start)
-    times = np.array(times) * 1000.0
-    return float(np.median(times)), float(np.percentile(times, 90))
+        for name, call in calls.items():
+            start = time.perf_counter()
+            call()
+            times[name].append(time.perf_counter() - start)
+    return {name: (float(np.median(v)) * 1e3, float(np.percentile(v, 90)) * 1e3) for name, v in times.items()}
+
+
+def solver_rows(name: str, model: torch.nn.Module, skeleton: Skeleton, batch_sizes, repeats: int):
+    eager = Solver(model, {}, model_id=name, jit=False)
+    traced = Solver(model, {}, model_id=name, jit=True)
+    rows = []
+    for b in batch_sizes:
+        batch = five_point_request(skeleton, b).with_relative_weights()
+        validated = dataclasses.replace(batch, validated=True)
+        times = time_interleaved({"eager": lambda: eager.solve(batch), "traced": lambda: traced.solve(batch),
+                                  "traced, validated": lambda: traced.solve(validated)}, repeats)
+        rows.append((name, count_parameters(model), b, times, traced.forward.describe()))
+    return rows
+
+
+def _strided_argmax_quaternion(matrix: torch.Tensor) -> torch.Tensor:
+    """``matrix_to_quaternion`` as it was: argmax over the strided diagonal view."""
+    batch_shape = matrix.shape[:-2]
+    weights, constant = _shepperd_constants(matrix)
+    rows = torch.addmm(constant, matrix.reshape(-1, 9), weights).reshape(-1, 4, 4)
+    best = rows.diagonal(dim1=-2, dim2=-1).argmax(dim=-1)
+    row = torch.gather(rows, 1, best.view(-1, 1, 1).expand(-1, 1, 4)).squeeze(1)
+    scale = torch.copysign(row.norm(dim=-1, keepdim=True).clamp_min(1e-12).reciprocal(), row[:, 3:4])
+    return (row * scale).reshape(batch_shape + (4,))
+
+
+def conversion_rows(num_joints: int, repeats: int):
+    rows = []
+    for b in (1, 64):
+        matrices = axis_angle_to_matrix(torch.randn(b, num_joints, 3, generator=torch.Generator().manual_seed(b)))
+        with torch.inference_mode():
+            times = time_interleaved({"strided": lambda: _strided_argmax_quaternion(matrices),
+                                      "contiguous": lambda: matrix_to_quaternion(matrices)}, repeats * 3)
+        rows.append((b, times))
+    return rows
 
 
 def main() -> None:
@@ -48,29 +114,44 @@ def main() -> None:
     parser.add_argument("--presets", default="tiny,small,medium,paper")
     parser.add_argument("--configs", default="[]", help="JSON list of extra config dicts to time")
     parser.add_argument("--shipped", action="store_true", help="also time the shipped checkpoint")
+    parser.add_argument("--batch-sizes", default="1", help="comma-separated batch sizes (default 1)")
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--repeats", type=int, default=300)
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    skeleton = Skeleton.load(f"{args.data}/skeleton.json")
-    batch = five_point_request(skeleton)
-    rows = []
+    batch_sizes = [int(v) for v in args.batch_sizes.split(",") if v]
     candidates = [(name, resolve_config(preset=name)) for name in args.presets.split(",") if name]
     candidates += [(json.dumps(c, sort_keys=True), resolve_config(c)) for c in json.loads(args.configs)]
+    rows = []
+    skeleton = None
+    if candidates:
+        skeleton = Skeleton.load(f"{args.data}/skeleton.json")
     for name, config in candidates:
         torch.manual_seed(0)
-        model = ProtoRes(config, skeleton).eval()
-        solver = Solver(model, {}, model_id=name)
-        rows.append((name, count_parameters(model)) + time_solver(solver, batch, args.repeats))
+        rows += solver_rows(name, ProtoRes(config, skeleton).eval(), skeleton, batch_sizes, args.repeats)
     if args.shipped:
-        solver = Solver.load()
-        rows.append((f"shipped ({solver.model_id})", count_parameters(solver.model))
-                    + time_solver(solver, batch, args.repeats))
-    print(f"Solver.solve latency, batch 1, {batch.num_effectors} position effectors, "
-          f"{args.threads} thread(s), {args.repeats} repeats, torch {torch.__version__}")
-    print(f"| model | parameters | p50 ms | p90 ms |\n| --- | ---: | ---: | ---: |")
-    for name, params, p50, p90 in rows:
-        print(f"| {name} | {params:,} | {p50:.2f} | {p90:.2f} |")
+        shipped = Solver.load()
+        skeleton = shipped.skeleton
+        rows += solver_rows(f"shipped ({shipped.model_id})", shipped.model, skeleton, batch_sizes, args.repeats)
+    if skeleton is None:
+        raise SystemExit("nothing to time: give --presets or --shipped")
+    print(f"CPU {cpu_model()}; load average {' '.join(f'{v:.2f}' for v in os.getloadavg())}; "
+          f"torch {torch.__version__}, {args.threads} thread(s)")
+    print(f"Solver.solve latency, 5 position effectors per request, {args.repeats} repeats, "
+          f"the three solvers interleaved call by call")
+    print("| model | parameters | batch | eager p50 ms | traced p50 ms | traced, validated p50 ms | "
+          "eager / traced | eager / traced, validated | p90 ms (same order) |")
+    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |")
+    for name, params, b, times, path in rows:
+        p50 = [times[s][0] for s in SOLVERS]
+        p90 = " / ".join(f"{times[s][1]:.2f}" for s in SOLVERS)
+        print(f"| {name} | {params:,} | {b} | {p50[0]:.3f} | {p50[1]:.3f} | {p50[2]:.3f} | "
+              f"{p50[0] / p50[1]:.2f}x | {p50[0] / p50[2]:.2f}x | {p90} |")
+    print(f"\nmatrix_to_quaternion, {skeleton.num_joints} joints per pose, argmax over the diagonal")
+    print("| batch | strided p50 µs | contiguous p50 µs | strided / contiguous |\n| ---: | ---: | ---: | ---: |")
+    for b, times in conversion_rows(skeleton.num_joints, args.repeats):
+        s, c = times["strided"][0] * 1e3, times["contiguous"][0] * 1e3
+        print(f"| {b} | {s:.1f} | {c:.1f} | {s / c:.2f}x |")
 
 
 if __name__ == "__main__":
