@@ -1,0 +1,160 @@
+"""gRPC unary round trip of ``protores serve`` beside grpcio's own floor, in one run.
+
+    python benchmarks/bench_echo_floor.py [--checkpoint FILE] [--calls 2000]
+
+Three servers, each a subprocess on loopback, all sync grpcio servers with a thread
+pool like ``protores serve``:
+
+* **echo**: a minimal grpcio server (this file, ``--echo-server``) that answers each
+  call with a fixed reply of the size of a real ``SolveResponse`` — grpcio-python's
+  floor for these message sizes, with no protobuf parsing and no work;
+* **protores, traced**: ``protores serve`` as shipped (the traced forward);
+* **protores, eager**: the same with ``PROTORES_NO_JIT=1``.
+
+One client in this process sends the same pre-serialised ``SolveRequest`` (the README
+example's effectors) to all three, call by call in turn, so the machine's other load hits
+them alike, and receives raw bytes (no client-side parsing in any row). Prints the CPU
+model and load average, p50/p99 per server and each round trip / echo floor ratio.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import re
+import subprocess
+import sys
+import time
+from concurrent import futures
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+LISTENING = re.compile(r"^(?:protores|echo): listening on (\S+)$")
+SOLVE_METHOD = "/protores.v1.PoseService/Solve"
+ECHO_METHOD = "/bench.Echo/Echo"
+
+
+def cpu_model() -> str:
+    try:
+        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
+        for line in out.splitlines():
+            if line.startswith("Model name:"):
+                return line.split(":", 1)[1].strip()
+    except (OSError, subprocess.CalledProcessError):
+        pass
+    return platform.processor() or "unknown CPU"
+
+
+def run_echo_server(reply_bytes: int, workers: int) -> int:
+    """The echo server: bytes in, a fixed ``reply_bytes`` reply out; runs until killed."""
+    import grpc
+
+    reply = b"\x00" * reply_bytes
+    handler = grpc.method_handlers_generic_handler(
+        "bench.Echo", {"Echo": grpc.unary_unary_rpc_method_handler(lambda request, context: reply)})
+    server = grpc.server(futures.ThreadPoolExecutor(max_workers=workers), handlers=[handler])
+    port = server.add_insecure_port("127.0.0.1:0")
+    server.start()
+    print(f"echo: listening on 127.0.0.1:{port}", flush=True)
+    server.wait_for_termination()
+    return 0
+
+
+class Subprocess:
+    """A server subprocess that prints ``...: listening on HOST:PORT`` first."""
+
+    def __init__(self, command, env=None):
+        self.process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+                                        env=dict(os.environ, PYTHONUNBUFFERED="1", **(env or {})), cwd=str(REPO))
+        line = self.process.stdout.readline().strip()
+        match = LISTENING.match(line)
+        if not match:
+            self.process.kill()
+            raise SystemExit(f"{command[2:4]} did not start (first line {line!r})")
+        self.address = match.group(1)
+
+    def stop(self):
+        self.process.terminate()
+        self.process.wait(30)
+
+
+def example_request() -> bytes:
+    from protores.client import _request, effectors_from_json
+
+    effectors = effectors_from_json(json.loads((REPO / "examples" / "effectors.json").read_text()))
+    return _request(effectors, 1, True, -1).SerializeToString()  # refinement off
+
+
+def time_round_trips(calls: dict, count: int) -> dict:
+    """p50/p99 ms of each zero-argument call, run in turn ``count`` times after a warm-up."""
+    for _ in range(50):
+        for call in calls.values():
+            call()
+    times = {name: [] for name in calls}
+    for _ in range(count):
+        for name, call in calls.items():
+            start = time.perf_counter()
+            call()
+            times[name].append(time.perf_counter() - start)
+    return {name: (float(np.percentile(v, 50)) * 1e3, float(np.percentile(v, 99)) * 1e3) for name, v in times.items()}
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--checkpoint", default=None, help="checkpoint (default: the shipped model)")
+    parser.add_argument("--threads", type=int, default=1, help="torch threads of the servers (default 1)")
+    parser.add_argument("--calls", type=int, default=2000, help="round trips per server (default 2000)")
+    parser.add_argument("--echo-server", type=int, metavar="REPLY_BYTES", help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.echo_server is not None:
+        return run_echo_server(args.echo_server, workers=16)
+    sys.path.insert(0, str(REPO / "server"))
+    import grpc
+
+    from protores.checkpoint import DEFAULT_CHECKPOINT
+
+    checkpoint = args.checkpoint or str(DEFAULT_CHECKPOINT)
+    request = example_request()
+    serve = [sys.executable, "-m", "protores.cli", "serve", "--port", "0", "--checkpoint", checkpoint,
+             "--threads", str(args.threads)]
+    servers = {"protores, traced": Subprocess(serve, {"PROTORES_NO_JIT": "0"}),
+               "protores, eager": Subprocess(serve, {"PROTORES_NO_JIT": "1"})}
+    channels = []
+    try:
+        calls = {}
+        for name, server in servers.items():
+            channel = grpc.insecure_channel(server.address)
+            channels.append(channel)
+            calls[name] = (lambda method: lambda: method(request, timeout=30))(channel.unary_unary(SOLVE_METHOD))
+        reply_bytes = len(calls["protores, traced"]())
+        servers["echo"] = Subprocess([sys.executable, __file__, "--echo-server", str(reply_bytes)])
+        channel = grpc.insecure_channel(servers["echo"].address)
+        channels.append(channel)
+        calls = {"echo": (lambda method: lambda: method(request, timeout=30))(channel.unary_unary(ECHO_METHOD)),
+                 **calls}
+        results = time_round_trips(calls, args.calls)
+    finally:
+        for channel in channels:
+            channel.close()
+        for server in servers.values():
+            server.stop()
+    import torch
+
+    floor = results["echo"][0]
+    print(f"CPU {cpu_model()} ({os.cpu_count()} logical); load average "
+          f"{' '.join(f'{v:.2f}' for v in os.getloadavg())} at the end; grpcio {grpc.__version__}, "
+          f"torch {torch.__version__}, {args.threads} torch thread(s)")
+    print(f"unary round trip, one client, {args.calls} calls per server interleaved; request {len(request)} B, "
+          f"reply {reply_bytes} B")
+    print("| server | p50 ms | p99 ms | p50 / echo floor |\n| --- | ---: | ---: | ---: |")
+    for name in ("echo", "protores, traced", "protores, eager"):
+        p50, p99 = results[name]
+        print(f"| {name} | {p50:.3f} | {p99:.3f} | {p50 / floor:.2f}x |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
