@@ -143,6 +143,8 @@ def main() -> None:
           "eager / traced | eager / traced, validated | p90 ms (same order) |")
     print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |")
     for name, params, b, times, path in rows:
+        if not path.startswith("traced"):
+            name += " (trace unavailable: the traced columns ran eagerly)"
         p50 = [times[s][0] for s in SOLVERS]
         p90 = " / ".join(f"{times[s][1]:.2f}" for s in SOLVERS)
         print(f"| {name} | {params:,} | {b} | {p50[0]:.3f} | {p50[1]:.3f} | {p50[2]:.3f} | "

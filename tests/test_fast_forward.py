@@ -138,3 +138,19 @@ def test_solve_seconds_covers_the_whole_solve(traced):
     result = traced.solve(batch, refine_iterations=2)
     elapsed = time.perf_counter() - start
     assert 0 < result.solve_seconds <= elapsed
+
+
+def test_only_batches_made_wholly_of_validated_requests_skip_the_check(traced):
+    import dataclasses
+
+    from protores.errors import ProtoresError
+
+    checked = dataclasses.replace(random_batch(1, 2), validated=True)
+    unchecked = random_batch(1, 3)
+    assert EffectorBatch.concatenate([checked, checked]).validated
+    assert not EffectorBatch.concatenate([checked, unchecked]).validated
+    assert checked.to(None, torch.float64).validated
+    bad = random_batch(1, 2)
+    bad.joint_ids[0, 1] = 99  # an unvalidated batch is still checked
+    with pytest.raises(ProtoresError, match="joint id 99 is out of range"):
+        traced.solve(bad)
