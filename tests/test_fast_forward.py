@@ -11,7 +11,7 @@ import torch
 
 from protores.checkpoint import DEFAULT_CHECKPOINT
 from protores.effectors import LOOK_AT, POSITION, ROTATION, EffectorBatch
-from protores.fast_forward import FastForward, eager_pose, pose_difference
+from protores.fast_forward import FastForward, _with_onednn_linears, eager_pose, pose_difference
 from protores.model import ProtoRes
 from protores.rotations import quaternion_to_matrix
 from protores.solver import Solver
@@ -28,6 +28,12 @@ def traced():
 @pytest.fixture(scope="module")
 def eager(traced):
     return Solver(traced.model, traced.metadata, traced.model_id, jit=False)
+
+
+@pytest.fixture(scope="module")
+def eager_onednn(traced):
+    """The eager forward with oneDNN linear layers: what the large-batch graph traces."""
+    return Solver(_with_onednn_linears(traced.model), traced.metadata, traced.model_id, jit=False)
 
 
 def random_batch(b: int, n: int, types=None, seed: int = 0) -> EffectorBatch:
@@ -50,12 +56,16 @@ def assert_same_answer(a, b, atol=1e-5):
 
 @pytest.mark.parametrize("batch_size", [1, 2, 7, 64])
 @pytest.mark.parametrize("count", [1, 3, 16, 64])
-def test_traced_and_eager_solves_agree(traced, eager, batch_size, count):
+def test_traced_and_eager_solves_agree(traced, eager, eager_onednn, batch_size, count):
     batch = random_batch(batch_size, count)
     for _ in range(2):  # the first solve of a shape checks it, the second runs the graph alone
         fast = traced.solve(batch)
     assert traced.forward.uses_graph_for(batch_size, count)
-    assert_same_answer(fast, eager.solve(batch))
+    # The trace is exact: it matches the eager code it was traced from ...
+    onednn = traced.forward.uses_onednn_for(batch_size)
+    assert_same_answer(fast, (eager_onednn if onednn else eager).solve(batch))
+    # ... and oneDNN's products differ from the BLAS's by float32 rounding only.
+    assert_same_answer(fast, eager.solve(batch), atol=1e-4)
 
 
 @pytest.mark.parametrize("kind", [POSITION, ROTATION, LOOK_AT])
@@ -63,7 +73,8 @@ def test_traced_and_eager_agree_for_each_effector_type(traced, eager, kind):
     batch = random_batch(3, 5, types=kind)
     traced.solve(batch)
     assert traced.forward.uses_graph_for(3, 5)
-    assert_same_answer(traced.solve(batch), eager.solve(batch))
+    tolerance = 1e-4 if traced.forward.uses_onednn_for(3) else 1e-5  # oneDNN rounds otherwise
+    assert_same_answer(traced.solve(batch), eager.solve(batch), atol=tolerance)
 
 
 def test_traced_and_eager_agree_with_refinement(traced, eager):
@@ -72,14 +83,25 @@ def test_traced_and_eager_agree_with_refinement(traced, eager):
     assert_same_answer(traced.solve(batch, refine_iterations=3), eager.solve(batch, refine_iterations=3), atol=1e-4)
 
 
+def test_onednn_graph_is_used_only_where_calibration_found_it_faster(traced):
+    forward = traced.forward
+    forward.prepare()
+    if forward._onednn_from is None:  # a BLAS that is never slower (torch with MKL)
+        assert not forward.uses_onednn_for(64)
+    else:
+        assert not forward.uses_onednn_for(forward._onednn_from - 1) and forward.uses_onednn_for(64)
+        assert "oneDNN linears from batch" in forward.describe()
+
+
 def test_batched_requests_get_the_answer_they_get_alone(traced):
-    """Requests of different sizes padded into one batch (weight-0 rows) answer as alone."""
+    """Requests of different sizes padded into one batch (weight-0 rows) answer as alone
+    (to float32 rounding: a batch of 3 may run on the oneDNN graph, one alone does not)."""
     parts = [random_batch(1, n, seed=7) for n in (1, 5, 12)]
     together = traced.solve(EffectorBatch.concatenate(parts))
     for i, part in enumerate(parts):
         alone = traced.solve(part)
-        torch.testing.assert_close(together.global_positions[i:i + 1], alone.global_positions, atol=1e-5, rtol=0)
-        torch.testing.assert_close(together.root_positions[i:i + 1], alone.root_positions, atol=1e-5, rtol=0)
+        torch.testing.assert_close(together.global_positions[i:i + 1], alone.global_positions, atol=1e-4, rtol=0)
+        torch.testing.assert_close(together.root_positions[i:i + 1], alone.root_positions, atol=1e-4, rtol=0)
 
 
 def test_fast_path_is_on_by_default_and_off_by_option_or_environment(traced, monkeypatch):

@@ -16,6 +16,16 @@ one graph runs as fast as graphs traced for each shape, where one graph per shap
 bucket would cost 5–7 MB and 0.1–0.5 s each (49 buckets: about 0.3 GB, seconds of
 tracing).
 
+Matrix products: Debian's torch 1.13 is built with a generic BLAS whose ``addmm`` is
+about 10x slower than oneDNN's for the encoder's and decoders' products from a few
+rows up (and faster for one row). On a CPU with oneDNN a second graph is therefore
+traced whose linear layers run through ``torch._C._nn.mkldnn_linear``, and a short
+calibration at start-up (the two graphs timed on batches of 2, 4, ... 64) picks the batch
+size from which it is used; on builds where it is never faster (a torch with MKL) it is
+dropped. Each graph is checked per shape against the eager module it was traced from
+(to 1e-5); oneDNN sums its products in another order than the BLAS does, so its answers
+differ from the BLAS graph's by float32 rounding, up to about 1e-5 (tested to 1e-4).
+
 Fallbacks: the eager path runs when the fast path is turned off (``jit=False`` or the
 environment variable ``PROTORES_NO_JIT=1``), when the architecture does not declare
 itself traceable (a class attribute ``traceable = True``; tracing silently freezes
@@ -25,9 +35,11 @@ beyond 64 × 64, and when tracing fails or the graph disagrees with the eager fo
 """
 from __future__ import annotations
 
+import copy
 import logging
 import os
 import threading
+import time
 import warnings
 from typing import Dict, NamedTuple, Optional, Tuple
 
@@ -119,6 +131,49 @@ def _tracing_batch(num_joints: int, device) -> EffectorBatch:
                          torch.full((2, 3), 0.01, device=device), torch.ones(2, 3, device=device))
 
 
+class _OneDnnLinear(nn.Module):
+    """``nn.Linear`` through oneDNN (dense in, dense out), for the generic-BLAS builds."""
+
+    def __init__(self, linear: nn.Linear):
+        super().__init__()
+        self.register_buffer("weight", linear.weight.detach().clone().to_mkldnn())
+        self.register_buffer("bias", linear.bias.detach().clone().to_mkldnn())
+        self.out_features = int(linear.out_features)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        flat = x.reshape(-1, x.shape[-1]).contiguous()
+        y = torch._C._nn.mkldnn_linear(flat.to_mkldnn(), self.weight, self.bias).to_dense()
+        return y.reshape(x.shape[:-1] + (self.out_features,))
+
+
+def _with_onednn_linears(model: nn.Module) -> nn.Module:
+    """A copy of ``model`` whose ``nn.Linear`` layers (with a bias) run through oneDNN."""
+    model = copy.deepcopy(model)
+    for parent in list(model.modules()):
+        for name, child in list(parent.named_children()):
+            if type(child) is nn.Linear and child.bias is not None:
+                setattr(parent, name, _OneDnnLinear(child))
+    return model.eval()
+
+
+def _calibration_batch(num_joints: int, device, b: int) -> EffectorBatch:
+    """``b`` requests of 5 effectors of mixed types (what a five-point request costs)."""
+    joint_ids = (torch.arange(5) * 3 % num_joints).repeat(b, 1)
+    types = torch.tensor([0, 0, 1, 2, 0]).repeat(b, 1)
+    data = torch.tensor([0.1, 1.0, 0.2, 0.0, 0.0, 1.0]).repeat(b, 5, 1)
+    return EffectorBatch(joint_ids.to(device), types.to(device), data.to(device),
+                         torch.zeros(b, 5, device=device), torch.ones(b, 5, device=device))
+
+
+def _best_seconds(graph, inputs, runs: int = 3) -> float:
+    best = float("inf")
+    for _ in range(runs):
+        start = time.perf_counter()
+        graph(*inputs)
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
 class FastForward:
     """Runs a model's forward (plus quaternion conversions) traced where it can.
 
@@ -131,6 +186,9 @@ class FastForward:
         self._module = _PoseGraph(model).eval()
         self.enabled = bool(enabled) and bool(getattr(model, "traceable", False))
         self._graph: Optional[torch.jit.ScriptModule] = None
+        self._onednn_graph: Optional[torch.jit.ScriptModule] = None  # used from _onednn_from
+        self._onednn_module: Optional[nn.Module] = None  # what it traces, run eagerly
+        self._onednn_from: Optional[int] = None
         self._traced = False  # tracing was attempted (it happens once)
         self._checked: Dict[Tuple[int, int], bool] = {}  # (B, N) -> graph agrees there
         self._lock = threading.Lock()
@@ -139,11 +197,16 @@ class FastForward:
         """``"eager"``, or ``"traced"`` and how many shapes it has been checked on."""
         if not self.enabled or (self._traced and self._graph is None):
             return "eager"
-        return f"traced ({sum(self._checked.values())} shapes checked)"
+        onednn = f", oneDNN linears from batch {self._onednn_from}" if self._onednn_from else ""
+        return f"traced ({sum(self._checked.values())} shapes checked{onednn})"
 
     def uses_graph_for(self, batch_size: int, num_effectors: int) -> bool:
         """Whether a batch of this shape runs on the traced graph (after its first solve)."""
         return self._graph is not None and self._checked.get((batch_size, num_effectors), False)
+
+    def uses_onednn_for(self, batch_size: int) -> bool:
+        """Whether a batch of this size runs on the oneDNN-linear graph."""
+        return self._onednn_from is not None and batch_size >= self._onednn_from
 
     def __call__(self, batch: EffectorBatch) -> PoseTensors:
         shape = (batch.batch_size, batch.num_effectors)
@@ -153,10 +216,12 @@ class FastForward:
         agrees = self._checked.get(shape)
         if graph is None or agrees is False:
             return eager_pose(self.model, batch)
-        inputs = _inputs(batch)
+        reference = self._module
+        if self.uses_onednn_for(shape[0]):
+            graph, reference = self._onednn_graph, self._onednn_module
         if agrees is None:
-            return self._check_shape(graph, batch, shape)
-        return PoseTensors(*graph(*inputs))
+            return self._check_shape(graph, reference, batch, shape)
+        return PoseTensors(*graph(*_inputs(batch)))
 
     def prepare(self) -> Optional[torch.jit.ScriptModule]:
         """Trace now if not yet done (e.g. at start-up); the graph, or ``None`` if eager."""
@@ -165,14 +230,18 @@ class FastForward:
         if not self._traced:
             with self._lock:
                 if not self._traced:  # another thread may have traced it meanwhile
-                    self._graph = self._trace()
+                    self._graph = self._trace(self._module)
+                    if self._graph is not None:
+                        self._add_onednn_graph()
                     self._traced = True
         return self._graph
 
     # ------------------------------------------------------------ internals
-    def _check_shape(self, graph, batch: EffectorBatch, shape: Tuple[int, int]) -> PoseTensors:
-        """First batch of a new shape: run both paths, trust the graph there if they agree."""
-        expected = eager_pose(self.model, batch)
+    def _check_shape(self, graph, reference: nn.Module, batch: EffectorBatch,
+                     shape: Tuple[int, int]) -> PoseTensors:
+        """First batch of a new shape: run the graph and the eager module it was traced
+        from; trust the graph with that shape if they agree."""
+        expected = PoseTensors(*reference(*_inputs(batch)))
         got = PoseTensors(*graph(*_inputs(batch)))
         difference = pose_difference(expected, got)
         agrees = difference <= AGREEMENT
@@ -182,9 +251,34 @@ class FastForward:
         self._checked[shape] = agrees
         return expected
 
-    def _trace(self) -> Optional[torch.jit.ScriptModule]:
-        """A frozen, optimised trace of the forward, or ``None`` (logged) if tracing fails."""
-        device = self.model.offsets.device if hasattr(self.model, "offsets") else torch.device("cpu")
+    def _device(self) -> torch.device:
+        return self.model.offsets.device if hasattr(self.model, "offsets") else torch.device("cpu")
+
+    def _add_onednn_graph(self) -> None:
+        """Trace the oneDNN-linear graph and keep it from the batch size where it is faster."""
+        if self._device().type != "cpu" or not torch.backends.mkldnn.is_available():
+            return
+        try:
+            module = _PoseGraph(_with_onednn_linears(self.model)).eval()
+        except Exception as exc:
+            log.info("protores: no oneDNN linear layers (%s)", exc)
+            return
+        graph = self._trace(module, quiet=True)
+        if graph is None:
+            return
+        num_joints = int(getattr(self.model, "num_joints", 4))
+        with torch.inference_mode():
+            for b in (2, 4, 8, 16, 32, MAX_TRACED_BATCH):
+                inputs = _inputs(_calibration_batch(num_joints, self._device(), b))
+                for candidate in (self._graph, graph):  # the first runs of a size profile it
+                    candidate(*inputs)
+                if _best_seconds(graph, inputs) < 0.9 * _best_seconds(self._graph, inputs):
+                    self._onednn_graph, self._onednn_module, self._onednn_from = graph, module, b
+                    return
+
+    def _trace(self, module: nn.Module, quiet: bool = False) -> Optional[torch.jit.ScriptModule]:
+        """A frozen, optimised trace of ``module``, or ``None`` (logged) if tracing fails."""
+        device = self._device()
         num_joints = int(getattr(self.model, "num_joints", 4))
         try:
             # Tracing must record ordinary tensors whatever mode the caller is in.
@@ -192,7 +286,7 @@ class FastForward:
                 # The trace warns where Python reads sizes (FK's branches): expected here.
                 warnings.simplefilter("ignore", torch.jit.TracerWarning)
                 inputs = _inputs(_tracing_batch(num_joints, device))
-                traced = torch.jit.trace(self._module, inputs, check_trace=False)
+                traced = torch.jit.trace(module, inputs, check_trace=False)
                 graph = torch.jit.freeze(traced.eval())
                 try:
                     graph = torch.jit.optimize_for_inference(graph)
@@ -202,6 +296,9 @@ class FastForward:
                 for _ in range(2):
                     graph(*inputs)
         except Exception as exc:
-            log.warning("protores: tracing the forward pass failed (%s); solving eagerly", exc)
+            if quiet:
+                log.info("protores: tracing the oneDNN forward pass failed (%s)", exc)
+            else:
+                log.warning("protores: tracing the forward pass failed (%s); solving eagerly", exc)
             return None
         return graph
