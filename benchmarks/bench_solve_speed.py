@@ -6,8 +6,10 @@ shipped checkpoint, at each batch size, with three solvers on the same model
 interleaved call by call (so the machine's other load hits them alike):
 
 * ``eager``: ``Solver(jit=False)``, the plain PyTorch forward;
-* ``traced``: the default fast path (``protores.fast_forward``: one frozen,
-  ``optimize_for_inference``-d trace of the forward and both conversions);
+* ``traced``: the default fast path (``protores.fast_forward``: a frozen,
+  ``optimize_for_inference``-d trace of the forward and both conversions, and from the
+  batch size calibration picks, the trace with oneDNN linear layers; the line under the
+  table says from which);
 * ``traced, validated``: the same with a batch the service's validation marked as
   checked, so ``Solver.check`` is skipped (what the server does).
 
@@ -149,6 +151,8 @@ def main() -> None:
         p90 = " / ".join(f"{times[s][1]:.2f}" for s in SOLVERS)
         print(f"| {name} | {params:,} | {b} | {p50[0]:.3f} | {p50[1]:.3f} | {p50[2]:.3f} | "
               f"{p50[0] / p50[1]:.2f}x | {p50[0] / p50[2]:.2f}x | {p90} |")
+    for path in sorted({(row[0], row[4]) for row in rows}):
+        print(f"{path[0]}: {path[1]}")
     print(f"\nmatrix_to_quaternion, {skeleton.num_joints} joints per pose, argmax over the diagonal")
     print("| batch | strided p50 µs | contiguous p50 µs | strided / contiguous |\n| ---: | ---: | ---: | ---: |")
     for b, times in conversion_rows(skeleton.num_joints, args.repeats):
