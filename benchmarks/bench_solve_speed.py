@@ -151,8 +151,8 @@ def main() -> None:
         p90 = " / ".join(f"{times[s][1]:.2f}" for s in SOLVERS)
         print(f"| {name} | {params:,} | {b} | {p50[0]:.3f} | {p50[1]:.3f} | {p50[2]:.3f} | "
               f"{p50[0] / p50[1]:.2f}x | {p50[0] / p50[2]:.2f}x | {p90} |")
-    for path in sorted({(row[0], row[4]) for row in rows}):
-        print(f"{path[0]}: {path[1]}")
+    for name, path in {row[0]: row[4] for row in rows}.items():  # the last row's state per model
+        print(f"{name}: {path}")
     print(f"\nmatrix_to_quaternion, {skeleton.num_joints} joints per pose, argmax over the diagonal")
     print("| batch | strided p50 µs | contiguous p50 µs | strided / contiguous |\n| ---: | ---: | ---: | ---: |")
     for b, times in conversion_rows(skeleton.num_joints, args.repeats):
