@@ -13,6 +13,11 @@ last pass was not shared, the calling thread solves its own job (one lock keeps 
 one at a time), saving two thread hand-offs — which on a busy machine cost more than
 the bookkeeping of a pass.
 
+A stream's job may come without its request: ``prepare`` fills it in when the job is
+gathered into a pass, so the stream answers the newest request it has at that moment,
+not the one it had when it joined the queue (latest wins up to the last instant; see
+:mod:`.servicer`). A ``prepare`` that raises finishes that job with the error.
+
 The queue needs no bound of its own: every unary call holds a server thread while it
 waits (the thread pool bounds those) and every stream has at most one job queued or in
 flight (see :mod:`.servicer`).
@@ -59,14 +64,17 @@ class SolveJob:
 
     ``refine_iterations`` is already resolved (0 = none). ``on_done`` (optional) is
     called from the worker thread when the job finishes; otherwise wait on :attr:`done`.
+    ``prepare`` (optional) is called on the worker thread just before the job's pass and
+    sets ``batch`` and the other request fields (a stream's newest request).
     """
 
-    batch: EffectorBatch
+    batch: Optional[EffectorBatch]
     refine_iterations: int
     sequence: int = 0
     return_global: bool = False
     skipped: int = 0
     on_done: Optional[Callable[["SolveJob"], None]] = None
+    prepare: Optional[Callable[["SolveJob"], None]] = None
     done: threading.Event = field(default_factory=threading.Event)
     result: Optional[SolvedPose] = None
     error: Optional[BaseException] = None
@@ -151,7 +159,7 @@ class Batcher:
                 jobs, stopping = self._gather(first)
                 self._last_batch_size = len(jobs)
                 groups: Dict[int, List[SolveJob]] = {}
-                for job in jobs:
+                for job in self._prepared(jobs):
                     groups.setdefault(job.refine_iterations, []).append(job)
                 for iterations, group in groups.items():
                     self._solve_group(group, iterations)
@@ -163,7 +171,22 @@ class Batcher:
                     except queue.Empty:
                         return
                     if job is not _STOP:
-                        self._solve_group([job], job.refine_iterations)
+                        for ready in self._prepared([job]):
+                            self._solve_group([ready], ready.refine_iterations)
+
+    @staticmethod
+    def _prepared(jobs: List[SolveJob]) -> List[SolveJob]:
+        """``jobs`` with their requests filled in; one whose ``prepare`` fails is finished."""
+        ready = []
+        for job in jobs:
+            if job.prepare is not None:
+                try:
+                    job.prepare(job)
+                except Exception as exc:  # e.g. RequestError: that stream's caller reports it
+                    job.finish(error=exc)
+                    continue
+            ready.append(job)
+        return ready
 
     def _solve_group(self, jobs: List[SolveJob], iterations: int) -> None:
         try:

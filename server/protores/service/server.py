@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import ipaddress
 import logging
+import math
 import os
 import signal
 import ssl
@@ -43,6 +44,18 @@ DEFAULT_MAX_BATCH = 64
 DEFAULT_REFINE_ITERATIONS = 0
 DEFAULT_MAX_REQUEST_BYTES = 1 << 20  # 64 effectors take about 4 KiB
 DEFAULT_WORKERS = 128  # unary calls waiting on the batcher + open streams
+# Streams may take at most this share of the workers by default, so unary calls and
+# health checks always find a thread (see --max-streams).
+DEFAULT_STREAM_SHARE = 0.75
+DEFAULT_STREAM_IDLE_TIMEOUT = 60.0  # seconds without a request before a stream is closed
+
+
+# Measured (benchmarks/bench_overload.py): with BDP probing on, the transport grows each
+# stream's receive window to megabytes when a client sends faster than the server reads,
+# so a flood queues seconds of stale requests (answers 0.5-2 s late at 64 x 60 Hz) and
+# 16 non-reading senders grew RSS about 2 MB/s without a plateau. The fixed 64 KiB
+# window (a few hundred small requests) holds both down; latest wins does the rest.
+_TRANSPORT_OPTIONS = [("grpc.http2.bdp_probe", 0)]
 
 
 @dataclass
@@ -62,7 +75,15 @@ class ServiceConfig:
     tls_key: Optional[str] = None
     max_request_bytes: int = DEFAULT_MAX_REQUEST_BYTES
     workers: int = DEFAULT_WORKERS
+    max_streams: Optional[int] = None  # None = DEFAULT_STREAM_SHARE of workers
+    stream_idle_timeout: float = DEFAULT_STREAM_IDLE_TIMEOUT
     grace: float = 5.0
+
+    def stream_limit(self) -> int:
+        """``--max-streams``, or its default: three quarters of ``--workers``."""
+        if self.max_streams is not None:
+            return int(self.max_streams)
+        return max(1, int(self.workers * DEFAULT_STREAM_SHARE))
 
 
 def configure_parser(parser: argparse.ArgumentParser) -> None:
@@ -90,6 +111,14 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
                         help=f"largest accepted request message (default {DEFAULT_MAX_REQUEST_BYTES})")
     parser.add_argument("--workers", type=int, default=DEFAULT_WORKERS,
                         help=f"server threads = most calls and streams served at once (default {DEFAULT_WORKERS})")
+    parser.add_argument("--max-streams", type=int, default=None,
+                        help="most SolveStreams open at once, below --workers so unary calls and health "
+                             "checks always find a thread; more are refused with RESOURCE_EXHAUSTED "
+                             f"(default: {DEFAULT_STREAM_SHARE:.0%} of --workers, "
+                             f"{int(DEFAULT_WORKERS * DEFAULT_STREAM_SHARE)} for {DEFAULT_WORKERS})")
+    parser.add_argument("--stream-idle-timeout", type=float, default=DEFAULT_STREAM_IDLE_TIMEOUT,
+                        help="seconds a SolveStream may send nothing before it is closed with "
+                             f"DEADLINE_EXCEEDED (default {DEFAULT_STREAM_IDLE_TIMEOUT:g}; 0 = never)")
     parser.add_argument("--grace", type=float, default=5.0,
                         help="seconds calls in progress get to finish on SIGINT/SIGTERM (default 5)")
 
@@ -109,6 +138,11 @@ def _check_config(config: ServiceConfig) -> None:
         raise ProtoresError(f"--refine-iterations must be >= 0, got {config.refine_iterations}")
     if config.workers < 2:
         raise ProtoresError(f"--workers must be >= 2, got {config.workers}")
+    if config.max_streams is not None and not 1 <= config.max_streams < config.workers:
+        raise ProtoresError(f"--max-streams must be 1..{config.workers - 1} (below --workers {config.workers}, "
+                            f"so unary calls and health checks keep a thread), got {config.max_streams}")
+    if not (math.isfinite(config.stream_idle_timeout) and config.stream_idle_timeout >= 0):
+        raise ProtoresError(f"--stream-idle-timeout must be >= 0 seconds (0 = never), got {config.stream_idle_timeout}")
     if config.max_request_bytes < 1024:
         raise ProtoresError(f"--max-request-bytes must be >= 1024, got {config.max_request_bytes}")
     if config.token is not None and not config.token:
@@ -250,7 +284,9 @@ def start_server(config: ServiceConfig, solver=None) -> RunningServer:
                              default_refine_iterations=config.refine_iterations)
     batcher = Batcher(solver, config.max_batch, config.batch_window_ms / 1000.0).start()
     servicer = PoseServicer(solver, batcher, config.refine_iterations, config.max_request_bytes,
-                            config.device)
+                            config.device, max_streams=config.stream_limit(),
+                            stream_idle_timeout=config.stream_idle_timeout,
+                            max_concurrent_calls=config.workers)
     # Warm up once so the first client does not pay for lazy initialisation (refinement
     # included: one iteration imports protores.refine and fills its caches).
     warm = servicer.make_job(pb.SolveRequest(effectors=[pb.Effector(
@@ -271,6 +307,7 @@ def start_server(config: ServiceConfig, solver=None) -> RunningServer:
             ("grpc.max_receive_message_length", limit),
             ("grpc.max_send_message_length", 16 << 20),
             ("grpc.so_reuseport", 0),  # a port in use must be an error, not shared
+            *_TRANSPORT_OPTIONS,
         ],
         maximum_concurrent_rpcs=config.workers,
     )

@@ -9,6 +9,7 @@ import hmac
 import logging
 import queue
 import threading
+import time
 from typing import Iterator, Optional
 
 import grpc
@@ -61,8 +62,10 @@ def pose_service_handler(servicer: "PoseServicer") -> grpc.GenericRpcHandler:
             servicer.GetSkeleton, _lenient_parser(pb.GetSkeletonRequest), pb.Skeleton.SerializeToString),
         "Solve": grpc.unary_unary_rpc_method_handler(
             servicer.Solve, _lenient_parser(pb.SolveRequest), pb.SolveResponse.SerializeToString),
+        # Raw bytes: a stream parses only the request it is about to solve (latest wins
+        # before parsing, so a flood costs a copy per message, not a parse and a check).
         "SolveStream": grpc.stream_stream_rpc_method_handler(
-            servicer.SolveStream, _lenient_parser(pb.SolveRequest), pb.SolveResponse.SerializeToString),
+            servicer.SolveStream, None, pb.SolveResponse.SerializeToString),
     }
     return grpc.method_handlers_generic_handler(SERVICE_NAME, methods)
 
@@ -76,13 +79,25 @@ class PoseServicer(pb_grpc.PoseServiceServicer):
         default_refine_iterations: what a request's ``refine_iterations = 0`` means.
         max_request_bytes: the receive limit, announced in ``GetInfo``.
         device: announced in ``GetInfo``.
+        max_streams: most ``SolveStream`` s open at once (0 = no limit of its own); more
+            are refused with ``RESOURCE_EXHAUSTED``, so streams cannot take the server
+            threads that unary calls and health checks need.
+        stream_idle_timeout: seconds a stream may send nothing before it is closed with
+            ``DEADLINE_EXCEEDED`` (0 = never).
+        max_concurrent_calls: the server's thread limit (``--workers``), for ``GetInfo``.
     """
 
     def __init__(self, solver, batcher: Batcher, default_refine_iterations: int = 0,
-                 max_request_bytes: int = 0, device: str = "cpu"):
+                 max_request_bytes: int = 0, device: str = "cpu", max_streams: int = 0,
+                 stream_idle_timeout: float = 0.0, max_concurrent_calls: int = 0):
         self.solver = solver
         self.batcher = batcher
         self.default_refine_iterations = int(default_refine_iterations)
+        self.max_streams = int(max_streams)
+        self.stream_idle_timeout = float(stream_idle_timeout)
+        self._streams_lock = threading.Lock()
+        self.open_streams = 0
+        self._parse_request = _lenient_parser(pb.SolveRequest)
         skeleton = solver.skeleton
         self.joint_index = {name: i for i, name in enumerate(skeleton.names)}
         self.max_effectors = int(solver.max_effectors)
@@ -100,18 +115,27 @@ class PoseServicer(pb_grpc.PoseServiceServicer):
             max_batch=batcher.max_batch,
             max_request_bytes=int(max_request_bytes),
             device=str(device),
+            max_streams=self.max_streams,
+            stream_idle_timeout_seconds=self.stream_idle_timeout,
+            max_concurrent_calls=int(max_concurrent_calls),
         )
 
     # ------------------------------------------------------------ helpers
     def make_job(self, request) -> SolveJob:
         """Validate ``request``; raises :class:`RequestError` naming the bad field."""
+        return self.fill_job(SolveJob(None, 0), request)
+
+    def fill_job(self, job: SolveJob, request) -> SolveJob:
+        """Validate ``request`` into ``job``'s request fields; raises :class:`RequestError`."""
         if isinstance(request, Undecodable):
             raise RequestError(request.message)
         valid: ValidRequest = validate_request(request, self.joint_index, self.max_effectors)
         refine = valid.refine_iterations
-        iterations = self.default_refine_iterations if refine == 0 else max(refine, 0)
-        return SolveJob(valid.batch, iterations, sequence=valid.sequence,
-                        return_global=valid.return_global)
+        job.batch = valid.batch
+        job.refine_iterations = self.default_refine_iterations if refine == 0 else max(refine, 0)
+        job.sequence = valid.sequence
+        job.return_global = valid.return_global
+        return job
 
     def make_response(self, job: SolveJob) -> "pb.SolveResponse":
         pose = job.result
@@ -154,108 +178,160 @@ class PoseServicer(pb_grpc.PoseServiceServicer):
         return self.make_response(job)
 
     def SolveStream(self, request_iterator, context):
-        session = StreamSession(self, request_iterator)
-        context.add_callback(session.cancel)
+        if not self._open_stream():
+            context.abort(grpc.StatusCode.RESOURCE_EXHAUSTED,
+                          f"too many open streams (limit {self.max_streams}, --max-streams)")
+        session = StreamSession(self, request_iterator, self.stream_idle_timeout)
+
+        def on_rpc_end():  # called once, however the RPC ended
+            session.cancel()
+            self._close_stream()
+
+        if not context.add_callback(on_rpc_end):  # already over
+            on_rpc_end()
         return session.responses(context)
+
+    def _open_stream(self) -> bool:
+        with self._streams_lock:
+            if self.max_streams and self.open_streams >= self.max_streams:
+                return False
+            self.open_streams += 1
+            return True
+
+    def _close_stream(self) -> None:
+        with self._streams_lock:
+            self.open_streams -= 1
 
 
 _END = object()
 
 
 class StreamSession:
-    """One ``SolveStream``: at most one job in flight and one pending; latest wins.
+    """One ``SolveStream``: at most one job queued or in flight, one raw request pending.
 
-    A reader thread takes requests off the wire as fast as they come. While a job is in
-    flight (being solved, or solved but not yet taken by the response generator), a new
-    request replaces the pending one and the replaced request counts as skipped; the
-    skipped count travels with the next request that is solved. The next pending job is
-    submitted only once the previous answer has been taken, so nothing piles up when a
-    client sends faster than it reads.
+    A reader thread takes messages off the wire as fast as they come and keeps only the
+    newest, as raw bytes; each one it replaces counts as skipped, and the skipped count
+    travels with the next request that is solved. The stream's job in the batcher is a
+    ticket: it takes the newest request, and parses and validates it, only when the
+    batcher gathers it into a pass (:attr:`SolveJob.prepare`). So under overload the
+    reader's cost per message is a copy, it keeps up with the transport, and the answer
+    goes to the newest request at the moment of solving, not to one that queued behind
+    its predecessors.
+
+    An invalid request that is the newest when its turn comes ends the stream with
+    ``INVALID_ARGUMENT``; one superseded before its turn is skipped unchecked, like any
+    stale request. A new ticket is submitted only once the previous answer has been
+    taken, so nothing piles up when a client sends faster than it reads.
+
+    A stream that receives nothing for ``idle_timeout`` seconds (0 = never) while none
+    of its requests is being solved ends with ``DEADLINE_EXCEEDED``, so silent streams
+    cannot hold server threads forever.
     """
 
-    def __init__(self, servicer: PoseServicer, request_iterator):
+    def __init__(self, servicer: PoseServicer, request_iterator, idle_timeout: float = 0.0):
         self._servicer = servicer
         self._requests = request_iterator
+        self._idle_timeout = float(idle_timeout)
         self._lock = threading.Lock()
-        self._pending: Optional[SolveJob] = None
-        self._in_flight = False
+        self._pending: Optional[bytes] = None  # the newest raw request not yet taken
+        self._in_flight = False  # a ticket is queued, being solved, or its answer not yet taken
         self._skipped = 0
+        self._last_received = time.monotonic()
         self._reader_done = False
-        self._error: Optional[str] = None
+        self._failed = False
         self._outbox: "queue.Queue" = queue.Queue()  # finished jobs; at most one + _END
         self._reader = threading.Thread(target=self._read, name="protores-stream-reader", daemon=True)
 
     # ---------------------------------------------------------- reader side
     def _read(self) -> None:
         try:
-            for request in self._requests:
-                try:
-                    job = self._servicer.make_job(request)
-                except RequestError as exc:
-                    sequence = getattr(request, "sequence", "?")
-                    self._fail(f"request sequence {sequence}: {exc}")
-                    return
-                self._offer(job)
+            for raw in self._requests:
+                self._offer(raw)
+                if self._failed:  # the stream is ending; read no further
+                    break
         except Exception:  # the client went away (cancelled, deadline): just end
             pass
         with self._lock:
             self._reader_done = True
-            idle = not self._in_flight and self._pending is None
+            idle = not self._in_flight
         if idle:
             self._outbox.put(_END)
 
-    def _fail(self, message: str) -> None:
+    def _offer(self, raw: bytes) -> None:
         with self._lock:
-            self._error = message
-            self._pending = None
-        self._outbox.put(_END)
-
-    def _offer(self, job: SolveJob) -> None:
-        with self._lock:
+            self._last_received = time.monotonic()
+            if self._pending is not None:
+                self._skipped += 1
+            self._pending = raw
             if self._in_flight:
-                if self._pending is not None:
-                    self._skipped += 1
-                self._pending = job
                 return
-            job.skipped, self._skipped = self._skipped, 0
             self._in_flight = True
-        self._submit(job)
+        self._submit_ticket()
 
-    def _submit(self, job: SolveJob) -> None:
-        job.on_done = self._outbox.put
-        self._servicer.batcher.submit(job)
+    def _submit_ticket(self) -> None:
+        self._servicer.batcher.submit(SolveJob(None, 0, prepare=self._prepare, on_done=self._outbox.put))
+
+    def _prepare(self, job: SolveJob) -> None:
+        """On the batcher's thread, as the pass forms: the newest request goes into ``job``."""
+        with self._lock:
+            raw, self._pending = self._pending, None
+            job.skipped, self._skipped = self._skipped, 0
+        request = self._servicer._parse_request(raw)
+        try:
+            self._servicer.fill_job(job, request)
+        except RequestError as exc:
+            self._failed = True
+            raise RequestError(f"request sequence {getattr(request, 'sequence', '?')}: {exc}") from None
 
     def _take_next(self) -> bool:
-        """After an answer was taken: submit the pending job. False when the stream is over."""
+        """After an answer was taken: queue a ticket if a request waits. False when the stream is over."""
         with self._lock:
-            job, self._pending = self._pending, None
-            if job is None:
+            if self._pending is None:
                 self._in_flight = False
-                return not (self._reader_done or self._error is not None)
-            job.skipped, self._skipped = self._skipped, 0
-        self._submit(job)
+                return not self._reader_done
+        self._submit_ticket()
         return True
 
     def cancel(self) -> None:
         """The RPC ended (client cancel, deadline, server stop): wake the generator."""
         self._outbox.put(_END)
 
+    def _idle_wait(self) -> Optional[float]:
+        """Seconds left before the stream counts as idle (None = never; <= 0 = idle now)."""
+        if self._idle_timeout <= 0:
+            return None
+        with self._lock:
+            if self._in_flight:
+                return self._idle_timeout  # its answer is coming; look again then
+            return self._last_received + self._idle_timeout - time.monotonic()
+
     # ---------------------------------------------------------- writer side
+    def _next_item(self, context):
+        """The next finished job or _END; aborts the RPC once the stream is idle."""
+        while True:
+            wait = self._idle_wait()
+            if wait is not None and wait <= 0:
+                context.abort(grpc.StatusCode.DEADLINE_EXCEEDED,
+                              f"stream idle: no request for {self._idle_timeout:g} s "
+                              "(--stream-idle-timeout); open a new stream to go on")
+            try:
+                return self._outbox.get(timeout=wait)
+            except queue.Empty:
+                continue
+
     def responses(self, context) -> Iterator["pb.SolveResponse"]:
         self._reader.start()
         while True:
-            item = self._outbox.get()
+            item = self._next_item(context)
             if item is _END:
-                break
+                return
             job: SolveJob = item
-            more = self._take_next()
             if job.error is not None:
                 self._servicer._abort_for(job.error, context)
+            more = self._take_next()
             yield self._servicer.make_response(job)
             if not more:
-                break
-        if self._error is not None:
-            context.abort(grpc.StatusCode.INVALID_ARGUMENT, self._error)
+                return
 
 
 class TokenInterceptor(grpc.ServerInterceptor):

@@ -13,35 +13,35 @@ _sym_db = _symbol_database.Default()
 
 
 
-DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x1aprotores/v1/protores.proto\x12\x0bprotores.v1\"\x10\n\x0eGetInfoRequest\"\x9f\x02\n\nServerInfo\x12\x18\n\x10protocol_version\x18\x01 \x01(\t\x12\x16\n\x0eprotocol_major\x18\x02 \x01(\r\x12\x16\n\x0eserver_version\x18\x03 \x01(\t\x12\x10\n\x08model_id\x18\x04 \x01(\t\x12\x14\n\x0c\x61rchitecture\x18\x05 \x01(\t\x12\x12\n\nnum_joints\x18\x06 \x01(\r\x12\x13\n\x0bjoint_names\x18\x07 \x03(\t\x12\x15\n\rmax_effectors\x18\x08 \x01(\r\x12!\n\x19\x64\x65\x66\x61ult_refine_iterations\x18\t \x01(\x05\x12\x11\n\tmax_batch\x18\n \x01(\r\x12\x19\n\x11max_request_bytes\x18\x0b \x01(\r\x12\x0e\n\x06\x64\x65vice\x18\x0c \x01(\t\"\x14\n\x12GetSkeletonRequest\"\\\n\x08Skeleton\x12\x13\n\x0bjoint_names\x18\x01 \x03(\t\x12\x0f\n\x07parents\x18\x02 \x03(\x05\x12\x14\n\x0crest_offsets\x18\x03 \x03(\x01\x12\x14\n\x0cmirror_pairs\x18\x04 \x03(\x05\"\'\n\x04Vec3\x12\t\n\x01x\x18\x01 \x01(\x02\x12\t\n\x01y\x18\x02 \x01(\x02\x12\t\n\x01z\x18\x03 \x01(\x02\"8\n\nQuaternion\x12\t\n\x01x\x18\x01 \x01(\x02\x12\t\n\x01y\x18\x02 \x01(\x02\x12\t\n\x01z\x18\x03 \x01(\x02\x12\t\n\x01w\x18\x04 \x01(\x02\"\xa1\x02\n\x08\x45\x66\x66\x65\x63tor\x12\x15\n\x0bjoint_index\x18\x01 \x01(\rH\x00\x12\x14\n\njoint_name\x18\x02 \x01(\tH\x00\x12\'\n\x04type\x18\x03 \x01(\x0e\x32\x19.protores.v1.EffectorType\x12*\n\x0ftarget_position\x18\x04 \x01(\x0b\x32\x11.protores.v1.Vec3\x12)\n\x08rotation\x18\x05 \x01(\x0b\x32\x17.protores.v1.Quaternion\x12,\n\x11look_at_direction\x18\x06 \x01(\x0b\x32\x11.protores.v1.Vec3\x12\x11\n\ttolerance\x18\x07 \x01(\x02\x12\x13\n\x06weight\x18\x08 \x01(\x02H\x01\x88\x01\x01\x42\x07\n\x05jointB\t\n\x07_weight\"@\n\x0cSolveOptions\x12\x15\n\rreturn_global\x18\x01 \x01(\x08\x12\x19\n\x11refine_iterations\x18\x02 \x01(\x05\"v\n\x0cSolveRequest\x12\x10\n\x08sequence\x18\x01 \x01(\x04\x12(\n\teffectors\x18\x02 \x03(\x0b\x32\x15.protores.v1.Effector\x12*\n\x07options\x18\x03 \x01(\x0b\x32\x19.protores.v1.SolveOptions\"\xee\x01\n\rSolveResponse\x12\x10\n\x08sequence\x18\x01 \x01(\x04\x12\x0f\n\x07skipped\x18\x02 \x01(\r\x12\x15\n\rroot_position\x18\x03 \x03(\x02\x12\x17\n\x0flocal_rotations\x18\x04 \x03(\x02\x12\x18\n\x10global_positions\x18\x05 \x03(\x02\x12\x18\n\x10global_rotations\x18\x06 \x03(\x02\x12\x10\n\x08model_id\x18\x07 \x01(\t\x12\x15\n\rsolve_seconds\x18\x08 \x01(\x02\x12\x12\n\nbatch_size\x18\t \x01(\r\x12\x19\n\x11refine_iterations\x18\n \x01(\x05*\x80\x01\n\x0c\x45\x66\x66\x65\x63torType\x12\x1d\n\x19\x45\x46\x46\x45\x43TOR_TYPE_UNSPECIFIED\x10\x00\x12\x1a\n\x16\x45\x46\x46\x45\x43TOR_TYPE_POSITION\x10\x01\x12\x1a\n\x16\x45\x46\x46\x45\x43TOR_TYPE_ROTATION\x10\x02\x12\x19\n\x15\x45\x46\x46\x45\x43TOR_TYPE_LOOK_AT\x10\x03\x32\x9f\x02\n\x0bPoseService\x12?\n\x07GetInfo\x12\x1b.protores.v1.GetInfoRequest\x1a\x17.protores.v1.ServerInfo\x12\x45\n\x0bGetSkeleton\x12\x1f.protores.v1.GetSkeletonRequest\x1a\x15.protores.v1.Skeleton\x12>\n\x05Solve\x12\x19.protores.v1.SolveRequest\x1a\x1a.protores.v1.SolveResponse\x12H\n\x0bSolveStream\x12\x19.protores.v1.SolveRequest\x1a\x1a.protores.v1.SolveResponse(\x01\x30\x01\x62\x06proto3')
+DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x1aprotores/v1/protores.proto\x12\x0bprotores.v1\"\x10\n\x0eGetInfoRequest\"\xf7\x02\n\nServerInfo\x12\x18\n\x10protocol_version\x18\x01 \x01(\t\x12\x16\n\x0eprotocol_major\x18\x02 \x01(\r\x12\x16\n\x0eserver_version\x18\x03 \x01(\t\x12\x10\n\x08model_id\x18\x04 \x01(\t\x12\x14\n\x0c\x61rchitecture\x18\x05 \x01(\t\x12\x12\n\nnum_joints\x18\x06 \x01(\r\x12\x13\n\x0bjoint_names\x18\x07 \x03(\t\x12\x15\n\rmax_effectors\x18\x08 \x01(\r\x12!\n\x19\x64\x65\x66\x61ult_refine_iterations\x18\t \x01(\x05\x12\x11\n\tmax_batch\x18\n \x01(\r\x12\x19\n\x11max_request_bytes\x18\x0b \x01(\r\x12\x0e\n\x06\x64\x65vice\x18\x0c \x01(\t\x12\x13\n\x0bmax_streams\x18\r \x01(\r\x12#\n\x1bstream_idle_timeout_seconds\x18\x0e \x01(\x01\x12\x1c\n\x14max_concurrent_calls\x18\x0f \x01(\r\"\x14\n\x12GetSkeletonRequest\"\\\n\x08Skeleton\x12\x13\n\x0bjoint_names\x18\x01 \x03(\t\x12\x0f\n\x07parents\x18\x02 \x03(\x05\x12\x14\n\x0crest_offsets\x18\x03 \x03(\x01\x12\x14\n\x0cmirror_pairs\x18\x04 \x03(\x05\"\'\n\x04Vec3\x12\t\n\x01x\x18\x01 \x01(\x02\x12\t\n\x01y\x18\x02 \x01(\x02\x12\t\n\x01z\x18\x03 \x01(\x02\"8\n\nQuaternion\x12\t\n\x01x\x18\x01 \x01(\x02\x12\t\n\x01y\x18\x02 \x01(\x02\x12\t\n\x01z\x18\x03 \x01(\x02\x12\t\n\x01w\x18\x04 \x01(\x02\"\xa1\x02\n\x08\x45\x66\x66\x65\x63tor\x12\x15\n\x0bjoint_index\x18\x01 \x01(\rH\x00\x12\x14\n\njoint_name\x18\x02 \x01(\tH\x00\x12\'\n\x04type\x18\x03 \x01(\x0e\x32\x19.protores.v1.EffectorType\x12*\n\x0ftarget_position\x18\x04 \x01(\x0b\x32\x11.protores.v1.Vec3\x12)\n\x08rotation\x18\x05 \x01(\x0b\x32\x17.protores.v1.Quaternion\x12,\n\x11look_at_direction\x18\x06 \x01(\x0b\x32\x11.protores.v1.Vec3\x12\x11\n\ttolerance\x18\x07 \x01(\x02\x12\x13\n\x06weight\x18\x08 \x01(\x02H\x01\x88\x01\x01\x42\x07\n\x05jointB\t\n\x07_weight\"@\n\x0cSolveOptions\x12\x15\n\rreturn_global\x18\x01 \x01(\x08\x12\x19\n\x11refine_iterations\x18\x02 \x01(\x05\"v\n\x0cSolveRequest\x12\x10\n\x08sequence\x18\x01 \x01(\x04\x12(\n\teffectors\x18\x02 \x03(\x0b\x32\x15.protores.v1.Effector\x12*\n\x07options\x18\x03 \x01(\x0b\x32\x19.protores.v1.SolveOptions\"\xee\x01\n\rSolveResponse\x12\x10\n\x08sequence\x18\x01 \x01(\x04\x12\x0f\n\x07skipped\x18\x02 \x01(\r\x12\x15\n\rroot_position\x18\x03 \x03(\x02\x12\x17\n\x0flocal_rotations\x18\x04 \x03(\x02\x12\x18\n\x10global_positions\x18\x05 \x03(\x02\x12\x18\n\x10global_rotations\x18\x06 \x03(\x02\x12\x10\n\x08model_id\x18\x07 \x01(\t\x12\x15\n\rsolve_seconds\x18\x08 \x01(\x02\x12\x12\n\nbatch_size\x18\t \x01(\r\x12\x19\n\x11refine_iterations\x18\n \x01(\x05*\x80\x01\n\x0c\x45\x66\x66\x65\x63torType\x12\x1d\n\x19\x45\x46\x46\x45\x43TOR_TYPE_UNSPECIFIED\x10\x00\x12\x1a\n\x16\x45\x46\x46\x45\x43TOR_TYPE_POSITION\x10\x01\x12\x1a\n\x16\x45\x46\x46\x45\x43TOR_TYPE_ROTATION\x10\x02\x12\x19\n\x15\x45\x46\x46\x45\x43TOR_TYPE_LOOK_AT\x10\x03\x32\x9f\x02\n\x0bPoseService\x12?\n\x07GetInfo\x12\x1b.protores.v1.GetInfoRequest\x1a\x17.protores.v1.ServerInfo\x12\x45\n\x0bGetSkeleton\x12\x1f.protores.v1.GetSkeletonRequest\x1a\x15.protores.v1.Skeleton\x12>\n\x05Solve\x12\x19.protores.v1.SolveRequest\x1a\x1a.protores.v1.SolveResponse\x12H\n\x0bSolveStream\x12\x19.protores.v1.SolveRequest\x1a\x1a.protores.v1.SolveResponse(\x01\x30\x01\x62\x06proto3')
 
 _builder.BuildMessageAndEnumDescriptors(DESCRIPTOR, globals())
 _builder.BuildTopDescriptorsAndMessages(DESCRIPTOR, 'protores.v1.protores_pb2', globals())
 if _descriptor._USE_C_DESCRIPTORS == False:
 
   DESCRIPTOR._options = None
-  _EFFECTORTYPE._serialized_start=1286
-  _EFFECTORTYPE._serialized_end=1414
+  _EFFECTORTYPE._serialized_start=1374
+  _EFFECTORTYPE._serialized_end=1502
   _GETINFOREQUEST._serialized_start=43
   _GETINFOREQUEST._serialized_end=59
   _SERVERINFO._serialized_start=62
-  _SERVERINFO._serialized_end=349
-  _GETSKELETONREQUEST._serialized_start=351
-  _GETSKELETONREQUEST._serialized_end=371
-  _SKELETON._serialized_start=373
-  _SKELETON._serialized_end=465
-  _VEC3._serialized_start=467
-  _VEC3._serialized_end=506
-  _QUATERNION._serialized_start=508
-  _QUATERNION._serialized_end=564
-  _EFFECTOR._serialized_start=567
-  _EFFECTOR._serialized_end=856
-  _SOLVEOPTIONS._serialized_start=858
-  _SOLVEOPTIONS._serialized_end=922
-  _SOLVEREQUEST._serialized_start=924
-  _SOLVEREQUEST._serialized_end=1042
-  _SOLVERESPONSE._serialized_start=1045
-  _SOLVERESPONSE._serialized_end=1283
-  _POSESERVICE._serialized_start=1417
-  _POSESERVICE._serialized_end=1704
+  _SERVERINFO._serialized_end=437
+  _GETSKELETONREQUEST._serialized_start=439
+  _GETSKELETONREQUEST._serialized_end=459
+  _SKELETON._serialized_start=461
+  _SKELETON._serialized_end=553
+  _VEC3._serialized_start=555
+  _VEC3._serialized_end=594
+  _QUATERNION._serialized_start=596
+  _QUATERNION._serialized_end=652
+  _EFFECTOR._serialized_start=655
+  _EFFECTOR._serialized_end=944
+  _SOLVEOPTIONS._serialized_start=946
+  _SOLVEOPTIONS._serialized_end=1010
+  _SOLVEREQUEST._serialized_start=1012
+  _SOLVEREQUEST._serialized_end=1130
+  _SOLVERESPONSE._serialized_start=1133
+  _SOLVERESPONSE._serialized_end=1371
+  _POSESERVICE._serialized_start=1505
+  _POSESERVICE._serialized_end=1792
 # @@protoc_insertion_point(module_scope)

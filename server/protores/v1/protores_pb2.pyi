@@ -51,32 +51,38 @@ class Quaternion(_message.Message):
     def __init__(self, x: _Optional[float] = ..., y: _Optional[float] = ..., z: _Optional[float] = ..., w: _Optional[float] = ...) -> None: ...
 
 class ServerInfo(_message.Message):
-    __slots__ = ["architecture", "default_refine_iterations", "device", "joint_names", "max_batch", "max_effectors", "max_request_bytes", "model_id", "num_joints", "protocol_major", "protocol_version", "server_version"]
+    __slots__ = ["architecture", "default_refine_iterations", "device", "joint_names", "max_batch", "max_concurrent_calls", "max_effectors", "max_request_bytes", "max_streams", "model_id", "num_joints", "protocol_major", "protocol_version", "server_version", "stream_idle_timeout_seconds"]
     ARCHITECTURE_FIELD_NUMBER: _ClassVar[int]
     DEFAULT_REFINE_ITERATIONS_FIELD_NUMBER: _ClassVar[int]
     DEVICE_FIELD_NUMBER: _ClassVar[int]
     JOINT_NAMES_FIELD_NUMBER: _ClassVar[int]
     MAX_BATCH_FIELD_NUMBER: _ClassVar[int]
+    MAX_CONCURRENT_CALLS_FIELD_NUMBER: _ClassVar[int]
     MAX_EFFECTORS_FIELD_NUMBER: _ClassVar[int]
     MAX_REQUEST_BYTES_FIELD_NUMBER: _ClassVar[int]
+    MAX_STREAMS_FIELD_NUMBER: _ClassVar[int]
     MODEL_ID_FIELD_NUMBER: _ClassVar[int]
     NUM_JOINTS_FIELD_NUMBER: _ClassVar[int]
     PROTOCOL_MAJOR_FIELD_NUMBER: _ClassVar[int]
     PROTOCOL_VERSION_FIELD_NUMBER: _ClassVar[int]
     SERVER_VERSION_FIELD_NUMBER: _ClassVar[int]
+    STREAM_IDLE_TIMEOUT_SECONDS_FIELD_NUMBER: _ClassVar[int]
     architecture: str
     default_refine_iterations: int
     device: str
     joint_names: _containers.RepeatedScalarFieldContainer[str]
     max_batch: int
+    max_concurrent_calls: int
     max_effectors: int
     max_request_bytes: int
+    max_streams: int
     model_id: str
     num_joints: int
     protocol_major: int
     protocol_version: str
     server_version: str
-    def __init__(self, protocol_version: _Optional[str] = ..., protocol_major: _Optional[int] = ..., server_version: _Optional[str] = ..., model_id: _Optional[str] = ..., architecture: _Optional[str] = ..., num_joints: _Optional[int] = ..., joint_names: _Optional[_Iterable[str]] = ..., max_effectors: _Optional[int] = ..., default_refine_iterations: _Optional[int] = ..., max_batch: _Optional[int] = ..., max_request_bytes: _Optional[int] = ..., device: _Optional[str] = ...) -> None: ...
+    stream_idle_timeout_seconds: float
+    def __init__(self, protocol_version: _Optional[str] = ..., protocol_major: _Optional[int] = ..., server_version: _Optional[str] = ..., model_id: _Optional[str] = ..., architecture: _Optional[str] = ..., num_joints: _Optional[int] = ..., joint_names: _Optional[_Iterable[str]] = ..., max_effectors: _Optional[int] = ..., default_refine_iterations: _Optional[int] = ..., max_batch: _Optional[int] = ..., max_request_bytes: _Optional[int] = ..., device: _Optional[str] = ..., max_streams: _Optional[int] = ..., stream_idle_timeout_seconds: _Optional[float] = ..., max_concurrent_calls: _Optional[int] = ...) -> None: ...
 
 class Skeleton(_message.Message):
     __slots__ = ["joint_names", "mirror_pairs", "parents", "rest_offsets"]

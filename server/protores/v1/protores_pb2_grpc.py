@@ -68,7 +68,12 @@ class PoseServiceServicer(object):
         always answered; each response says which sequence number it answers and how many
         requests were skipped since the previous response, so over a whole stream
         (responses + sum of skipped) == requests sent. A stream never queues more than one
-        pending request. An invalid request ends the stream with INVALID_ARGUMENT.
+        pending request, and parses and validates only the request it is about to solve:
+        an invalid request that is the newest when its turn comes ends the stream with
+        INVALID_ARGUMENT naming the field; one superseded before its turn is skipped
+        unchecked, like any stale request. A stream that sends nothing for
+        ServerInfo.stream_idle_timeout_seconds ends with DEADLINE_EXCEEDED; beyond
+        ServerInfo.max_streams open streams a new one gets RESOURCE_EXHAUSTED.
         """
         context.set_code(grpc.StatusCode.UNIMPLEMENTED)
         context.set_details('Method not implemented!')
