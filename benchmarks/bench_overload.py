@@ -17,7 +17,7 @@ clients' own Python work is not serialised behind one GIL. Rows:
   the start, its peak, at the end of the flood, and 3 s after the streams were cancelled.
 
 ``--compare REV`` also runs every row against the server code of git revision REV
-(checked out into a temporary worktree) and prints both side by side, with ratios.
+(extracted with ``git archive`` into a temporary folder) and prints both side by side, with ratios.
 The header names the CPU model and the load average: on a shared machine every figure
 moves with what else runs.
 """
@@ -239,8 +239,10 @@ def measure(source: Path, stream_counts, seconds: float, flood_streams: int, flo
 
 
 def checkout(rev: str, directory: Path) -> Path:
-    subprocess.run(["git", "-C", str(REPO), "worktree", "add", "--detach", str(directory), rev],
-                   check=True, capture_output=True)
+    """The files of ``rev`` in ``directory`` (git archive: the repository is not touched)."""
+    directory.mkdir(parents=True)
+    archive = subprocess.run(["git", "-C", str(REPO), "archive", rev], check=True, capture_output=True).stdout
+    subprocess.run(["tar", "-x", "-C", str(directory)], input=archive, check=True)
     return directory
 
 
@@ -304,14 +306,9 @@ def main() -> int:
         if args.compare:
             sources.append((args.compare, checkout(args.compare, Path(tmp) / "baseline"), []))
         sources.append(("this tree", REPO, args.server_arg))
-        try:
-            for name, source, extra in sources:
-                results[name] = measure(source, stream_counts, args.seconds, args.flood_streams,
-                                        args.flood_seconds, extra)
-        finally:
-            if args.compare:
-                subprocess.run(["git", "-C", str(REPO), "worktree", "remove", "--force", str(Path(tmp) / "baseline")],
-                               capture_output=True)
+        for name, source, extra in sources:
+            results[name] = measure(source, stream_counts, args.seconds, args.flood_streams,
+                                    args.flood_seconds, extra)
     print(f"load average {load_average()} at the end")
     print_table(results, args.flood_streams, args.flood_seconds, args.seconds)
     return 0

@@ -127,9 +127,10 @@ def test_senders_that_never_read_do_not_grow_the_server_without_bound():
         time.sleep(2.0)
         after = _rss_mb(server.process.pid)
         assert server.alive()
-        # The old server grew about 2 MB/s here (over 35 MB in 20 s), and kept it.
-        assert peak - start < 20.0, f"RSS grew {peak - start:.1f} MB during the flood"
-        assert after - start < 15.0, f"RSS stayed {after - start:.1f} MB above the start after close"
+        # The old server grew 1-2 MB/s here (19-43 MB in 20 s, depending on how fast the
+        # clients got to send), and kept it after close; this one grows about 6 MB.
+        assert peak - start < 14.0, f"RSS grew {peak - start:.1f} MB during the flood"
+        assert after - start < 12.0, f"RSS stayed {after - start:.1f} MB above the start after close"
         # ... and still answers.
         with grpc.insecure_channel(server.address) as channel:
             assert len(pb_grpc.PoseServiceStub(channel).Solve(LIGHT, timeout=20).local_rotations) > 0

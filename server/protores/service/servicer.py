@@ -97,7 +97,7 @@ class PoseServicer(pb_grpc.PoseServiceServicer):
         self.stream_idle_timeout = float(stream_idle_timeout)
         self._streams_lock = threading.Lock()
         self.open_streams = 0
-        self._parse_request = _lenient_parser(pb.SolveRequest)
+        self.parse_stream_request = _lenient_parser(pb.SolveRequest)
         skeleton = solver.skeleton
         self.joint_index = {name: i for i, name in enumerate(skeleton.names)}
         self.max_effectors = int(solver.max_effectors)
@@ -276,7 +276,7 @@ class StreamSession:
         with self._lock:
             raw, self._pending = self._pending, None
             job.skipped, self._skipped = self._skipped, 0
-        request = self._servicer._parse_request(raw)
+        request = self._servicer.parse_stream_request(raw)
         try:
             self._servicer.fill_job(job, request)
         except RequestError as exc:
