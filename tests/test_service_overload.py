@@ -103,8 +103,9 @@ def test_a_flood_of_streams_gets_answers_to_recent_requests_and_keeps_every_inva
             assert stream.answered + stream.skipped == stream.last_sent, "answered + skipped == sent"
             assert stream.last_answered == stream.last_sent, "the newest request is always answered"
             late = stream.gaps[len(stream.gaps) // 2:]  # the second half, after any start-up
-            # A 64-effector request is about 2.6 kB, so a transport holding a 64 kB window
-            # keeps about 25; the old server's gap grew past a thousand within seconds.
+            # The server reads raw messages as they come and its transport reads ahead
+            # 1 KiB per stream, so few requests are ever waiting; the old server, which
+            # checked each one and let the window grow, lagged over a thousand behind.
             assert np.median(late) < 300, f"answers lag {np.median(late):.0f} requests behind the newest"
     finally:
         assert server.stop() == 0

@@ -50,12 +50,16 @@ DEFAULT_STREAM_SHARE = 0.75
 DEFAULT_STREAM_IDLE_TIMEOUT = 60.0  # seconds without a request before a stream is closed
 
 
-# Measured (benchmarks/bench_overload.py): with BDP probing on, the transport grows each
-# stream's receive window to megabytes when a client sends faster than the server reads,
-# so a flood queues seconds of stale requests (answers 0.5-2 s late at 64 x 60 Hz) and
-# 16 non-reading senders grew RSS about 2 MB/s without a plateau. The fixed 64 KiB
-# window (a few hundred small requests) holds both down; latest wins does the rest.
-_TRANSPORT_OPTIONS = [("grpc.http2.bdp_probe", 0)]
+# What the transport may buffer per stream, measured (benchmarks/bench_overload.py):
+# * BDP probing off: with it on, the transport grows a stream's receive window to
+#   megabytes when a client sends faster than the server reads, so 16 non-reading
+#   senders grew RSS by 1-2 MB/s without a plateau (+31 MB in 20 s; now +6 MB).
+# * 1 KiB of read-ahead per stream (default 64 KiB, a few hundred small requests): at
+#   64 streams x 60 Hz the answered request's age fell from p50 0.7-0.9 s to 0.35 s
+#   (256 B: 0.25 s) with unary round trips unchanged; most requests fit in 1 KiB, so a
+#   larger one waits for one window update at most.
+STREAM_LOOKAHEAD_BYTES = 1024
+_TRANSPORT_OPTIONS = [("grpc.http2.bdp_probe", 0), ("grpc.http2.lookahead_bytes", STREAM_LOOKAHEAD_BYTES)]
 
 
 @dataclass
