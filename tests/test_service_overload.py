@@ -5,6 +5,8 @@ bounds; the figures themselves come from ``benchmarks/bench_overload.py``.
 """
 from __future__ import annotations
 
+import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
@@ -242,3 +244,12 @@ def test_an_invalid_request_that_is_the_newest_still_ends_the_stream():
             assert "request sequence 50: effectors[0].rotation: zero quaternion" in caught.value.details()
     finally:
         assert server.stop() == 0
+
+
+def test_serve_help_describes_the_stream_limits():
+    out = subprocess.run([sys.executable, "-m", "protores.cli", "serve", "--help"], capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    text = " ".join(out.stdout.split())
+    assert "--max-streams" in text and "75% of --workers, 96 for 128" in text
+    assert "--stream-idle-timeout" in text and "(default 60; 0 = never)" in text
