@@ -194,10 +194,12 @@ def test_idle_streams_cannot_lock_out_unary_calls_and_are_closed_after_the_idle_
             else:
                 assert "stream idle: no request for 2 s" in details
                 assert when >= 1.5, "closed only once idle for the timeout"
-        # Their threads are back: new streams open and are answered.
-        answers = list(stub.SolveStream(iter([pb.SolveRequest(sequence=1, effectors=LIGHT.effectors)]),
-                                        timeout=20))
-        assert [a.sequence for a in answers] == [1]
+        # Their threads and slots are back, and streams that end normally give theirs back
+        # too: more streams one after another than the limit all open and are answered.
+        for k in range(1, 9):
+            answers = list(stub.SolveStream(iter([pb.SolveRequest(sequence=k, effectors=LIGHT.effectors)]),
+                                            timeout=20))
+            assert [a.sequence for a in answers] == [k]
     finally:
         release.set()
         channel.close()
