@@ -81,3 +81,14 @@ def test_bad_options_are_clear_errors(capsys, args, message):
     code, out, err = _serve(capsys, "--port", "0", *args)
     assert code == 2 and out == ""
     assert message in err and "Traceback" not in err
+
+
+def test_no_jit_reaches_the_solver_as_eager():
+    import argparse
+
+    from protores.service import server as service_server
+
+    parser = argparse.ArgumentParser()
+    service_server.configure_parser(parser)
+    assert service_server._config_from_args(parser.parse_args([])).jit is True
+    assert service_server._config_from_args(parser.parse_args(["--no-jit"])).jit is False

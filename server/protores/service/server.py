@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import ipaddress
 import logging
+import math
 import os
 import signal
 import ssl
@@ -44,6 +45,22 @@ DEFAULT_MAX_BATCH = 64
 DEFAULT_REFINE_ITERATIONS = 0
 DEFAULT_MAX_REQUEST_BYTES = 1 << 20  # 64 effectors take about 4 KiB
 DEFAULT_WORKERS = 128  # unary calls waiting on the batcher + open streams
+# Streams may take at most this share of the workers by default, so unary calls and
+# health checks always find a thread (see --max-streams).
+DEFAULT_STREAM_SHARE = 0.75
+DEFAULT_STREAM_IDLE_TIMEOUT = 60.0  # seconds without a request before a stream is closed
+
+
+# What the transport may buffer per stream, measured (benchmarks/bench_overload.py):
+# * BDP probing off: with it on, the transport grows a stream's receive window to
+#   megabytes when a client sends faster than the server reads, so 16 non-reading
+#   senders grew RSS by 1-2 MB/s without a plateau (+31 MB in 20 s; now +6 MB).
+# * 1 KiB of read-ahead per stream (default 64 KiB, a few hundred small requests): at
+#   64 streams x 60 Hz the answered request's age fell from p50 0.7-0.9 s to 0.35 s
+#   (256 B: 0.25 s) with unary round trips unchanged; most requests fit in 1 KiB, so a
+#   larger one waits for one window update at most.
+STREAM_LOOKAHEAD_BYTES = 1024
+_TRANSPORT_OPTIONS = [("grpc.http2.bdp_probe", 0), ("grpc.http2.lookahead_bytes", STREAM_LOOKAHEAD_BYTES)]
 
 
 @dataclass
@@ -63,8 +80,17 @@ class ServiceConfig:
     tls_key: Optional[str] = None
     max_request_bytes: int = DEFAULT_MAX_REQUEST_BYTES
     workers: int = DEFAULT_WORKERS
+    max_streams: Optional[int] = None  # None = DEFAULT_STREAM_SHARE of workers
+    stream_idle_timeout: float = DEFAULT_STREAM_IDLE_TIMEOUT
     grace: float = 5.0
     processes: int = 1
+    jit: bool = True
+
+    def stream_limit(self) -> int:
+        """``--max-streams``, or its default: three quarters of ``--workers``."""
+        if self.max_streams is not None:
+            return int(self.max_streams)
+        return max(1, int(self.workers * DEFAULT_STREAM_SHARE))
 
 
 def configure_parser(parser: argparse.ArgumentParser) -> None:
@@ -92,8 +118,19 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
                         help=f"largest accepted request message (default {DEFAULT_MAX_REQUEST_BYTES})")
     parser.add_argument("--workers", type=int, default=DEFAULT_WORKERS,
                         help=f"server threads = most calls and streams served at once (default {DEFAULT_WORKERS})")
+    parser.add_argument("--max-streams", type=int, default=None,
+                        help="most SolveStreams open at once, below --workers so unary calls and health "
+                             "checks always find a thread; more are refused with RESOURCE_EXHAUSTED "
+                             f"(default: {DEFAULT_STREAM_SHARE * 100:.0f}%% of --workers, "
+                             f"{int(DEFAULT_WORKERS * DEFAULT_STREAM_SHARE)} for {DEFAULT_WORKERS})")
+    parser.add_argument("--stream-idle-timeout", type=float, default=DEFAULT_STREAM_IDLE_TIMEOUT,
+                        help="seconds a SolveStream may send nothing before it is closed with "
+                             f"DEADLINE_EXCEEDED (default {DEFAULT_STREAM_IDLE_TIMEOUT:g}; 0 = never)")
     parser.add_argument("--grace", type=float, default=5.0,
                         help="seconds calls in progress get to finish on SIGINT/SIGTERM (default 5)")
+    parser.add_argument("--no-jit", dest="jit", action="store_false",
+                        help="solve with the eager PyTorch code instead of the traced graph "
+                             "(also: PROTORES_NO_JIT=1 in the environment)")
     parser.add_argument("--processes", type=int, default=1,
                         help="server processes sharing the port (SO_REUSEPORT, Linux only), each with its "
                              "own model and --threads torch threads; a connection, and so a stream, stays "
@@ -121,6 +158,11 @@ def _check_config(config: ServiceConfig) -> None:
                             f"this is {sys.platform}: run one process per port instead")
     if config.workers < 2:
         raise ProtoresError(f"--workers must be >= 2, got {config.workers}")
+    if config.max_streams is not None and not 1 <= config.max_streams < config.workers:
+        raise ProtoresError(f"--max-streams must be 1..{config.workers - 1} (below --workers {config.workers}, "
+                            f"so unary calls and health checks keep a thread), got {config.max_streams}")
+    if not (math.isfinite(config.stream_idle_timeout) and config.stream_idle_timeout >= 0):
+        raise ProtoresError(f"--stream-idle-timeout must be >= 0 seconds (0 = never), got {config.stream_idle_timeout}")
     if config.max_request_bytes < 1024:
         raise ProtoresError(f"--max-request-bytes must be >= 1024, got {config.max_request_bytes}")
     if config.token is not None and not config.token:
@@ -263,10 +305,13 @@ def start_server(config: ServiceConfig, solver=None, reuse_port: bool = False) -
         if config.device == "cuda" and not torch.cuda.is_available():
             raise ProtoresError("--device cuda: no CUDA device is available to torch here")
         solver = Solver.load(config.checkpoint, device=config.device, threads=config.threads,
-                             default_refine_iterations=config.refine_iterations)
+                             default_refine_iterations=config.refine_iterations,
+                             jit=None if config.jit else False)
     batcher = Batcher(solver, config.max_batch, config.batch_window_ms / 1000.0).start()
     servicer = PoseServicer(solver, batcher, config.refine_iterations, config.max_request_bytes,
-                            config.device)
+                            config.device, max_streams=config.stream_limit(),
+                            stream_idle_timeout=config.stream_idle_timeout,
+                            max_concurrent_calls=config.workers)
     # Warm up once so the first client does not pay for lazy initialisation (refinement
     # included: one iteration imports protores.refine and fills its caches).
     warm = servicer.make_job(pb.SolveRequest(effectors=[pb.Effector(
@@ -288,6 +333,7 @@ def start_server(config: ServiceConfig, solver=None, reuse_port: bool = False) -
             ("grpc.max_send_message_length", 16 << 20),
             # A port in use must be an error, not shared, unless the supervisor shares it.
             ("grpc.so_reuseport", 1 if reuse_port else 0),
+            *_TRANSPORT_OPTIONS,
         ],
         maximum_concurrent_rpcs=config.workers,
     )

@@ -25,49 +25,50 @@ namespace Protores.V1 {
       byte[] descriptorData = global::System.Convert.FromBase64String(
           string.Concat(
             "Chpwcm90b3Jlcy92MS9wcm90b3Jlcy5wcm90bxILcHJvdG9yZXMudjEiEAoO",
-            "R2V0SW5mb1JlcXVlc3QinwIKClNlcnZlckluZm8SGAoQcHJvdG9jb2xfdmVy",
+            "R2V0SW5mb1JlcXVlc3Qi9wIKClNlcnZlckluZm8SGAoQcHJvdG9jb2xfdmVy",
             "c2lvbhgBIAEoCRIWCg5wcm90b2NvbF9tYWpvchgCIAEoDRIWCg5zZXJ2ZXJf",
             "dmVyc2lvbhgDIAEoCRIQCghtb2RlbF9pZBgEIAEoCRIUCgxhcmNoaXRlY3R1",
             "cmUYBSABKAkSEgoKbnVtX2pvaW50cxgGIAEoDRITCgtqb2ludF9uYW1lcxgH",
             "IAMoCRIVCg1tYXhfZWZmZWN0b3JzGAggASgNEiEKGWRlZmF1bHRfcmVmaW5l",
             "X2l0ZXJhdGlvbnMYCSABKAUSEQoJbWF4X2JhdGNoGAogASgNEhkKEW1heF9y",
-            "ZXF1ZXN0X2J5dGVzGAsgASgNEg4KBmRldmljZRgMIAEoCSIUChJHZXRTa2Vs",
-            "ZXRvblJlcXVlc3QiXAoIU2tlbGV0b24SEwoLam9pbnRfbmFtZXMYASADKAkS",
-            "DwoHcGFyZW50cxgCIAMoBRIUCgxyZXN0X29mZnNldHMYAyADKAESFAoMbWly",
-            "cm9yX3BhaXJzGAQgAygFIicKBFZlYzMSCQoBeBgBIAEoAhIJCgF5GAIgASgC",
-            "EgkKAXoYAyABKAIiOAoKUXVhdGVybmlvbhIJCgF4GAEgASgCEgkKAXkYAiAB",
-            "KAISCQoBehgDIAEoAhIJCgF3GAQgASgCIqECCghFZmZlY3RvchIVCgtqb2lu",
-            "dF9pbmRleBgBIAEoDUgAEhQKCmpvaW50X25hbWUYAiABKAlIABInCgR0eXBl",
-            "GAMgASgOMhkucHJvdG9yZXMudjEuRWZmZWN0b3JUeXBlEioKD3RhcmdldF9w",
-            "b3NpdGlvbhgEIAEoCzIRLnByb3RvcmVzLnYxLlZlYzMSKQoIcm90YXRpb24Y",
-            "BSABKAsyFy5wcm90b3Jlcy52MS5RdWF0ZXJuaW9uEiwKEWxvb2tfYXRfZGly",
-            "ZWN0aW9uGAYgASgLMhEucHJvdG9yZXMudjEuVmVjMxIRCgl0b2xlcmFuY2UY",
-            "ByABKAISEwoGd2VpZ2h0GAggASgCSAGIAQFCBwoFam9pbnRCCQoHX3dlaWdo",
-            "dCJACgxTb2x2ZU9wdGlvbnMSFQoNcmV0dXJuX2dsb2JhbBgBIAEoCBIZChFy",
-            "ZWZpbmVfaXRlcmF0aW9ucxgCIAEoBSJ2CgxTb2x2ZVJlcXVlc3QSEAoIc2Vx",
-            "dWVuY2UYASABKAQSKAoJZWZmZWN0b3JzGAIgAygLMhUucHJvdG9yZXMudjEu",
-            "RWZmZWN0b3ISKgoHb3B0aW9ucxgDIAEoCzIZLnByb3RvcmVzLnYxLlNvbHZl",
-            "T3B0aW9ucyLuAQoNU29sdmVSZXNwb25zZRIQCghzZXF1ZW5jZRgBIAEoBBIP",
-            "Cgdza2lwcGVkGAIgASgNEhUKDXJvb3RfcG9zaXRpb24YAyADKAISFwoPbG9j",
-            "YWxfcm90YXRpb25zGAQgAygCEhgKEGdsb2JhbF9wb3NpdGlvbnMYBSADKAIS",
-            "GAoQZ2xvYmFsX3JvdGF0aW9ucxgGIAMoAhIQCghtb2RlbF9pZBgHIAEoCRIV",
-            "Cg1zb2x2ZV9zZWNvbmRzGAggASgCEhIKCmJhdGNoX3NpemUYCSABKA0SGQoR",
-            "cmVmaW5lX2l0ZXJhdGlvbnMYCiABKAUqgAEKDEVmZmVjdG9yVHlwZRIdChlF",
-            "RkZFQ1RPUl9UWVBFX1VOU1BFQ0lGSUVEEAASGgoWRUZGRUNUT1JfVFlQRV9Q",
-            "T1NJVElPThABEhoKFkVGRkVDVE9SX1RZUEVfUk9UQVRJT04QAhIZChVFRkZF",
-            "Q1RPUl9UWVBFX0xPT0tfQVQQAzKfAgoLUG9zZVNlcnZpY2USPwoHR2V0SW5m",
-            "bxIbLnByb3RvcmVzLnYxLkdldEluZm9SZXF1ZXN0GhcucHJvdG9yZXMudjEu",
-            "U2VydmVySW5mbxJFCgtHZXRTa2VsZXRvbhIfLnByb3RvcmVzLnYxLkdldFNr",
-            "ZWxldG9uUmVxdWVzdBoVLnByb3RvcmVzLnYxLlNrZWxldG9uEj4KBVNvbHZl",
-            "EhkucHJvdG9yZXMudjEuU29sdmVSZXF1ZXN0GhoucHJvdG9yZXMudjEuU29s",
-            "dmVSZXNwb25zZRJICgtTb2x2ZVN0cmVhbRIZLnByb3RvcmVzLnYxLlNvbHZl",
-            "UmVxdWVzdBoaLnByb3RvcmVzLnYxLlNvbHZlUmVzcG9uc2UoATABYgZwcm90",
-            "bzM="));
+            "ZXF1ZXN0X2J5dGVzGAsgASgNEg4KBmRldmljZRgMIAEoCRITCgttYXhfc3Ry",
+            "ZWFtcxgNIAEoDRIjChtzdHJlYW1faWRsZV90aW1lb3V0X3NlY29uZHMYDiAB",
+            "KAESHAoUbWF4X2NvbmN1cnJlbnRfY2FsbHMYDyABKA0iFAoSR2V0U2tlbGV0",
+            "b25SZXF1ZXN0IlwKCFNrZWxldG9uEhMKC2pvaW50X25hbWVzGAEgAygJEg8K",
+            "B3BhcmVudHMYAiADKAUSFAoMcmVzdF9vZmZzZXRzGAMgAygBEhQKDG1pcnJv",
+            "cl9wYWlycxgEIAMoBSInCgRWZWMzEgkKAXgYASABKAISCQoBeRgCIAEoAhIJ",
+            "CgF6GAMgASgCIjgKClF1YXRlcm5pb24SCQoBeBgBIAEoAhIJCgF5GAIgASgC",
+            "EgkKAXoYAyABKAISCQoBdxgEIAEoAiKhAgoIRWZmZWN0b3ISFQoLam9pbnRf",
+            "aW5kZXgYASABKA1IABIUCgpqb2ludF9uYW1lGAIgASgJSAASJwoEdHlwZRgD",
+            "IAEoDjIZLnByb3RvcmVzLnYxLkVmZmVjdG9yVHlwZRIqCg90YXJnZXRfcG9z",
+            "aXRpb24YBCABKAsyES5wcm90b3Jlcy52MS5WZWMzEikKCHJvdGF0aW9uGAUg",
+            "ASgLMhcucHJvdG9yZXMudjEuUXVhdGVybmlvbhIsChFsb29rX2F0X2RpcmVj",
+            "dGlvbhgGIAEoCzIRLnByb3RvcmVzLnYxLlZlYzMSEQoJdG9sZXJhbmNlGAcg",
+            "ASgCEhMKBndlaWdodBgIIAEoAkgBiAEBQgcKBWpvaW50QgkKB193ZWlnaHQi",
+            "QAoMU29sdmVPcHRpb25zEhUKDXJldHVybl9nbG9iYWwYASABKAgSGQoRcmVm",
+            "aW5lX2l0ZXJhdGlvbnMYAiABKAUidgoMU29sdmVSZXF1ZXN0EhAKCHNlcXVl",
+            "bmNlGAEgASgEEigKCWVmZmVjdG9ycxgCIAMoCzIVLnByb3RvcmVzLnYxLkVm",
+            "ZmVjdG9yEioKB29wdGlvbnMYAyABKAsyGS5wcm90b3Jlcy52MS5Tb2x2ZU9w",
+            "dGlvbnMi7gEKDVNvbHZlUmVzcG9uc2USEAoIc2VxdWVuY2UYASABKAQSDwoH",
+            "c2tpcHBlZBgCIAEoDRIVCg1yb290X3Bvc2l0aW9uGAMgAygCEhcKD2xvY2Fs",
+            "X3JvdGF0aW9ucxgEIAMoAhIYChBnbG9iYWxfcG9zaXRpb25zGAUgAygCEhgK",
+            "EGdsb2JhbF9yb3RhdGlvbnMYBiADKAISEAoIbW9kZWxfaWQYByABKAkSFQoN",
+            "c29sdmVfc2Vjb25kcxgIIAEoAhISCgpiYXRjaF9zaXplGAkgASgNEhkKEXJl",
+            "ZmluZV9pdGVyYXRpb25zGAogASgFKoABCgxFZmZlY3RvclR5cGUSHQoZRUZG",
+            "RUNUT1JfVFlQRV9VTlNQRUNJRklFRBAAEhoKFkVGRkVDVE9SX1RZUEVfUE9T",
+            "SVRJT04QARIaChZFRkZFQ1RPUl9UWVBFX1JPVEFUSU9OEAISGQoVRUZGRUNU",
+            "T1JfVFlQRV9MT09LX0FUEAMynwIKC1Bvc2VTZXJ2aWNlEj8KB0dldEluZm8S",
+            "Gy5wcm90b3Jlcy52MS5HZXRJbmZvUmVxdWVzdBoXLnByb3RvcmVzLnYxLlNl",
+            "cnZlckluZm8SRQoLR2V0U2tlbGV0b24SHy5wcm90b3Jlcy52MS5HZXRTa2Vs",
+            "ZXRvblJlcXVlc3QaFS5wcm90b3Jlcy52MS5Ta2VsZXRvbhI+CgVTb2x2ZRIZ",
+            "LnByb3RvcmVzLnYxLlNvbHZlUmVxdWVzdBoaLnByb3RvcmVzLnYxLlNvbHZl",
+            "UmVzcG9uc2USSAoLU29sdmVTdHJlYW0SGS5wcm90b3Jlcy52MS5Tb2x2ZVJl",
+            "cXVlc3QaGi5wcm90b3Jlcy52MS5Tb2x2ZVJlc3BvbnNlKAEwAWIGcHJvdG8z"));
       descriptor = pbr::FileDescriptor.FromGeneratedCode(descriptorData,
           new pbr::FileDescriptor[] { },
           new pbr::GeneratedClrTypeInfo(new[] {typeof(global::Protores.V1.EffectorType), }, null, new pbr::GeneratedClrTypeInfo[] {
             new pbr::GeneratedClrTypeInfo(typeof(global::Protores.V1.GetInfoRequest), global::Protores.V1.GetInfoRequest.Parser, null, null, null, null, null),
-            new pbr::GeneratedClrTypeInfo(typeof(global::Protores.V1.ServerInfo), global::Protores.V1.ServerInfo.Parser, new[]{ "ProtocolVersion", "ProtocolMajor", "ServerVersion", "ModelId", "Architecture", "NumJoints", "JointNames", "MaxEffectors", "DefaultRefineIterations", "MaxBatch", "MaxRequestBytes", "Device" }, null, null, null, null),
+            new pbr::GeneratedClrTypeInfo(typeof(global::Protores.V1.ServerInfo), global::Protores.V1.ServerInfo.Parser, new[]{ "ProtocolVersion", "ProtocolMajor", "ServerVersion", "ModelId", "Architecture", "NumJoints", "JointNames", "MaxEffectors", "DefaultRefineIterations", "MaxBatch", "MaxRequestBytes", "Device", "MaxStreams", "StreamIdleTimeoutSeconds", "MaxConcurrentCalls" }, null, null, null, null),
             new pbr::GeneratedClrTypeInfo(typeof(global::Protores.V1.GetSkeletonRequest), global::Protores.V1.GetSkeletonRequest.Parser, null, null, null, null, null),
             new pbr::GeneratedClrTypeInfo(typeof(global::Protores.V1.Skeleton), global::Protores.V1.Skeleton.Parser, new[]{ "JointNames", "Parents", "RestOffsets", "MirrorPairs" }, null, null, null, null),
             new pbr::GeneratedClrTypeInfo(typeof(global::Protores.V1.Vec3), global::Protores.V1.Vec3.Parser, new[]{ "X", "Y", "Z" }, null, null, null, null),
@@ -313,6 +314,9 @@ namespace Protores.V1 {
       maxBatch_ = other.maxBatch_;
       maxRequestBytes_ = other.maxRequestBytes_;
       device_ = other.device_;
+      maxStreams_ = other.maxStreams_;
+      streamIdleTimeoutSeconds_ = other.streamIdleTimeoutSeconds_;
+      maxConcurrentCalls_ = other.maxConcurrentCalls_;
       _unknownFields = pb::UnknownFieldSet.Clone(other._unknownFields);
     }
 
@@ -498,6 +502,57 @@ namespace Protores.V1 {
       }
     }
 
+    /// <summary>Field number for the "max_streams" field.</summary>
+    public const int MaxStreamsFieldNumber = 13;
+    private uint maxStreams_;
+    /// <summary>
+    /// Most SolveStreams open at once (protores serve --max-streams); a stream beyond it is
+    /// refused with RESOURCE_EXHAUSTED "too many open streams (limit N ...)". It is kept
+    /// below max_concurrent_calls so unary calls and health checks always find a thread.
+    /// 0 = no limit of its own (servers before this field).
+    /// </summary>
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public uint MaxStreams {
+      get { return maxStreams_; }
+      set {
+        maxStreams_ = value;
+      }
+    }
+
+    /// <summary>Field number for the "stream_idle_timeout_seconds" field.</summary>
+    public const int StreamIdleTimeoutSecondsFieldNumber = 14;
+    private double streamIdleTimeoutSeconds_;
+    /// <summary>
+    /// A stream that sends no request for this long (while none of its requests is being
+    /// solved) is closed with DEADLINE_EXCEEDED (--stream-idle-timeout); open a new one to go
+    /// on. 0 = never.
+    /// </summary>
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public double StreamIdleTimeoutSeconds {
+      get { return streamIdleTimeoutSeconds_; }
+      set {
+        streamIdleTimeoutSeconds_ = value;
+      }
+    }
+
+    /// <summary>Field number for the "max_concurrent_calls" field.</summary>
+    public const int MaxConcurrentCallsFieldNumber = 15;
+    private uint maxConcurrentCalls_;
+    /// <summary>
+    /// Most calls and streams served at once (--workers); beyond it calls get
+    /// RESOURCE_EXHAUSTED. 0 = not announced (servers before this field).
+    /// </summary>
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public uint MaxConcurrentCalls {
+      get { return maxConcurrentCalls_; }
+      set {
+        maxConcurrentCalls_ = value;
+      }
+    }
+
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
     public override bool Equals(object other) {
@@ -525,6 +580,9 @@ namespace Protores.V1 {
       if (MaxBatch != other.MaxBatch) return false;
       if (MaxRequestBytes != other.MaxRequestBytes) return false;
       if (Device != other.Device) return false;
+      if (MaxStreams != other.MaxStreams) return false;
+      if (!pbc::ProtobufEqualityComparers.BitwiseDoubleEqualityComparer.Equals(StreamIdleTimeoutSeconds, other.StreamIdleTimeoutSeconds)) return false;
+      if (MaxConcurrentCalls != other.MaxConcurrentCalls) return false;
       return Equals(_unknownFields, other._unknownFields);
     }
 
@@ -544,6 +602,9 @@ namespace Protores.V1 {
       if (MaxBatch != 0) hash ^= MaxBatch.GetHashCode();
       if (MaxRequestBytes != 0) hash ^= MaxRequestBytes.GetHashCode();
       if (Device.Length != 0) hash ^= Device.GetHashCode();
+      if (MaxStreams != 0) hash ^= MaxStreams.GetHashCode();
+      if (StreamIdleTimeoutSeconds != 0D) hash ^= pbc::ProtobufEqualityComparers.BitwiseDoubleEqualityComparer.GetHashCode(StreamIdleTimeoutSeconds);
+      if (MaxConcurrentCalls != 0) hash ^= MaxConcurrentCalls.GetHashCode();
       if (_unknownFields != null) {
         hash ^= _unknownFields.GetHashCode();
       }
@@ -607,6 +668,18 @@ namespace Protores.V1 {
         output.WriteRawTag(98);
         output.WriteString(Device);
       }
+      if (MaxStreams != 0) {
+        output.WriteRawTag(104);
+        output.WriteUInt32(MaxStreams);
+      }
+      if (StreamIdleTimeoutSeconds != 0D) {
+        output.WriteRawTag(113);
+        output.WriteDouble(StreamIdleTimeoutSeconds);
+      }
+      if (MaxConcurrentCalls != 0) {
+        output.WriteRawTag(120);
+        output.WriteUInt32(MaxConcurrentCalls);
+      }
       if (_unknownFields != null) {
         _unknownFields.WriteTo(output);
       }
@@ -662,6 +735,18 @@ namespace Protores.V1 {
         output.WriteRawTag(98);
         output.WriteString(Device);
       }
+      if (MaxStreams != 0) {
+        output.WriteRawTag(104);
+        output.WriteUInt32(MaxStreams);
+      }
+      if (StreamIdleTimeoutSeconds != 0D) {
+        output.WriteRawTag(113);
+        output.WriteDouble(StreamIdleTimeoutSeconds);
+      }
+      if (MaxConcurrentCalls != 0) {
+        output.WriteRawTag(120);
+        output.WriteUInt32(MaxConcurrentCalls);
+      }
       if (_unknownFields != null) {
         _unknownFields.WriteTo(ref output);
       }
@@ -705,6 +790,15 @@ namespace Protores.V1 {
       }
       if (Device.Length != 0) {
         size += 1 + pb::CodedOutputStream.ComputeStringSize(Device);
+      }
+      if (MaxStreams != 0) {
+        size += 1 + pb::CodedOutputStream.ComputeUInt32Size(MaxStreams);
+      }
+      if (StreamIdleTimeoutSeconds != 0D) {
+        size += 1 + 8;
+      }
+      if (MaxConcurrentCalls != 0) {
+        size += 1 + pb::CodedOutputStream.ComputeUInt32Size(MaxConcurrentCalls);
       }
       if (_unknownFields != null) {
         size += _unknownFields.CalculateSize();
@@ -751,6 +845,15 @@ namespace Protores.V1 {
       }
       if (other.Device.Length != 0) {
         Device = other.Device;
+      }
+      if (other.MaxStreams != 0) {
+        MaxStreams = other.MaxStreams;
+      }
+      if (other.StreamIdleTimeoutSeconds != 0D) {
+        StreamIdleTimeoutSeconds = other.StreamIdleTimeoutSeconds;
+      }
+      if (other.MaxConcurrentCalls != 0) {
+        MaxConcurrentCalls = other.MaxConcurrentCalls;
       }
       _unknownFields = pb::UnknownFieldSet.MergeFrom(_unknownFields, other._unknownFields);
     }
@@ -819,6 +922,18 @@ namespace Protores.V1 {
             Device = input.ReadString();
             break;
           }
+          case 104: {
+            MaxStreams = input.ReadUInt32();
+            break;
+          }
+          case 113: {
+            StreamIdleTimeoutSeconds = input.ReadDouble();
+            break;
+          }
+          case 120: {
+            MaxConcurrentCalls = input.ReadUInt32();
+            break;
+          }
         }
       }
     #endif
@@ -884,6 +999,18 @@ namespace Protores.V1 {
           }
           case 98: {
             Device = input.ReadString();
+            break;
+          }
+          case 104: {
+            MaxStreams = input.ReadUInt32();
+            break;
+          }
+          case 113: {
+            StreamIdleTimeoutSeconds = input.ReadDouble();
+            break;
+          }
+          case 120: {
+            MaxConcurrentCalls = input.ReadUInt32();
             break;
           }
         }
