@@ -176,3 +176,14 @@ def test_only_batches_made_wholly_of_validated_requests_skip_the_check(traced):
     bad.joint_ids[0, 1] = 99  # an unvalidated batch is still checked
     with pytest.raises(ProtoresError, match="joint id 99 is out of range"):
         traced.solve(bad)
+
+
+def test_the_first_request_of_a_shape_gets_the_same_bytes_as_later_ones():
+    # The first batch of a shape is checked against eager; its answer must still be the
+    # graph's, or two clients sending one request would see answers a few ulps apart.
+    solver = Solver.load(DEFAULT_CHECKPOINT, jit=True)
+    batch = random_batch(1, 5, seed=7)
+    first, second = solver.solve(batch, refine_iterations=0), solver.solve(batch, refine_iterations=0)
+    assert solver.forward.uses_graph_for(1, 5)
+    for name in ("root_positions", "local_rotations", "global_positions", "global_rotations"):
+        assert torch.equal(getattr(first, name), getattr(second, name)), name

@@ -249,7 +249,9 @@ class FastForward:
             log.warning("protores: the traced forward pass differs from the eager one by %g for "
                         "batch %d x %d effectors; that shape runs eagerly", difference, *shape)
         self._checked[shape] = agrees
-        return expected
+        # The graph's answer where it is trusted, so a request gets the same bytes whether or
+        # not it was the first of its shape (two clients sending it must see one answer).
+        return got if agrees else expected
 
     def _device(self) -> torch.device:
         return self.model.offsets.device if hasattr(self.model, "offsets") else torch.device("cpu")
