@@ -124,7 +124,7 @@ def look_at(joint: JointRef, target: Sequence[float], direction: Sequence[float]
 
 
 def effector_from_dict(entry: Mapping, where: str = "effector") -> "pb.Effector":
-    """One effector from its JSON form (see the README's "Effector JSON").
+    """One effector from its JSON form (see docs/service.md, "Effector JSON").
 
     ``{"joint": "lHand" | 10, "type": "position" | "rotation" | "look_at",
     "position": [x, y, z] | "rotation": [x, y, z, w] | "target": [x, y, z] +

@@ -136,7 +136,7 @@ DEFAULT_CONFIG: Dict = {
 PRESETS: Dict[str, Dict] = {
     # The paper's network: about 41 M parameters.
     "paper": {"width": 1024, "layers": 3, "encoder_blocks": 3, "gpd_blocks": 3, "ikd_blocks": 3},
-    # CPU-sized variants (see the README's "Model and training" for their speeds).
+    # CPU-sized variants (their speeds: docs/performance.md).
     "medium": {"width": 512, "layers": 3, "encoder_blocks": 3, "gpd_blocks": 3, "ikd_blocks": 3},
     # The shipped model's size: cheap encoder (it runs once per effector row), deeper
     # decoders (they run once per pose).
