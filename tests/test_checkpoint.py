@@ -10,20 +10,21 @@ from pathlib import Path
 import pytest
 import torch
 
-from model_fixtures import small_cmu_dataset
-from protores.checkpoint import (CHECKPOINT_FORMAT, checkpoint_paths, load_checkpoint, read_metadata,
+from protores.checkpoint import (CHECKPOINT_FORMAT, DEFAULT_CHECKPOINT, checkpoint_paths, load_checkpoint, read_metadata,
                                  save_checkpoint)
 from protores.effectors import POSITION, Effector, EffectorBatch
 from protores.errors import ProtoresError
 from protores.model import ProtoRes, resolve_config
-from protores_training.dataset import load_split
+from protores.skeleton import Skeleton
 
 TINY = {"width": 32, "layers": 1, "encoder_blocks": 2, "gpd_blocks": 1, "ikd_blocks": 1}
 
 
 @pytest.fixture(scope="module")
 def skeleton():
-    return load_split(small_cmu_dataset(), "val").skeleton
+    """The CMU skeleton (19 joints), from the shipped model's committed metadata: no motion
+    capture and no training package needed."""
+    return Skeleton.from_dict(read_metadata(DEFAULT_CHECKPOINT)["skeleton"])
 
 
 @pytest.fixture()

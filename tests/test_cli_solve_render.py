@@ -13,16 +13,14 @@ from protores.kinematics import forward_kinematics
 from protores.rotations import quaternion_to_matrix
 from protores.skeleton import Skeleton
 
-from service_support import REPO, ServerProcess, shipped_checkpoint
+from service_support import REPO
 
 EXAMPLE = REPO / "examples" / "effectors.json"
 
 
 @pytest.fixture(scope="module")
-def server():
-    proc = ServerProcess(["--port", "0", "--threads", "1", "--checkpoint", str(shipped_checkpoint())])
-    yield proc
-    assert proc.stop() == 0
+def server(serve):
+    return serve()
 
 
 def _solve(capsys, server, *args):

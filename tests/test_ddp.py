@@ -8,7 +8,7 @@ import sys
 
 import torch
 
-from model_fixtures import small_cmu_dataset
+from conftest import small_cmu_dataset
 from protores.model import ProtoRes, resolve_config
 from protores_training.train import step_seed
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import torch
 
-from model_fixtures import small_cmu_dataset
+from conftest import small_cmu_dataset
 from protores.effectors import LOOK_AT, POSITION, ROTATION, EffectorBatch
 from protores.kinematics import forward_kinematics
 from protores.model import (ARCHITECTURES, PRESETS, ModelOutput, ProtoRes, count_parameters,

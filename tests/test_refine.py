@@ -1,12 +1,15 @@
 """Refinement (protores.refine): exact effectors on real CMU poses.
 
-The skeleton and poses come from a real CMU clip (09/09_02, 19 joints) read in place
-from ../shared/mocap by the project's importer; targets are taken from the FK of real
+The skeleton and poses come from a real CMU clip (09/09_02, 19 joints) as the project's
+importer reads it, committed as ``tests/data/cmu-09_02.npz`` (``tests/data/make_fixtures.py``
+writes it), so these runtime tests need neither the motion capture nor the training
+package; targets are taken from the FK of real
 frames, and refinement starts from a perturbed version of the pose (or from the exact
 pose, or from an unreachable request).
 """
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -27,23 +30,19 @@ from protores.refine import (
     refine_pose_with_report,
 )
 from protores.rotations import axis_angle_to_matrix, matrix_to_quaternion
+from protores.skeleton import Skeleton
 
 REPO = Path(__file__).resolve().parents[1]
-CLIP = REPO.parent / "shared" / "mocap" / "cmu-daz" / "09" / "09_02.bvh"
-CMU_JOINTS = REPO / "training" / "protores_training" / "configs" / "cmu.json"
+CLIP = REPO / "tests" / "data" / "cmu-09_02.npz"
 FRAMES = [3, 11, 19, 27]
 
 
 @pytest.fixture(scope="module")
 def clip():
     """Skeleton, local rotations (F, J, 3, 3) and roots (F, 3) of a real CMU clip, float64."""
-    if not CLIP.is_file():
-        pytest.skip(f"{CLIP} is missing")
-    from protores_training.dataset import import_clip
-    from protores_training.joints import load_selection
-
-    imported = import_clip(CLIP, load_selection(CMU_JOINTS), target_fps=30)
-    return imported.skeleton, imported.local_rotations, imported.root_positions
+    with np.load(CLIP, allow_pickle=False) as data:
+        skeleton = Skeleton.from_dict(json.loads(str(data["skeleton"])))
+        return skeleton, torch.from_numpy(data["local_rotations"]), torch.from_numpy(data["root_positions"])
 
 
 def _fk(skeleton, local, root):

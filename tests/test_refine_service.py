@@ -18,9 +18,7 @@ from protores.client import PoseClient, position, rotation
 from protores.effectors import POSITION, ROTATION, EffectorBatch
 from protores.refine import DEFAULT_REFINE_ITERATIONS, effector_errors
 from protores.rotations import matrix_to_quaternion, quaternion_to_matrix, rotation_6d_to_matrix
-from protores.solver import Solver
 
-from service_support import ServerProcess, shipped_checkpoint
 
 pytestmark = pytest.mark.service
 
@@ -30,11 +28,8 @@ POSES = [0, 7, 21]
 
 
 @pytest.fixture(scope="module")
-def server():
-    proc = ServerProcess(["--port", "0", "--threads", "1", "--checkpoint", str(shipped_checkpoint()),
-                          "--refine-iterations", str(SERVER_DEFAULT)])
-    yield proc
-    assert proc.stop() == 0
+def server(serve):
+    return serve("--refine-iterations", str(SERVER_DEFAULT))
 
 
 @pytest.fixture(scope="module")
@@ -95,9 +90,8 @@ def test_off_and_explicit_counts_are_carried(client, requests):
     assert worst_plain > 3e-3  # the network alone misses by millimetres to centimetres
 
 
-def test_service_matches_the_in_process_refined_solver(client, requests):
-    torch.set_num_threads(1)
-    solver = Solver.load(shipped_checkpoint())
+def test_service_matches_the_in_process_refined_solver(client, requests, shipped_solver):
+    solver = shipped_solver
     batch, wire = requests[0]
     pose = client.solve(wire, return_global=True, refine_iterations=DEFAULT_REFINE_ITERATIONS)
     expected = solver.solve(batch, refine_iterations=DEFAULT_REFINE_ITERATIONS)

@@ -10,15 +10,12 @@ import numpy as np
 import pytest
 import torch
 
-from protores.checkpoint import DEFAULT_CHECKPOINT
 from protores.client import PoseClient, position
 from protores.effectors import POSITION, Effector, EffectorBatch
 from protores.model import weighted_mean_rows
 from protores.service.validation import validate_request
-from protores.solver import Solver
 from protores.v1 import protores_pb2 as pb
 
-from service_support import ServerProcess, shipped_checkpoint
 
 pytestmark = pytest.mark.service
 
@@ -29,9 +26,8 @@ LEFT, RIGHT = [0.6, 1.3, 0.3], [-0.1, 1.6, 0.3]
 
 
 @pytest.fixture(scope="module")
-def solver():
-    torch.set_num_threads(1)
-    return Solver.load(DEFAULT_CHECKPOINT)
+def solver(shipped_solver):
+    return shipped_solver
 
 
 def _hand(solver) -> int:
@@ -96,8 +92,8 @@ def test_weighted_mean_has_no_floor_on_the_weight_sum():
     assert weighted_mean_rows(values, torch.zeros(1, 2)).tolist() == [[0.0, 0.0]]
 
 
-def test_a_served_tiny_weight_lands_where_weight_one_does():
-    server = ServerProcess(["--port", "0", "--threads", "1", "--checkpoint", str(shipped_checkpoint())])
+def test_a_served_tiny_weight_lands_where_weight_one_does(serve):
+    server = serve()
     try:
         with PoseClient(server.address) as client:
             poses = [client.solve([position("rHand", REACH, weight=w)], refine_iterations=-1) for w in SCALES]

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import torch
 
-from model_fixtures import small_cmu_dataset
+from conftest import small_cmu_dataset
 from protores.effectors import LOOK_AT, POSITION, ROTATION
 from protores.kinematics import forward_kinematics, mirror_pose
 from protores.rotations import geodesic_angle, quaternion_to_matrix, rotation_6d_to_matrix

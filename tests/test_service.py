@@ -15,26 +15,21 @@ from protores.client import PoseClient, ServiceError, look_at, position, rotatio
 from protores.effectors import LOOK_AT, POSITION, ROTATION, Effector, EffectorBatch
 from protores.kinematics import forward_kinematics
 from protores.rotations import quaternion_to_matrix
-from protores.solver import Solver
 from protores.v1 import protores_pb2 as pb
 from protores.v1 import protores_pb2_grpc as pb_grpc
 
-from service_support import ServerProcess, shipped_checkpoint
 
 pytestmark = pytest.mark.service
 
 
 @pytest.fixture(scope="module")
-def server():
-    proc = ServerProcess(["--port", "0", "--threads", "1", "--checkpoint", str(shipped_checkpoint())])
-    yield proc
-    assert proc.stop() == 0
+def server(serve):
+    return serve()
 
 
 @pytest.fixture(scope="module")
-def solver():
-    torch.set_num_threads(1)
-    return Solver.load(shipped_checkpoint())
+def solver(shipped_solver):
+    return shipped_solver
 
 
 @pytest.fixture(scope="module")

@@ -16,7 +16,7 @@ from protores.checkpoint import load_checkpoint, save_checkpoint
 from protores.v1 import protores_pb2 as pb
 from protores.v1 import protores_pb2_grpc as pb_grpc
 
-from service_support import REPO, ServerProcess, self_signed_certificate, shipped_checkpoint
+from service_support import REPO, self_signed_certificate, shipped_checkpoint
 
 pytestmark = pytest.mark.service
 
@@ -44,8 +44,8 @@ def test_an_empty_token_in_the_environment_refuses_to_start():
     assert "token is empty" in err and "PROTORES_TOKEN" in err and "Traceback" not in err
 
 
-def test_the_bearer_scheme_is_case_insensitive_and_the_token_is_not():
-    proc = ServerProcess(["--port", "0", "--threads", "1", "--token", TOKEN])
+def test_the_bearer_scheme_is_case_insensitive_and_the_token_is_not(serve):
+    proc = serve("--token", TOKEN)
     try:
         with grpc.insecure_channel(proc.address) as channel:
             stub = pb_grpc.PoseServiceStub(channel)
@@ -59,14 +59,14 @@ def test_the_bearer_scheme_is_case_insensitive_and_the_token_is_not():
         assert proc.stop() == 0
 
 
-def test_serving_every_interface_without_token_or_tls_warns():
-    exposed = ServerProcess(["--host", "0.0.0.0", "--port", "0", "--threads", "1"])
+def test_serving_every_interface_without_token_or_tls_warns(serve):
+    exposed = serve("--host", "0.0.0.0")
     try:
         warning = exposed.stderr_text()
     finally:
         assert exposed.stop() == 0
     assert "WARNING" in warning and "without --token or TLS" in warning
-    local = ServerProcess(["--port", "0", "--threads", "1"])
+    local = serve()
     try:
         assert "WARNING" not in local.stderr_text()
     finally:

@@ -11,7 +11,7 @@ import pytest
 from protores.cli import main
 from protores.client import PoseClient, ServiceError, position
 
-from service_support import ServerProcess, shipped_checkpoint
+from service_support import shipped_checkpoint
 
 pytestmark = pytest.mark.service
 
@@ -23,9 +23,8 @@ def _serve(capsys, *args):
     return code, out, err
 
 
-def test_sigterm_drains_open_work_and_exits_zero():
-    proc = ServerProcess(["--port", "0", "--threads", "1", "--checkpoint", str(shipped_checkpoint()),
-                          "--grace", "10"])
+def test_sigterm_drains_open_work_and_exits_zero(serve):
+    proc = serve("--grace", "10")
     assert proc.stdout_lines == [f"protores: listening on 127.0.0.1:{proc.port}\n"]
     client = PoseClient(proc.address)
     drag = client.stream(return_global=False)
@@ -48,8 +47,8 @@ def test_sigterm_drains_open_work_and_exits_zero():
     client.close()
 
 
-def test_a_burst_of_signals_still_exits_zero():
-    proc = ServerProcess(["--port", "0", "--threads", "1", "--checkpoint", str(shipped_checkpoint())])
+def test_a_burst_of_signals_still_exits_zero(serve):
+    proc = serve()
     for k in range(20):  # signals landing anywhere in the main loop, and during shutdown
         proc.process.send_signal(signal.SIGINT if k % 2 else signal.SIGTERM)
         time.sleep(0.003 * (k % 5))

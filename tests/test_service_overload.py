@@ -18,7 +18,6 @@ import pytest
 from protores.v1 import protores_pb2 as pb
 from protores.v1 import protores_pb2_grpc as pb_grpc
 
-from service_support import ServerProcess, shipped_checkpoint
 
 pytestmark = pytest.mark.service
 
@@ -32,10 +31,6 @@ def _effector(k: int) -> "pb.Effector":
 # message falls far behind a client sending flat out.
 HEAVY = pb.SolveRequest(effectors=[_effector(k) for k in range(64)])
 LIGHT = pb.SolveRequest(effectors=[_effector(0)])
-
-
-def _serve(*args) -> ServerProcess:
-    return ServerProcess(["--port", "0", "--threads", "1", "--checkpoint", str(shipped_checkpoint()), *args])
 
 
 def _rss_mb(pid: int) -> float:
@@ -89,12 +84,12 @@ class FloodStream:
         self.channel.close()
 
 
-def test_a_flood_of_streams_gets_answers_to_recent_requests_and_keeps_every_invariant():
+def test_a_flood_of_streams_gets_answers_to_recent_requests_and_keeps_every_invariant(serve):
     # Four streams sending 64-effector requests as fast as the client can: far more than
     # the server can check one by one. The server must answer recent requests (latest
     # wins before parsing, the transport buffering little), not requests that queued
     # behind thousands of their predecessors; and every stream stays exact.
-    server = _serve()
+    server = serve()
     try:
         streams = [FloodStream(server.address, HEAVY, seconds=4.0) for _ in range(4)]
         for stream in streams:
@@ -113,10 +108,10 @@ def test_a_flood_of_streams_gets_answers_to_recent_requests_and_keeps_every_inva
         assert server.stop() == 0
 
 
-def test_senders_that_never_read_do_not_grow_the_server_without_bound():
+def test_senders_that_never_read_do_not_grow_the_server_without_bound(serve):
     # 16 streams sending flat out and never reading an answer: the server keeps at most
     # one answer and one raw request per stream, and bounds what the transport buffers.
-    server = _serve()
+    server = serve()
     try:
         time.sleep(0.5)
         start = _rss_mb(server.process.pid)
@@ -147,9 +142,9 @@ def _silent_requests(release: threading.Event):
     yield  # a generator that sends nothing until released
 
 
-def test_idle_streams_cannot_lock_out_unary_calls_and_are_closed_after_the_idle_timeout():
+def test_idle_streams_cannot_lock_out_unary_calls_and_are_closed_after_the_idle_timeout(serve):
     workers = 8
-    server = _serve("--workers", str(workers), "--stream-idle-timeout", "2")
+    server = serve("--workers", str(workers), "--stream-idle-timeout", "2")
     release = threading.Event()
     channel = grpc.insecure_channel(server.address)
     stub = pb_grpc.PoseServiceStub(channel)
@@ -206,8 +201,8 @@ def test_idle_streams_cannot_lock_out_unary_calls_and_are_closed_after_the_idle_
         assert server.stop() == 0
 
 
-def test_a_stream_that_keeps_sending_is_not_idle_and_limits_are_checked():
-    server = _serve("--stream-idle-timeout", "1")
+def test_a_stream_that_keeps_sending_is_not_idle_and_limits_are_checked(serve):
+    server = serve("--stream-idle-timeout", "1")
     try:
         with grpc.insecure_channel(server.address) as channel:
             stub = pb_grpc.PoseServiceStub(channel)
@@ -226,14 +221,14 @@ def test_a_stream_that_keeps_sending_is_not_idle_and_limits_are_checked():
                           (["--stream-idle-timeout", "-1"], "--stream-idle-timeout must be >= 0"),
                           (["--stream-idle-timeout", "nan"], "--stream-idle-timeout must be >= 0")):
         with pytest.raises(RuntimeError, match="server did not start") as caught:
-            _serve(*args)
+            serve(*args)
         assert message in str(caught.value)
 
 
-def test_an_invalid_request_that_is_the_newest_still_ends_the_stream():
+def test_an_invalid_request_that_is_the_newest_still_ends_the_stream(serve):
     # Latest wins before validation: a bad request superseded before its turn may be
     # skipped, but a bad request that is the newest when its turn comes ends the stream.
-    server = _serve()
+    server = serve()
     try:
         with grpc.insecure_channel(server.address) as channel:
             stub = pb_grpc.PoseServiceStub(channel)

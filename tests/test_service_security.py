@@ -10,7 +10,7 @@ from protores.client import PoseClient, ServiceError, position
 from protores.v1 import protores_pb2 as pb
 from protores.v1 import protores_pb2_grpc as pb_grpc
 
-from service_support import ServerProcess, self_signed_certificate, shipped_checkpoint
+from service_support import self_signed_certificate
 
 pytestmark = pytest.mark.service
 
@@ -18,9 +18,8 @@ TOKEN = "s3cret-token"
 
 
 @pytest.fixture(scope="module")
-def token_server():
-    proc = ServerProcess(["--port", "0", "--threads", "1", "--checkpoint", str(shipped_checkpoint()),
-                          "--token", TOKEN, "--refine-iterations", "2"])
+def token_server(serve):
+    proc = serve("--token", TOKEN, "--refine-iterations", "2")
     yield proc
     proc.process.send_signal(signal.SIGINT)  # Ctrl-C stops it as cleanly as SIGTERM
     assert proc.process.wait(20) == 0
@@ -64,15 +63,12 @@ def test_health_is_open_without_the_token(token_server):
 
 
 @pytest.fixture(scope="module")
-def tls_server(tmp_path_factory):
+def tls_server(serve, tmp_path_factory):
     files = self_signed_certificate(tmp_path_factory.mktemp("tls"))
     if files is None:
         pytest.skip("no openssl CLI to make a test certificate")
     cert, key = files
-    proc = ServerProcess(["--port", "0", "--threads", "1", "--checkpoint", str(shipped_checkpoint()),
-                          "--tls-cert", str(cert), "--tls-key", str(key)])
-    yield proc, cert
-    assert proc.stop() == 0
+    return serve("--tls-cert", str(cert), "--tls-key", str(key)), cert
 
 
 def test_tls_client_with_the_certificate_is_served(tls_server):

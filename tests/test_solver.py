@@ -15,7 +15,7 @@ from protores.effectors import LOOK_AT, POSITION, ROTATION, Effector, EffectorBa
 from protores.errors import ProtoresError
 from protores.kinematics import forward_kinematics
 from protores.rotations import quaternion_to_matrix
-from protores.solver import MAX_EFFECTORS, SolveResult, Solver
+from protores.solver import MAX_EFFECTORS, SolveResult
 
 REPO = Path(__file__).resolve().parents[1]
 CMU_JOINTS = ["hip", "abdomen", "chest", "neck", "head", "rShldr", "rForeArm", "rHand", "lShldr",
@@ -23,8 +23,8 @@ CMU_JOINTS = ["hip", "abdomen", "chest", "neck", "head", "rShldr", "rForeArm", "
 
 
 @pytest.fixture(scope="module")
-def solver():
-    return Solver.load(threads=1)
+def solver(shipped_solver):
+    return shipped_solver
 
 
 def five_point(solver, positions):

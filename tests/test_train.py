@@ -6,7 +6,7 @@ import json
 import pytest
 import torch
 
-from model_fixtures import small_cmu_dataset
+from conftest import small_cmu_dataset
 from protores.checkpoint import file_sha256, load_checkpoint
 from protores.cli import main
 
