@@ -19,7 +19,7 @@ from pathlib import Path
 import torch
 
 from protores_training.bvh import read_bvh
-from protores_training.dataset import BuildOptions, build_dataset
+from protores_training.dataset_builder import BuildOptions, build_dataset
 
 REPO = Path(__file__).resolve().parents[1]
 MOCAP = REPO.parent / "shared" / "mocap"

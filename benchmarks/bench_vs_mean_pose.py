@@ -1,4 +1,4 @@
-"""A checkpoint against the trivial answer on the frozen CMU test benchmark files.
+"""A checkpoint against the trivial answer on the frozen CMU test eval set.
 
 The trivial answer is the training set's mean pose (mean root-relative joint positions,
 stored in the checkpoint metadata as ``mean_pose_root_relative``) translated so that the
@@ -17,7 +17,7 @@ import torch
 from protores.checkpoint import read_metadata
 from protores.effectors import POSITION, EffectorBatch
 from protores.solver import Solver
-from protores_training.benchmark_files import load_benchmark_file
+from protores_training.eval_sets import load_eval_file
 
 GROUPS = [("random 6-12", [f"random-{n:02d}" for n in range(6, 13)]), ("five-point", ["five-point"]),
           ("six-point", ["six-point"]), ("look-at", ["look-at"])]
@@ -45,7 +45,7 @@ def main() -> None:
     for label, names in GROUPS:
         model_sq, trivial_sq = [], []
         for name in names:
-            bench = load_benchmark_file(f"{args.bench}/{name}.npz", solver.skeleton)
+            bench = load_eval_file(f"{args.bench}/{name}.npz", solver.skeleton)
             truth = torch.as_tensor(bench.global_positions)
             solved = solver.solve(bench.effectors).global_positions
             model_sq.append(((solved - truth) ** 2).mean(dim=(1, 2)))

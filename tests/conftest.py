@@ -27,7 +27,7 @@ BANDAI_SMALL_CLIPS = [
 
 
 def _build_small(tmp_root: Path, name: str, bvh_dir: Path, clips, config: str, fps):
-    from protores_training.dataset import BuildOptions, build_dataset
+    from protores_training.dataset_builder import BuildOptions, build_dataset
 
     out = tmp_root / name
     build_dataset(

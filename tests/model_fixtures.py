@@ -18,7 +18,7 @@ CLIPS = [f"09/09_{i:02d}.bvh" for i in range(1, 11)]
 @functools.lru_cache(maxsize=None)
 def small_cmu_dataset() -> Path:
     """Folder of a dataset built from ten short real CMU clips (cached per process)."""
-    from protores_training.dataset import BuildOptions, build_dataset
+    from protores_training.dataset_builder import BuildOptions, build_dataset
 
     root = Path(tempfile.mkdtemp(prefix="protores-model-tests-"))
     bvh_dir = root / "bvh"

@@ -12,7 +12,8 @@ from protores.model import ARCHITECTURES, ModelOutput
 from protores.skeleton import Skeleton
 
 import protores.networks as baselines
-from protores_training.benchmark_files import make_benchmark, load_benchmark
+from protores_training.eval_set_maker import make_eval_set
+from protores_training.eval_sets import load_eval_set
 
 ARCHS = ["transformer", "masked_fcr"]
 
@@ -25,8 +26,8 @@ def skeleton(cmu_small_data):
 @pytest.fixture(scope="module")
 def requests(cmu_small_data, tmp_path_factory):
     out = tmp_path_factory.mktemp("baseline-bench")
-    make_benchmark(cmu_small_data, out, max_poses=8)
-    _, _, files = load_benchmark(out)
+    make_eval_set(cmu_small_data, out, max_poses=8)
+    _, _, files = load_eval_set(out)
     return {f.name: f.effectors for f in files}
 
 

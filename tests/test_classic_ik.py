@@ -7,7 +7,7 @@ from protores.effectors import POSITION, EffectorBatch
 from protores.kinematics import forward_kinematics
 from protores.rotations import quaternion_to_matrix
 from protores_training.baselines.classic_ik import ClassicIK, mean_pose, project_to_rotation
-from protores_training.benchmark_files import find_landmarks
+from protores_training.eval_set_maker import find_landmarks
 from protores_training.dataset import load_split
 
 
@@ -56,7 +56,7 @@ def test_reachable_targets_within_1mm_and_exact_bones(cmu, landmark_set):
     joints = [lm[n] for n in names]
     truth = _truth(test, 8)
     batch = _position_batch(joints, truth)
-    ik = ClassicIK.from_split(train)  # the defaults the benchmark uses
+    ik = ClassicIK.from_split(train)  # the defaults the eval uses
     result = ik.solve(batch)
     distance_mm = (result.global_positions[:, joints] - truth[:, joints]).norm(dim=-1) * 1000
     assert float(distance_mm.max()) < 1.0, distance_mm

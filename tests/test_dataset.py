@@ -21,17 +21,9 @@ import torch
 from protores.cli import main as protores_main
 from protores.errors import ProtoresError
 from protores.kinematics import forward_kinematics
-from protores.rotations import geodesic_angle, quaternion_to_matrix
-from protores_training.dataset import (
-    SPLITS,
-    BuildOptions,
-    build_dataset,
-    load_split,
-    nominal_fps,
-    resample_plan,
-    slerp_quaternions,
-    split_clips,
-)
+from protores.rotations import geodesic_angle, quaternion_slerp, quaternion_to_matrix
+from protores_training.dataset import SPLITS, load_split
+from protores_training.dataset_builder import BuildOptions, build_dataset, nominal_fps, resample_plan, split_clips
 
 from conftest import BANDAI_SMALL_CLIPS, CMU_SMALL_CLIPS, CONFIGS
 
@@ -286,10 +278,10 @@ def test_resample_plan_and_slerp():
     assert nominal_fps(1 / 0.00833333) == 120.0 and nominal_fps(29.97) == 29.97
     q0 = torch.tensor([0.0, 0.0, 0.0, 1.0], dtype=torch.float64)
     q1 = torch.tensor([0.0, math.sin(0.5), 0.0, math.cos(0.5)], dtype=torch.float64)  # 1 rad about Y
-    half = slerp_quaternions(q0, q1, torch.tensor(0.5, dtype=torch.float64))
+    half = quaternion_slerp(q0, q1, torch.tensor(0.5, dtype=torch.float64))
     assert torch.allclose(half, torch.tensor([0.0, math.sin(0.25), 0.0, math.cos(0.25)], dtype=torch.float64))
     # the short way round: -q1 is the same rotation
-    assert torch.allclose(slerp_quaternions(q0, -q1, torch.tensor(0.5, dtype=torch.float64)), half)
+    assert torch.allclose(quaternion_slerp(q0, -q1, torch.tensor(0.5, dtype=torch.float64)), half)
 
 
 # ---------------------------------------------------------------------- bad input via the CLI

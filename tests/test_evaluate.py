@@ -1,4 +1,4 @@
-"""`protores eval` end to end: real checkpoints, real benchmark files, its three outputs."""
+"""`protores eval` end to end: real checkpoints, real eval sets, its three outputs."""
 import json
 
 import pytest
@@ -10,14 +10,14 @@ from protores.model import ARCHITECTURES, ProtoRes, resolve_config
 from protores.skeleton import Skeleton
 
 import protores.networks  # noqa: F401  (registers the baselines)
-from protores_training.benchmark_files import make_benchmark
+from protores_training.eval_set_maker import make_eval_set
 
 
 @pytest.fixture(scope="module")
 def setup(cmu_small_data, tmp_path_factory):
     root = tmp_path_factory.mktemp("eval")
     bench = root / "bench"
-    make_benchmark(cmu_small_data, bench, max_poses=12)
+    make_eval_set(cmu_small_data, bench, max_poses=12)
     skeleton = Skeleton.load(cmu_small_data / "skeleton.json")
     torch.manual_seed(0)
     protores = ProtoRes(resolve_config(None, "tiny"), skeleton)
@@ -65,7 +65,7 @@ def test_eval_user_errors(setup, tmp_path, capsys, bandai_small_data):
     assert protores_main(["eval", "--bench", str(bench)]) == 2
     assert "nothing to score" in capsys.readouterr().err
     assert protores_main(["eval", "--bench", str(tmp_path / "missing"), "--classic-ik", "--data", "x"]) == 2
-    assert "no such benchmark folder" in capsys.readouterr().err
+    assert "no such eval-set folder" in capsys.readouterr().err
     assert protores_main(["eval", "--checkpoint", str(tmp_path / "none.pt"), "--bench", str(bench)]) == 2
     assert "not found" in capsys.readouterr().err
     # A checkpoint of another skeleton has nothing to be scored on.
@@ -73,7 +73,7 @@ def test_eval_user_errors(setup, tmp_path, capsys, bandai_small_data):
     other = ProtoRes(resolve_config(None, "tiny"), skeleton)
     save_checkpoint(tmp_path / "bandai", other, {"architecture": "protores", "config": other.config})
     assert protores_main(["eval", "--checkpoint", str(tmp_path / "bandai.pt"), "--bench", str(bench)]) == 2
-    assert "no benchmark folder has the skeleton" in capsys.readouterr().err
+    assert "no eval-set folder has the skeleton" in capsys.readouterr().err
     # Classic IK needs the dataset the benchmark was made from.
     assert protores_main(["eval", "--bench", str(bench), "--classic-ik", "--data", str(bandai_small_data)]) == 2
     assert "manifest sha256 matches none" in capsys.readouterr().err

@@ -147,4 +147,4 @@ def test_the_training_package_registers_its_commands_through_the_entry_point_gro
         "the protores.commands entry points are missing: re-run 'pip install -e .' for this checkout")
     assert {name: commands[name].module for name in TRAINING_COMMANDS} == {
         "data": "protores_training.data_cli", "train": "protores_training.train",
-        "bench": "protores_training.benchmark_files", "eval": "protores_training.evaluate"}
+        "bench": "protores_training.eval_set_maker", "eval": "protores_training.evaluate"}

@@ -39,7 +39,7 @@ def clip():
     """Skeleton, local rotations (F, J, 3, 3) and roots (F, 3) of a real CMU clip, float64."""
     if not CLIP.is_file():
         pytest.skip(f"{CLIP} is missing")
-    from protores_training.dataset import import_clip
+    from protores_training.dataset_builder import import_clip
     from protores_training.joints import load_selection
 
     imported = import_clip(CLIP, load_selection(CMU_JOINTS), target_fps=30)

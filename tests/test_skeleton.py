@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 
-from protores.skeleton import Skeleton, SkeletonError, detect_mirror_pairs
+from protores.skeleton import Skeleton, SkeletonError, detect_mirror_pairs, joint_side
 
 
 def small_skeleton() -> Skeleton:
@@ -48,6 +48,15 @@ def test_detect_mirror_pairs_on_the_shared_rigs(cmu_skeleton, bandai_small_data)
     bandai = Skeleton.load(bandai_small_data / "skeleton.json")
     assert len(bandai.mirror_pairs) == 8
     assert all(bandai.names[a].endswith("_L") and bandai.names[b].endswith("_R") for a, b in bandai.mirror_pairs)
+
+
+@pytest.mark.parametrize("name, side", [
+    ("lHand", "left"), ("rShldr", "right"), ("root", None), ("rib", None),
+    ("Hand_L", "left"), ("Foot_R", "right"), ("hand.l", "left"), ("Hand_R_end", "right"),
+    ("LeftUpLeg", "left"), ("RightHand", "right"), ("L_Hand", "left"), ("Head", None),
+])
+def test_joint_side_reads_the_names_mirror_pairing_reads(name, side):
+    assert joint_side(name) == side
 
 
 def test_mirror_index_is_an_involution():

@@ -127,7 +127,7 @@ def test_refinement_is_used_only_when_asked(solver):
 
 
 # ---------------------------------------------------------------- beats the trivial answer
-BENCHMARK = REPO / "benchmarks" / "cmu-test"  # the frozen CMU test-split benchmark files
+BENCHMARK = REPO / "benchmarks" / "cmu-test"  # the frozen CMU test-split eval set
 
 
 def mean_pose_at_centroid(mean_relative: torch.Tensor, effectors: EffectorBatch) -> torch.Tensor:
@@ -142,13 +142,13 @@ def mean_pose_at_centroid(mean_relative: torch.Tensor, effectors: EffectorBatch)
 @pytest.mark.parametrize("names", [["five-point"], [f"random-{n:02d}" for n in range(6, 13)]],
                          ids=["five-point", "random-06-12"])
 def test_shipped_model_beats_the_mean_pose_by_far(solver, names):
-    from protores_training.benchmark_files import load_benchmark_file
+    from protores_training.eval_sets import load_eval_file
 
     meta = read_metadata(DEFAULT_CHECKPOINT)
     mean_relative = torch.tensor(meta["mean_pose_root_relative"], dtype=torch.float32)
     model_sq, trivial_sq = [], []
     for name in names:
-        bench = load_benchmark_file(BENCHMARK / f"{name}.npz", solver.skeleton)
+        bench = load_eval_file(BENCHMARK / f"{name}.npz", solver.skeleton)
         truth = torch.as_tensor(bench.global_positions)
         solved = solver.solve(bench.effectors).global_positions
         model_sq.append(((solved - truth) ** 2).mean(dim=(1, 2)))

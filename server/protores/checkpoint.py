@@ -18,7 +18,6 @@ checkpoint, weights that do not fit the described model) is a
 """
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 from pathlib import Path
@@ -29,6 +28,7 @@ from torch import nn
 
 from . import __version__
 from .errors import ProtoresError
+from .files import file_sha256  # re-exported: training and tests import it from here
 from .jsonfile import read_json
 from .model import ARCHITECTURES, find_architecture
 from .skeleton import Skeleton, SkeletonError
@@ -57,14 +57,6 @@ def checkpoint_paths(path: PathLike) -> Tuple[Path, Path]:
     if path.suffix in (".pt", ".json"):
         path = path.with_suffix("")
     return path.with_name(path.name + ".pt"), path.with_name(path.name + ".json")
-
-
-def file_sha256(path: PathLike) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for chunk in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(chunk)
-    return digest.hexdigest()
 
 
 def _plain_state_dict(model: nn.Module) -> Dict[str, torch.Tensor]:

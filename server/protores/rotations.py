@@ -31,6 +31,7 @@ __all__ = [
     "matrix_to_quaternion",
     "quaternion_normalize",
     "quaternion_multiply",
+    "quaternion_slerp",
     "euler_to_matrix",
     "matrix_to_euler",
     "axis_angle_to_matrix",
@@ -83,6 +84,36 @@ def quaternion_multiply(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
         ),
         dim=-1,
     )
+
+
+def quaternion_slerp(q0: torch.Tensor, q1: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+    """Spherical linear interpolation between unit quaternions.
+
+    Args:
+        q0: ``(..., 4)`` unit quaternions ``(x, y, z, w)``, the rotation at ``t = 0``.
+        q1: ``(..., 4)`` unit quaternions, the rotation at ``t = 1``.
+        t: ``(...)`` interpolation parameters (the batch shape of ``q0`` without the last
+            dimension); 0 gives ``q0``, 1 gives ``q1`` (or ``-q1``).
+
+    Returns:
+        ``(..., 4)`` unit quaternions, the rotation a fraction ``t`` of the way from ``q0``
+        to ``q1`` at constant angular speed. Takes the short way (``q1`` is flipped where
+        ``q0 · q1 < 0``, since ``q`` and ``-q`` are one rotation) and falls back to
+        normalised linear interpolation for nearly equal rotations (``sin`` of the half
+        angle below 1e-6), where slerp's division would lose precision.
+    """
+    dot = (q0 * q1).sum(-1, keepdim=True)
+    q1 = torch.where(dot < 0, -q1, q1)
+    dot = dot.abs().clamp(max=1.0)
+    t = t[..., None]
+    angle = torch.acos(dot)
+    sin = torch.sin(angle)
+    near = sin < 1e-6
+    safe = torch.where(near, torch.ones_like(sin), sin)
+    w0 = torch.where(near, 1.0 - t, torch.sin((1.0 - t) * angle) / safe)
+    w1 = torch.where(near, t, torch.sin(t * angle) / safe)
+    q = w0 * q0 + w1 * q1
+    return q / q.norm(dim=-1, keepdim=True)
 
 
 def quaternion_to_matrix(q: torch.Tensor) -> torch.Tensor:

@@ -12,13 +12,13 @@ import json
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Dict, List, Sequence, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
 from .jsonfile import read_json
 
-__all__ = ["Skeleton", "detect_mirror_pairs", "SkeletonError"]
+__all__ = ["Skeleton", "detect_mirror_pairs", "joint_side", "SkeletonError"]
 
 SKELETON_FORMAT = "protores.skeleton/1"
 
@@ -27,18 +27,35 @@ class SkeletonError(ValueError):
     """A skeleton description is inconsistent (bad parents, names, offsets or pairs)."""
 
 
-# Ways a left joint's name becomes its right twin's, tried in order. A candidate only
-# counts when a joint of that name exists, so "Leftovers" pairs with nothing.
-_LEFT_TO_RIGHT: Sequence[Tuple[str, str]] = (
-    (r"Left", "Right"),
-    (r"left", "right"),
-    (r"LEFT", "RIGHT"),
-    (r"(?<=[_.\-])L$", "R"),          # Hand_L, hand.L
-    (r"(?<=[_.\-])l$", "r"),          # hand_l
-    (r"(?<=[_.\-])L(?=[_.\-])", "R"),  # Hand_L_end
-    (r"^l(?=[A-Z_])", "r"),            # lHand, l_hand
-    (r"^L(?=[A-Z_])", "R"),            # L_Hand
+# How a joint name says its side, tried in order: a regex with "<side>" where the side's
+# spelling goes, then the left and the right spelling. Pairing a left joint with its right
+# twin substitutes one spelling for the other; a candidate only counts when a joint of
+# that name exists, so "Leftovers" pairs with nothing.
+_SIDE_MARKS: Sequence[Tuple[str, str, str]] = (
+    ("<side>", "Left", "Right"),
+    ("<side>", "left", "right"),
+    ("<side>", "LEFT", "RIGHT"),
+    (r"(?<=[_.\-])<side>$", "L", "R"),          # Hand_L, hand.L
+    (r"(?<=[_.\-])<side>$", "l", "r"),          # hand_l
+    (r"(?<=[_.\-])<side>(?=[_.\-])", "L", "R"),  # Hand_L_end
+    (r"^<side>(?=[A-Z_])", "l", "r"),            # lHand, l_hand
+    (r"^<side>(?=[A-Z_])", "L", "R"),            # L_Hand
 )
+_LEFT_TO_RIGHT: Sequence[Tuple[str, str]] = tuple(
+    (pattern.replace("<side>", left), right) for pattern, left, right in _SIDE_MARKS
+)
+_RIGHT_PATTERNS: Sequence[str] = tuple(pattern.replace("<side>", right) for pattern, _, right in _SIDE_MARKS)
+
+
+def joint_side(name: str) -> Optional[str]:
+    """``"left"``, ``"right"`` or ``None`` from a joint name, by the same naming
+    conventions :func:`detect_mirror_pairs` pairs joints with (case-sensitive: ``rShldr``
+    is right, ``root`` is neither)."""
+    if any(re.search(pattern, name) for pattern, _ in _LEFT_TO_RIGHT):
+        return "left"
+    if any(re.search(pattern, name) for pattern in _RIGHT_PATTERNS):
+        return "right"
+    return None
 
 
 def _right_twin_candidates(name: str) -> List[str]:

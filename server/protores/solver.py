@@ -13,7 +13,6 @@ is its world rotation).
 """
 from __future__ import annotations
 
-import hashlib
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,6 +24,7 @@ from .checkpoint import DEFAULT_CHECKPOINT, checkpoint_paths, load_checkpoint
 from .effectors import EffectorBatch
 from .errors import ProtoresError
 from .fast_forward import FastForward, jit_disabled_by_env
+from .files import file_sha256
 from .rotations import matrix_to_quaternion
 from .skeleton import Skeleton
 
@@ -55,11 +55,7 @@ class SolveResult:
 
 
 def _weights_hash(weights_path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(weights_path, "rb") as handle:
-        for chunk in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(chunk)
-    return digest.hexdigest()[:12]
+    return file_sha256(weights_path)[:12]
 
 
 class Solver:

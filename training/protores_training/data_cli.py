@@ -15,7 +15,8 @@ from pathlib import Path
 from protores.errors import ProtoresError
 from protores.jsonfile import read_json
 
-from .dataset import SPLITS, BuildOptions, build_dataset, load_split
+from .dataset import SPLITS, load_split
+from .dataset_builder import BuildOptions, build_dataset
 
 
 def configure_parser(parser: argparse.ArgumentParser) -> None:

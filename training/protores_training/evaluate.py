@@ -1,13 +1,13 @@
-"""``protores eval``: score checkpoints and the classic IK baseline on frozen benchmarks.
+"""``protores eval``: score checkpoints and the classic IK baseline on frozen eval sets.
 
-Every method solves the same requests from :mod:`protores_training.benchmark_files`
+Every method solves the same requests from :mod:`protores_training.eval_sets`
 folders and is scored with :mod:`protores_training.metrics`. The output is laid out like
 Table 1 of the ProtoRes paper — methods as rows, datasets × metrics as columns, plus
 parameter count, per-solve time at batch 1 on this machine and the training budget —
 as markdown (printed and written to ``results.md``), JSON (``results.json``) and a PNG
 chart (``results.png``).
 
-Benchmark groups: ``random`` pools the files ``random-06`` … ``random-12`` (as the
+Eval-set groups: ``random`` pools the files ``random-06`` … ``random-12`` (as the
 paper does); ``five-point``, ``six-point`` and ``look-at`` are single files. The classic
 IK solver handles positional effectors only, so it is scored on the 5- and 6-point files.
 
@@ -30,10 +30,11 @@ import torch
 
 from protores.effectors import EffectorBatch
 from protores.errors import ProtoresError
+from protores.files import file_sha256
 from protores.rotations import quaternion_to_matrix
 from protores.skeleton import Skeleton
 
-from .benchmark_files import BenchmarkFile, file_sha256, load_benchmark, skeleton_sha256
+from .eval_sets import EvalFile, load_eval_set, skeleton_sha256
 from .metrics import MetricAccumulator, pose_metric_samples, summarize
 
 __all__ = ["SolvedPoses", "Method", "evaluate", "render_markdown", "configure_parser", "run", "GROUPS"]
@@ -49,7 +50,7 @@ GROUP_TITLES = {
 CHUNK = 256  # poses per forward pass
 
 
-def _group_of(file: BenchmarkFile) -> str:
+def _group_of(file: EvalFile) -> str:
     return "random" if file.header.get("kind") == "random" else file.name
 
 
@@ -131,7 +132,7 @@ def _classic_ik_method(data_dir: str, iterations: int) -> Method:
                   details={"data": str(data_dir), "iterations": iterations, "start": "mean train pose"})
 
 
-def _score_file(method: Method, file: BenchmarkFile):
+def _score_file(method: Method, file: EvalFile):
     parts = []
     for start in range(0, file.num_poses, CHUNK):
         stop = min(start + CHUNK, file.num_poses)
@@ -153,7 +154,7 @@ def _score_file(method: Method, file: BenchmarkFile):
     return acc.pooled()
 
 
-def _time_per_solve_ms(jobs: Sequence[Tuple[Method, BenchmarkFile]], count: int) -> List[float]:
+def _time_per_solve_ms(jobs: Sequence[Tuple[Method, EvalFile]], count: int) -> List[float]:
     """Median wall time (ms) of single-request solves (batch 1) for each ``(method, file)``.
 
     The methods take turns request by request (round robin, after two warm-ups each), so
@@ -173,9 +174,9 @@ def _time_per_solve_ms(jobs: Sequence[Tuple[Method, BenchmarkFile]], count: int)
     return [1000.0 * statistics.median(t) for t in times]
 
 
-def evaluate(methods: Sequence[Method], benches: Sequence[Tuple[str, Dict, Skeleton, List[BenchmarkFile]]],
+def evaluate(methods: Sequence[Method], benches: Sequence[Tuple[str, Dict, Skeleton, List[EvalFile]]],
              timing_solves: int = 30, progress: bool = True) -> Dict:
-    """Score every method on every benchmark whose skeleton it shares.
+    """Score every method on every eval set whose skeleton it shares.
 
     ``benches`` are ``(dataset name, index, skeleton, files)``. Returns the JSON-ready
     results: ``{"datasets": {name: {"benchmark": ..., "methods": {label: ...}}}}``.
@@ -186,7 +187,7 @@ def evaluate(methods: Sequence[Method], benches: Sequence[Tuple[str, Dict, Skele
         for method in methods:
             if skeleton_sha256(method.skeleton) == index["skeleton_sha256"]:
                 jobs.append((dataset, index, files, method))
-    timing_jobs: List[Tuple[str, Method, BenchmarkFile]] = []
+    timing_jobs: List[Tuple[str, Method, EvalFile]] = []
     iterator = jobs
     if progress:
         from tqdm import tqdm
@@ -299,7 +300,7 @@ def render_markdown(results: Dict, threads: int) -> str:
 
 
 def render_chart(results: Dict, path: Path) -> None:
-    """Bar chart of L_ikd per benchmark group, one panel per dataset (PNG)."""
+    """Bar chart of L_ikd per eval-set group, one panel per dataset (PNG)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -336,16 +337,16 @@ def render_chart(results: Dict, path: Path) -> None:
 # ---------------------------------------------------------------- CLI
 def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--checkpoint", nargs="*", default=[], metavar="FILE",
-                        help="checkpoints to score (FILE.pt/.json); each is scored on the benchmarks with its skeleton")
+                        help="checkpoints to score (FILE.pt/.json); each is scored on the eval sets with its skeleton")
     parser.add_argument("--label", nargs="*", default=None, metavar="NAME",
                         help="table names for the checkpoints, in order (default: the architecture's name)")
-    parser.add_argument("--bench", nargs="+", required=True, metavar="DIR", help="benchmark folders ('protores bench make')")
+    parser.add_argument("--bench", nargs="+", required=True, metavar="DIR", help="eval-set folders ('protores bench make')")
     parser.add_argument("--dataset-name", nargs="*", default=None, metavar="NAME",
-                        help="column names for the benchmark folders, in order (default: the folder's dataset name)")
+                        help="column names for the eval-set folders, in order (default: the folder's dataset name)")
     parser.add_argument("--classic-ik", action="store_true", help="also score the classic CCD IK (5-/6-point files)")
     parser.add_argument("--data", nargs="*", default=[], metavar="DIR",
-                        help="dataset folders the benchmarks came from (classic IK starts from their mean train pose); "
-                             "matched to benchmarks by manifest sha256")
+                        help="dataset folders the eval sets came from (classic IK starts from their mean train pose); "
+                             "matched to eval sets by manifest sha256")
     parser.add_argument("--ik-iterations", type=int, default=30, help="classic IK: CCD sweeps before polishing (default 30)")
     parser.add_argument("--refine", type=int, default=0, metavar="N",
                         help="also score each ProtoRes checkpoint with N refinement iterations")
@@ -363,7 +364,7 @@ def run(args: argparse.Namespace) -> int:
     if args.label is not None and len(args.label) != len(args.checkpoint):
         raise ProtoresError(f"--label gives {len(args.label)} names for {len(args.checkpoint)} checkpoints")
     if args.dataset_name is not None and len(args.dataset_name) != len(args.bench):
-        raise ProtoresError(f"--dataset-name gives {len(args.dataset_name)} names for {len(args.bench)} benchmark folders")
+        raise ProtoresError(f"--dataset-name gives {len(args.dataset_name)} names for {len(args.bench)} eval-set folders")
     if args.refine < 0:
         raise ProtoresError(f"--refine must be >= 0, got {args.refine}")
     if not args.checkpoint and not args.classic_ik:
@@ -371,7 +372,7 @@ def run(args: argparse.Namespace) -> int:
 
     benches = []
     for k, bench_dir in enumerate(args.bench):
-        index, skeleton, files = load_benchmark(bench_dir)
+        index, skeleton, files = load_eval_set(bench_dir)
         if args.max_poses is not None:
             files = [f.subset(args.max_poses) for f in files]
         name = args.dataset_name[k] if args.dataset_name else index.get("dataset") or Path(bench_dir).name
@@ -385,21 +386,21 @@ def run(args: argparse.Namespace) -> int:
             methods.append(_learned_method(path, label, args.refine))
     if args.classic_ik:
         if not args.data:
-            raise ProtoresError("--classic-ik needs --data DIR (the dataset the benchmark was made from)")
+            raise ProtoresError("--classic-ik needs --data DIR (the dataset the eval set was made from)")
         by_sha = {index["source_manifest_sha256"]: name for name, index, _, _ in benches}
         for data_dir in args.data:
             manifest = Path(data_dir) / "manifest.json"
             if not manifest.is_file():
                 raise ProtoresError(f"{manifest}: missing (is {data_dir} a dataset folder?)")
             if file_sha256(manifest) not in by_sha:
-                raise ProtoresError(f"{manifest}: no benchmark folder was made from this dataset "
+                raise ProtoresError(f"{manifest}: no eval-set folder was made from this dataset "
                                     "(its manifest sha256 matches none of --bench)")
             methods.append(_classic_ik_method(data_dir, args.ik_iterations))
 
     unmatched = [m.label for m in methods
                  if not any(skeleton_sha256(m.skeleton) == index["skeleton_sha256"] for _, index, _, _ in benches)]
     if unmatched:
-        raise ProtoresError(f"no benchmark folder has the skeleton of: {', '.join(unmatched)}")
+        raise ProtoresError(f"no eval-set folder has the skeleton of: {', '.join(unmatched)}")
 
     results = evaluate(methods, benches, timing_solves=args.timing_solves, progress=not args.no_progress)
     results["threads"] = args.threads

@@ -40,8 +40,9 @@ import torch
 import torch.distributed as dist
 
 from protores import __version__
-from protores.checkpoint import file_sha256, save_checkpoint
+from protores.checkpoint import save_checkpoint
 from protores.errors import ProtoresError
+from protores.files import file_sha256
 from protores.jsonfile import read_json
 from protores.model import ARCHITECTURES, count_parameters, find_architecture, resolve_config
 

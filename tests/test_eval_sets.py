@@ -1,4 +1,4 @@
-"""Frozen benchmark files: contents, determinism, the committed CMU files, errors."""
+"""Eval sets (frozen accuracy test files): contents, determinism, the committed CMU set, errors."""
 import hashlib
 import json
 from pathlib import Path
@@ -12,13 +12,8 @@ from protores.effectors import LOOK_AT, POSITION, ROTATION
 from protores.kinematics import forward_kinematics
 from protores.rotations import quaternion_to_matrix
 from protores.skeleton import Skeleton
-from protores_training.benchmark_files import (
-    find_landmarks,
-    limb_groups,
-    load_benchmark,
-    make_benchmark,
-    skeleton_sha256,
-)
+from protores_training.eval_set_maker import find_landmarks, limb_groups, make_eval_set
+from protores_training.eval_sets import load_eval_set, skeleton_sha256
 from protores_training.metrics import look_at_errors_deg, position_effector_errors_mm, rotation_effector_errors_deg
 
 REPO = Path(__file__).resolve().parents[1]
@@ -29,7 +24,7 @@ FILE_NAMES = [f"random-{n:02d}" for n in range(6, 13)] + ["five-point", "six-poi
 @pytest.fixture(scope="module")
 def cmu_bench(cmu_small_data, tmp_path_factory):
     out = tmp_path_factory.mktemp("bench") / "cmu"
-    make_benchmark(cmu_small_data, out, split="test", seed=3, max_poses=30)
+    make_eval_set(cmu_small_data, out, split="test", seed=3, max_poses=30)
     return out
 
 
@@ -59,7 +54,7 @@ def test_limb_groups_and_landmarks_for_both_skeletons(cmu_small_data, bandai_sma
 
 
 def test_files_hold_what_the_format_promises(cmu_bench):
-    index, skeleton, files = load_benchmark(cmu_bench)
+    index, skeleton, files = load_eval_set(cmu_bench)
     assert [f.name for f in files] == FILE_NAMES
     assert index["seed"] == 3 and index["num_poses"] == 30
     assert index["skeleton_sha256"] == skeleton_sha256(skeleton)
@@ -90,7 +85,7 @@ def test_files_hold_what_the_format_promises(cmu_bench):
 
 
 def test_ground_truth_satisfies_every_effector(cmu_bench):
-    _, skeleton, files = load_benchmark(cmu_bench)
+    _, skeleton, files = load_eval_set(cmu_bench)
     for f in files:
         local = quaternion_to_matrix(torch.from_numpy(f.local_rotations).double())
         rot, pos = forward_kinematics(local, torch.from_numpy(f.root_positions).double(), skeleton.offsets, skeleton.parents)
@@ -111,17 +106,17 @@ def test_same_inputs_and_seed_give_identical_files(cmu_small_data, cmu_bench, tm
     for name in produced:
         assert _sha(cmu_bench / name) == _sha(again / name), name
     other = tmp_path / "other-seed"
-    make_benchmark(cmu_small_data, other, seed=4, max_poses=30)
+    make_eval_set(cmu_small_data, other, seed=4, max_poses=30)
     assert _sha(cmu_bench / "random-08.npz") != _sha(other / "random-08.npz")
 
 
-def test_committed_cmu_benchmark_is_intact():
+def test_committed_cmu_eval_set_is_intact():
     index = json.loads((COMMITTED / "benchmark.json").read_text())
     assert [e["name"] for e in index["files"]] == FILE_NAMES
     for entry in index["files"]:
         header = json.loads((COMMITTED / f"{entry['name']}.json").read_text())
         assert header["npz_sha256"] == _sha(COMMITTED / f"{entry['name']}.npz")
-    _, skeleton, files = load_benchmark(COMMITTED)
+    _, skeleton, files = load_eval_set(COMMITTED)
     assert skeleton.num_joints == 19 and all(f.num_poses == index["num_poses"] for f in files)
     assert sum(p.stat().st_size for p in COMMITTED.iterdir()) < 5_000_000
 
@@ -137,3 +132,14 @@ def test_bad_input_is_a_clear_cli_error(tmp_path, capsys, cmu_bench):
     assert protores_main(["eval", "--bench", str(broken), "--classic-ik", "--data", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert "random-07.npz" in err and "cannot read" in err
+
+
+def test_the_old_module_name_still_imports_the_same_functions():
+    import protores_training.benchmark_files as old
+    from protores_training import eval_set_maker, eval_sets
+
+    assert old.make_benchmark is eval_set_maker.make_eval_set
+    assert old.load_benchmark is eval_sets.load_eval_set
+    assert old.BenchmarkFile is eval_sets.EvalFile
+    assert old.BENCHMARK_FORMAT == "protores.benchmark/1"
+

@@ -1,0 +1,167 @@
+"""Eval sets: the frozen accuracy test files that ``protores eval`` scores, and their reader.
+
+An eval set is a folder made once from a dataset split (normally ``test``) with a fixed
+seed (``protores bench make``, :mod:`protores_training.eval_set_maker`) and then never
+changed, so every method is scored on exactly the same requests. (They are not the
+speed scripts ``benchmarks/bench_*.py``; the repository's CMU eval set lives in
+``benchmarks/cmu-test/`` and the on-disk names keep the word "benchmark" from before the
+rename, so existing folders stay loadable.) The format is documented in
+``docs/benchmark-format.md``; in short, each file ``NAME.npz`` holds an
+:class:`~protores.effectors.EffectorBatch` (``joint_ids``, ``types``, ``data``,
+``tolerances``, ``weights``) plus the ground-truth pose (``local_rotations`` xyzw,
+``root_positions``, ``global_positions``) and ``frame_indices`` into the split;
+``NAME.json`` is its header, and ``benchmark.json`` (:data:`INDEX_FILE`) lists the files
+with the skeleton they belong to.
+
+Conventions: right-handed, Y up, metres, quaternions ``(x, y, z, w)``.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Dict, List, Optional, Union
+
+import numpy as np
+import torch
+
+from protores.effectors import EffectorBatch
+from protores.errors import ProtoresError
+from protores.jsonfile import read_json
+from protores.skeleton import Skeleton
+
+__all__ = [
+    "EVAL_SET_FORMAT",
+    "INDEX_FILE",
+    "ARRAY_ORDER",
+    "EvalFile",
+    "load_eval_set",
+    "load_eval_file",
+    "skeleton_sha256",
+    "read_eval_json",
+]
+
+# On-disk names from before eval sets were called so: changing them would orphan every
+# folder already made (the committed ``benchmarks/cmu-test/`` included).
+EVAL_SET_FORMAT = "protores.benchmark/1"
+INDEX_FILE = "benchmark.json"
+# The arrays of one file, in the order the maker writes them.
+ARRAY_ORDER = (
+    "joint_ids",
+    "types",
+    "data",
+    "tolerances",
+    "weights",
+    "local_rotations",
+    "root_positions",
+    "global_positions",
+    "frame_indices",
+)
+
+
+def skeleton_sha256(skeleton: Skeleton) -> str:
+    """sha256 of the skeleton's canonical JSON (sorted keys, no spaces)."""
+    text = json.dumps(skeleton.to_dict(), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+@dataclass
+class EvalFile:
+    """One frozen eval-set file: requests plus the ground-truth poses they came from.
+
+    ``effectors`` is float32 on the CPU; ``local_rotations`` ``(P, J, 4)`` xyzw,
+    ``root_positions`` ``(P, 3)``, ``global_positions`` ``(P, J, 3)`` are float32 numpy
+    arrays (metres); ``header`` is the file's JSON header.
+    """
+
+    name: str
+    header: Dict
+    effectors: EffectorBatch
+    local_rotations: np.ndarray
+    root_positions: np.ndarray
+    global_positions: np.ndarray
+    frame_indices: np.ndarray
+
+    @property
+    def num_poses(self) -> int:
+        return int(self.root_positions.shape[0])
+
+    def subset(self, count: int) -> "EvalFile":
+        """The first ``count`` poses (for quick checks)."""
+        e = self.effectors
+        return EvalFile(
+            self.name,
+            self.header,
+            EffectorBatch(e.joint_ids[:count], e.types[:count], e.data[:count], e.tolerances[:count], e.weights[:count]),
+            self.local_rotations[:count],
+            self.root_positions[:count],
+            self.global_positions[:count],
+            self.frame_indices[:count],
+        )
+
+
+def read_eval_json(path: Path) -> Dict:
+    """An eval set's JSON (index or header); a missing file says how to make one."""
+    return read_json(path, missing_hint="make the folder with 'protores bench make'")
+
+
+def load_eval_file(npz_path: Union[str, Path], skeleton: Optional[Skeleton] = None) -> EvalFile:
+    """Read one eval-set ``.npz`` and its ``.json`` header, checking shapes and ids."""
+    npz_path = Path(npz_path)
+    header = read_eval_json(npz_path.with_suffix(".json"))
+    if header.get("format") != EVAL_SET_FORMAT:
+        raise ProtoresError(f"{npz_path.with_suffix('.json')}: format {header.get('format')!r}, expected {EVAL_SET_FORMAT!r}")
+    try:
+        with np.load(npz_path, allow_pickle=False) as archive:
+            arrays = {name: archive[name] for name in archive.files}
+    except Exception as exc:  # zipfile/numpy raise many types for a damaged file
+        raise ProtoresError(f"{npz_path}: cannot read ({exc})") from None
+    missing = [name for name in ARRAY_ORDER if name not in arrays]
+    if missing:
+        raise ProtoresError(f"{npz_path}: lacks the arrays {missing}")
+    p, n = arrays["joint_ids"].shape
+    expected = {"types": (p, n), "data": (p, n, 6), "tolerances": (p, n), "weights": (p, n),
+                "root_positions": (p, 3), "frame_indices": (p,)}
+    for name, shape in expected.items():
+        if arrays[name].shape != shape:
+            raise ProtoresError(f"{npz_path}: {name!r} has shape {arrays[name].shape}, expected {shape}")
+    if skeleton is not None:
+        j = skeleton.num_joints
+        if arrays["local_rotations"].shape != (p, j, 4) or arrays["global_positions"].shape != (p, j, 3):
+            raise ProtoresError(f"{npz_path}: pose arrays do not match the {j}-joint skeleton")
+        if arrays["joint_ids"].size and (arrays["joint_ids"].min() < 0 or arrays["joint_ids"].max() >= j):
+            raise ProtoresError(f"{npz_path}: 'joint_ids' outside 0..{j - 1}")
+    effectors = EffectorBatch(
+        torch.from_numpy(arrays["joint_ids"].astype(np.int64)),
+        torch.from_numpy(arrays["types"].astype(np.int64)),
+        torch.from_numpy(arrays["data"].astype(np.float32)),
+        torch.from_numpy(arrays["tolerances"].astype(np.float32)),
+        torch.from_numpy(arrays["weights"].astype(np.float32)),
+    )
+    return EvalFile(
+        name=header.get("name", npz_path.stem),
+        header=header,
+        effectors=effectors,
+        local_rotations=arrays["local_rotations"].astype(np.float32),
+        root_positions=arrays["root_positions"].astype(np.float32),
+        global_positions=arrays["global_positions"].astype(np.float32),
+        frame_indices=arrays["frame_indices"],
+    )
+
+
+def load_eval_set(bench_dir: Union[str, Path]) -> "tuple[Dict, Skeleton, List[EvalFile]]":
+    """Read an eval-set folder: ``(index, skeleton, files in index order)``."""
+    bench_dir = Path(bench_dir)
+    if not bench_dir.is_dir():
+        raise ProtoresError(f"{bench_dir}: no such eval-set folder")
+    index = read_eval_json(bench_dir / INDEX_FILE)
+    if index.get("format") != EVAL_SET_FORMAT:
+        raise ProtoresError(f"{bench_dir / INDEX_FILE}: format {index.get('format')!r}, expected {EVAL_SET_FORMAT!r}")
+    try:
+        skeleton = Skeleton.from_dict(index["skeleton"])
+        entries = index["files"]
+    except Exception as exc:
+        raise ProtoresError(f"{bench_dir / INDEX_FILE}: bad 'skeleton' or 'files' ({exc})") from None
+    files = [load_eval_file(bench_dir / f"{entry['name']}.npz", skeleton) for entry in entries]
+    return index, skeleton, files
