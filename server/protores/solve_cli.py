@@ -25,9 +25,10 @@ from typing import Dict, List, Sequence
 import numpy as np
 import torch
 
+from .bvh import format_bvh, motion_from_pose
 from .errors import ProtoresError
 from .jsonfile import read_json
-from .rotations import matrix_to_euler, quaternion_to_matrix
+from .rotations import quaternion_to_matrix
 from .skeleton import Skeleton
 
 __all__ = ["configure_parser", "run", "read_effector_file", "pose_document", "pose_to_bvh",
@@ -71,46 +72,19 @@ def pose_document(skeleton: Skeleton, pose, effectors: List, model_id: str) -> D
     }
 
 
-def _fmt(values: Sequence[float]) -> str:
-    return " ".join(f"{float(v):.6f}" for v in values)
-
-
 def pose_to_bvh(skeleton: Skeleton, root_position: Sequence[float], local_rotations: np.ndarray,
                 frame_time: float = 1.0 / 30.0) -> str:
-    """One-frame BVH text of a pose (centimetres, ``ZXY`` Euler degrees).
+    """One-frame BVH text of a pose (centimetres, ``ZXY`` Euler degrees), written by
+    :func:`protores.bvh.format_bvh` like every BVH the project writes.
 
     ``local_rotations`` ``(J, 4)`` quaternions ``(x, y, z, w)``; leaves get a zero-length
-    End Site. Joints are written depth first, and the motion line follows that order.
+    End Site.
     """
-    angles = matrix_to_euler(quaternion_to_matrix(torch.as_tensor(np.asarray(local_rotations, dtype=np.float64))),
-                             BVH_ORDER, degrees=True).numpy()
-    channels = " ".join(f"{axis}rotation" for axis in BVH_ORDER)
-    lines: List[str] = ["HIERARCHY"]
-    motion: List[float] = [v * BVH_SCALE for v in root_position]
-
-    def write(joint: int, depth: int) -> None:
-        pad = "  " * depth
-        is_root = joint == 0
-        lines.append(f"{pad}{'ROOT' if is_root else 'JOINT'} {skeleton.names[joint]}")
-        lines.append(f"{pad}{{")
-        offset = (0.0, 0.0, 0.0) if is_root else skeleton.offsets[joint] * BVH_SCALE
-        lines.append(f"{pad}  OFFSET {_fmt(offset)}")
-        if is_root:
-            lines.append(f"{pad}  CHANNELS 6 Xposition Yposition Zposition {channels}")
-        else:
-            lines.append(f"{pad}  CHANNELS 3 {channels}")
-        motion.extend(angles[joint])
-        children = skeleton.children(joint)
-        for child in children:
-            write(child, depth + 1)
-        if not children:
-            lines.extend([f"{pad}  End Site", f"{pad}  {{", f"{pad}    OFFSET 0.000000 0.000000 0.000000",
-                          f"{pad}  }}"])
-        lines.append(f"{pad}}}")
-
-    write(0, 0)
-    lines += ["MOTION", "Frames: 1", f"Frame Time: {frame_time:.7f}", _fmt(motion)]
-    return "\n".join(lines) + "\n"
+    rotations = quaternion_to_matrix(torch.as_tensor(np.asarray(local_rotations, dtype=np.float64)))
+    root = torch.as_tensor(np.asarray(root_position, dtype=np.float64)).reshape(1, 3)
+    motion = motion_from_pose(skeleton.names, skeleton.parents, skeleton.offsets, rotations[None], root,
+                              frame_time, scale=BVH_SCALE, order=BVH_ORDER)
+    return format_bvh(motion)
 
 
 def run(args: argparse.Namespace) -> int:
