@@ -1,5 +1,5 @@
-"""BVH motion: its data model and the one BVH writer (the reader is training's,
-:mod:`protores_training.bvh`).
+"""BVH motion: its data model and the one BVH writer (the reader belongs to the training
+package, which re-exports these).
 
 Semantics (the BVH convention, used throughout ProtoRes):
 
