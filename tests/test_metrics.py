@@ -4,7 +4,7 @@ import math
 import pytest
 import torch
 
-from protores.effectors import LOOK_AT, POSITION, ROTATION, EffectorBatch
+from protores.effectors import LOOK_AT, POSITION, ROTATION, EffectorBatch, effector_errors
 from protores.rotations import axis_angle_to_matrix, matrix_to_rotation_6d
 from protores_training.metrics import (
     MetricAccumulator,
@@ -102,6 +102,43 @@ def test_look_at_error_degrees():
     data = torch.cat((targets, torch.tensor([0.0, 0.0, 1.0], dtype=torch.float64).expand(3, 3)), -1).unsqueeze(1)
     effectors = _batch([[1]] * 3, [[LOOK_AT]] * 3, data)
     assert look_at_errors_deg(effectors, glob, positions).tolist() == pytest.approx([0.0, 90.0, 45.0], abs=1e-6)
+
+
+def _met_effectors(count=64, seed=1):
+    """``count`` poses of 3 joints whose position, rotation and look-at effectors (one of
+    each, on random joints) are met exactly, up to float64 rounding."""
+    g = torch.Generator().manual_seed(seed)
+    rotations = _random_rotations((count, 3), seed)
+    positions = torch.randn(count, 3, 3, generator=g, dtype=torch.float64)
+    joints = torch.randint(0, 3, (count, 3), generator=g)
+    index = torch.arange(count)
+    direction = torch.nn.functional.normalize(torch.randn(count, 3, generator=g, dtype=torch.float64), dim=-1)
+    aim = (rotations[index, joints[:, 2]] @ direction[..., None])[..., 0]
+    rows = torch.stack((
+        torch.cat((positions[index, joints[:, 0]], torch.zeros(count, 3, dtype=torch.float64)), -1),
+        matrix_to_rotation_6d(rotations[index, joints[:, 1]]),
+        torch.cat((positions[index, joints[:, 2]] + 2.7 * aim, direction), -1),
+    ), dim=1)
+    return _batch(joints, [[POSITION, ROTATION, LOOK_AT]] * count, rows), rotations, positions
+
+
+def test_met_effectors_read_as_zero_not_as_rounding_noise():
+    # acos of a cosine rounded to 1 - 1e-16 reads about 1.5e-8 rad; atan2 reads ~1e-16.
+    effectors, rotations, positions = _met_effectors()
+    errors = effector_errors(rotations, positions, effectors)
+    assert errors[:, 0].max().item() < 1e-12  # metres
+    assert errors[:, 1].max().item() < 1e-9  # radians (geodesic_angle keeps a 1e-10 floor for its gradient)
+    assert errors[:, 2].max().item() < 1e-12  # radians
+
+
+def test_metrics_are_the_shared_effector_errors_in_mm_and_degrees():
+    effectors, rotations, positions = _met_effectors(seed=2)
+    turned = rotations @ axis_angle_to_matrix(torch.tensor([0.0, 0.3, 0.0], dtype=torch.float64))
+    moved = positions + 0.01
+    errors = effector_errors(turned, moved, effectors)
+    assert torch.equal(position_effector_errors_mm(effectors, moved), errors[:, 0] * 1000.0)
+    assert torch.equal(rotation_effector_errors_deg(effectors, turned), torch.rad2deg(errors[:, 1]))
+    assert torch.equal(look_at_errors_deg(effectors, turned, moved), torch.rad2deg(errors[:, 2]))
 
 
 def test_pooling_is_concatenation():

@@ -16,16 +16,9 @@ import torch
 
 from protores.effectors import LOOK_AT, POSITION, ROTATION, Effector, EffectorBatch
 from protores.kinematics import forward_kinematics
-from protores.refine import (
-    DEFAULT_REFINE_ITERATIONS,
-    RefineSettings,
-    _evaluate,
-    _forward_kinematics_3x4,
-    _make_problem,
-    effector_errors,
-    refine_pose,
-    refine_pose_with_report,
-)
+from protores.refine import DEFAULT_REFINE_ITERATIONS, RefineResult, RefineSettings, effector_errors, refine_pose
+from protores.refine.geometry import _forward_kinematics_3x4
+from protores.refine.objective import _evaluate, _make_problem
 from protores.rotations import axis_angle_to_matrix, matrix_to_quaternion
 
 REPO = Path(__file__).resolve().parents[1]
@@ -82,6 +75,12 @@ def _problem(skeleton, local, root, batch):
                          skeleton.parents, RefineSettings())
 
 
+def _refined_pose(*args, **kwargs):
+    """:func:`refine_pose`'s pose as ``(local rotations, root positions)``."""
+    result = refine_pose(*args, **kwargs)
+    return result.local_rotations, result.root_positions
+
+
 def test_level_forward_kinematics_matches_kinematics_module(clip):
     skeleton, local, root = clip
     problem = _problem(skeleton, local, root,
@@ -129,8 +128,8 @@ def test_strict_reachable_targets_are_met(clip):
     batch = EffectorBatch.from_effectors([_request(skeleton, rotations, positions, f) for f in FRAMES])
     start, start_root = _perturb(local[FRAMES], root[FRAMES])
     before = _errors(skeleton, start, start_root, batch)
-    refined, refined_root = refine_pose(start.float(), start_root.float(), batch,
-                                        torch.as_tensor(skeleton.offsets, dtype=torch.float32), skeleton.parents, 12)
+    refined, refined_root = _refined_pose(start.float(), start_root.float(), batch,
+                                           torch.as_tensor(skeleton.offsets, dtype=torch.float32), skeleton.parents, 12)
     assert refined.dtype == torch.float32 and refined.shape == start.shape
     after = _errors(skeleton, refined, refined_root, batch)
     positional = batch.types == POSITION
@@ -139,8 +138,8 @@ def test_strict_reachable_targets_are_met(clip):
     assert torch.rad2deg(after[batch.types == ROTATION]).max() < 0.5
     assert torch.rad2deg(after[batch.types == LOOK_AT]).max() < 0.5
     # plain least squares (no Huber tail) meets them too
-    plain = refine_pose(start, start_root, batch, skeleton.offsets, skeleton.parents, 12,
-                        RefineSettings(robust_threshold=math.inf))
+    plain = _refined_pose(start, start_root, batch, skeleton.offsets, skeleton.parents, 12,
+                           RefineSettings(robust_threshold=math.inf))
     assert _errors(skeleton, *plain, batch)[positional].max() < 1e-3
     # rotations stay rotations (bone lengths are exact by construction)
     eye = torch.eye(3, dtype=torch.float64)
@@ -160,8 +159,8 @@ def test_default_iterations_land_strict_effectors_from_a_near_pose(clip, kinds):
     batch = EffectorBatch.from_effectors(requests)
     start, start_root = _perturb(local[FRAMES], root[FRAMES], angle_std=0.05, root_std=0.02, seed=3)
     before = _errors(skeleton, start, start_root, batch)
-    refined, refined_root = refine_pose(start.float(), start_root.float(), batch, skeleton.offsets,
-                                        skeleton.parents, DEFAULT_REFINE_ITERATIONS)
+    refined, refined_root = _refined_pose(start.float(), start_root.float(), batch, skeleton.offsets,
+                                           skeleton.parents, DEFAULT_REFINE_ITERATIONS)
     after = _errors(skeleton, refined, refined_root, batch)
     real = batch.weights > 0
     positional = (batch.types == POSITION) & real
@@ -182,8 +181,8 @@ def test_large_tolerance_moves_the_pose_less_than_strict(clip):
 
     def moved(tolerance):
         batch = EffectorBatch.from_effectors([pins + [Effector(hand, POSITION, position=target, tolerance=tolerance)]])
-        refined, refined_root = refine_pose(local[frame:frame + 1], root[frame:frame + 1], batch,
-                                            skeleton.offsets, skeleton.parents, 8)
+        refined, refined_root = _refined_pose(local[frame:frame + 1], root[frame:frame + 1], batch,
+                                               skeleton.offsets, skeleton.parents, 8)
         _, new_positions = _fk(skeleton, refined, refined_root)
         return (new_positions[0, hand] - positions[0, hand]).norm().item()
 
@@ -203,8 +202,8 @@ def test_unreachable_target_straightens_the_arm_without_nan(clip):
     pins = [Effector(skeleton.index(n), POSITION, position=positions[0, skeleton.index(n)].tolist())
             for n in ("hip", "lFoot", "rFoot", "chest")]
     batch = EffectorBatch.from_effectors([pins + [Effector(hand, POSITION, position=target.tolist())]])
-    report = refine_pose_with_report(local[frame:frame + 1], root[frame:frame + 1], batch,
-                                     skeleton.offsets, skeleton.parents, 40)
+    report = refine_pose(local[frame:frame + 1], root[frame:frame + 1], batch,
+                         skeleton.offsets, skeleton.parents, 40)
     assert torch.isfinite(report.local_rotations).all() and torch.isfinite(report.root_positions).all()
     assert report.final_cost.item() < report.initial_cost.item()
     _, new_positions = _fk(skeleton, report.local_rotations, report.root_positions)
@@ -222,8 +221,8 @@ def test_unreachable_target_straightens_the_arm_without_nan(clip):
     pinned = [skeleton.index(n) for n in ("hip", "lFoot", "rFoot", "chest")]
     assert (p[pinned] - positions[0, pinned]).norm(dim=-1).max().item() < 5e-3
     # converged: more iterations barely change the answer
-    more = refine_pose_with_report(local[frame:frame + 1], root[frame:frame + 1], batch, skeleton.offsets,
-                                   skeleton.parents, 80)
+    more = refine_pose(local[frame:frame + 1], root[frame:frame + 1], batch, skeleton.offsets,
+                       skeleton.parents, 80)
     _, more_positions = _fk(skeleton, more.local_rotations, more.root_positions)
     more_gap = (more_positions[0, hand] - target).norm().item()
     assert more_gap == pytest.approx((p[hand] - target).norm().item(), abs=5e-4)
@@ -237,8 +236,8 @@ def test_exact_pose_is_left_unchanged(clip):
     rotations, positions = forward_kinematics(local32, root32, offsets32, skeleton.parents)
     batch = EffectorBatch.from_effectors([_request(skeleton, rotations.double(), positions.double(), i)
                                           for i in range(len(FRAMES))])
-    refined, refined_root = refine_pose(local32, root32, batch, offsets32, skeleton.parents,
-                                        DEFAULT_REFINE_ITERATIONS)
+    refined, refined_root = _refined_pose(local32, root32, batch, offsets32, skeleton.parents,
+                                           DEFAULT_REFINE_ITERATIONS)
     assert (refined - local32).abs().max().item() < 1e-6
     assert (refined_root - root32).abs().max().item() < 1e-6
 
@@ -253,13 +252,13 @@ def test_padding_and_batching_do_not_change_answers(clip):
     start, start_root = _perturb(local[FRAMES], root[FRAMES])
     start[3], start_root[3] = local[FRAMES[3]], root[FRAMES[3]]  # already exact: stops at once
     for iterations in (3, DEFAULT_REFINE_ITERATIONS, 12):
-        together = refine_pose(start, start_root, EffectorBatch.from_effectors(requests), skeleton.offsets,
-                               skeleton.parents, iterations)
+        together = _refined_pose(start, start_root, EffectorBatch.from_effectors(requests), skeleton.offsets,
+                                  skeleton.parents, iterations)
         for i, request in enumerate(requests):
             garbage = Effector(4, ROTATION, rotation=[0.3, 0.1, 0.2, 0.9], weight=0.0)
-            alone = refine_pose(start[i:i + 1], start_root[i:i + 1],
-                                EffectorBatch.from_effectors([request + [garbage]]),
-                                skeleton.offsets, skeleton.parents, iterations)
+            alone = _refined_pose(start[i:i + 1], start_root[i:i + 1],
+                                   EffectorBatch.from_effectors([request + [garbage]]),
+                                   skeleton.offsets, skeleton.parents, iterations)
             assert torch.allclose(together[0][i], alone[0][0], atol=1e-9)
             assert torch.allclose(together[1][i], alone[1][0], atol=1e-9)
 
@@ -268,11 +267,11 @@ def test_no_effectors_or_no_iterations_return_the_input(clip):
     skeleton, local, root = clip
     start, start_root = _perturb(local[:2], root[:2])
     empty = EffectorBatch.from_effectors([[Effector(3, POSITION, position=[1, 2, 3], weight=0.0)]] * 2)
-    same = refine_pose(start, start_root, empty, skeleton.offsets, skeleton.parents, 5)
+    same = _refined_pose(start, start_root, empty, skeleton.offsets, skeleton.parents, 5)
     assert torch.equal(same[0], start) and torch.equal(same[1], start_root)
     rotations, positions = _fk(skeleton, local, root)
     batch = EffectorBatch.from_effectors([_request(skeleton, rotations, positions, f) for f in (0, 1)])
-    same = refine_pose(start, start_root, batch, skeleton.offsets, skeleton.parents, 0)
+    same = _refined_pose(start, start_root, batch, skeleton.offsets, skeleton.parents, 0)
     assert torch.equal(same[0], start) and torch.equal(same[1], start_root)
 
 
@@ -297,9 +296,7 @@ def test_effector_errors_measure_each_kind(clip):
 
 
 def test_world_pose_returned_is_the_fk_of_the_refined_pose(clip):
-    """refine_pose_with_world (what the solver uses) hands back FK of its answer, chunked or not."""
-    from protores.refine import refine_pose_with_world
-
+    """The result's world pose (what the solver uses) is the FK of its answer, chunked or not."""
     skeleton, local, root = clip
     rotations, positions = _fk(skeleton, local, root)
     requests = [_request(skeleton, rotations, positions, f) for f in FRAMES]
@@ -307,18 +304,30 @@ def test_world_pose_returned_is_the_fk_of_the_refined_pose(clip):
     batch = EffectorBatch.from_effectors(requests)
     start, start_root = _perturb(local[FRAMES], root[FRAMES])
     offsets32 = torch.as_tensor(skeleton.offsets, dtype=torch.float32)
+    answers = []
     for chunk in (256, 2):
         settings = RefineSettings(chunk_size=chunk)
-        out = refine_pose_with_world(start.float(), start_root.float(), batch, offsets32, skeleton.parents,
-                                     DEFAULT_REFINE_ITERATIONS, settings)
-        assert all(t.dtype == torch.float32 for t in out)
-        expected = forward_kinematics(out[0], out[1], offsets32, skeleton.parents)
-        assert torch.allclose(out[2], expected[0], atol=1e-5)
-        assert torch.allclose(out[3], expected[1], atol=1e-5)
-        same = refine_pose(start.float(), start_root.float(), batch, offsets32, skeleton.parents,
-                           DEFAULT_REFINE_ITERATIONS, settings)
-        assert torch.equal(out[0], same[0]) and torch.equal(out[1], same[1])
-        assert torch.allclose(out[0][2], start[2].float())  # the request without effectors is untouched
+        out = refine_pose(start.float(), start_root.float(), batch, offsets32, skeleton.parents,
+                          DEFAULT_REFINE_ITERATIONS, settings)
+        assert all(t.dtype == torch.float32 for t in
+                   (out.local_rotations, out.root_positions, out.global_rotations, out.global_positions))
+        expected = forward_kinematics(out.local_rotations, out.root_positions, offsets32, skeleton.parents)
+        assert torch.allclose(out.global_rotations, expected[0], atol=1e-5)
+        assert torch.allclose(out.global_positions, expected[1], atol=1e-5)
+        assert torch.allclose(out.local_rotations[2], start[2].float())  # the request without effectors is untouched
+        answers.append(out)
+    assert torch.equal(answers[0].local_rotations, answers[1].local_rotations)
+    assert torch.equal(answers[0].root_positions, answers[1].root_positions)
+
+
+def test_an_empty_batch_gives_an_empty_result(clip):
+    skeleton, local, root = clip
+    empty = EffectorBatch.from_effectors([[Effector(0, POSITION, position=[0.0, 0.0, 0.0])]])
+    empty = EffectorBatch(*(getattr(empty, n)[:0] for n in ("joint_ids", "types", "data", "tolerances", "weights")))
+    out = refine_pose(local[:0], root[:0], empty, skeleton.offsets, skeleton.parents)
+    assert isinstance(out, RefineResult)
+    assert out.local_rotations.shape == (0,) + tuple(local.shape[1:]) and out.global_positions.shape == (0, local.shape[1], 3)
+    assert out.final_cost.numel() == 0 and out.accepted_steps.dtype == torch.int64
 
 
 def test_degenerate_requests_stay_finite(clip):
@@ -335,7 +344,7 @@ def test_degenerate_requests_stay_finite(clip):
     ]
     batch = EffectorBatch.from_effectors(requests)
     start, start_root = local[:1].expand(3, -1, -1, -1), root[:1].expand(3, -1)
-    refined, refined_root = refine_pose(start, start_root, batch, skeleton.offsets, skeleton.parents, 10)
+    refined, refined_root = _refined_pose(start, start_root, batch, skeleton.offsets, skeleton.parents, 10)
     assert torch.isfinite(refined).all() and torch.isfinite(refined_root).all()
     errors = _errors(skeleton, refined, refined_root, batch)
     assert torch.rad2deg(errors[1]).max() < 0.5  # rotation-only request met

@@ -26,9 +26,9 @@ from typing import List, Optional, Sequence, Union
 
 import torch
 
-from .rotations import matrix_to_rotation_6d, quaternion_to_matrix, rotation_6d_to_matrix
+from .rotations import geodesic_angle, matrix_to_rotation_6d, quaternion_to_matrix, rotation_6d_to_matrix
 
-__all__ = ["POSITION", "ROTATION", "LOOK_AT", "EFFECTOR_TYPES", "Effector", "EffectorBatch"]
+__all__ = ["POSITION", "ROTATION", "LOOK_AT", "EFFECTOR_TYPES", "Effector", "EffectorBatch", "effector_errors"]
 
 POSITION, ROTATION, LOOK_AT = 0, 1, 2
 EFFECTOR_TYPES = {"position": POSITION, "rotation": ROTATION, "look_at": LOOK_AT}
@@ -182,3 +182,40 @@ class EffectorBatch:
             ),
             validated=all(batch.validated for batch in batches),
         )
+
+
+def effector_errors(global_rotations: torch.Tensor, global_positions: torch.Tensor,
+                    effectors: EffectorBatch) -> torch.Tensor:
+    """``(B, N)`` float64 error of each effector in a solved pose: NaN for padding (weight 0).
+
+    The one definition of "how far is an effector from being met", used by refinement's
+    reports and tests and by the evaluation metrics (which convert to mm and degrees):
+
+    * position: distance from the joint to the target, metres;
+    * rotation: geodesic angle between the joint's world rotation and the target, radians
+      (:func:`protores.rotations.geodesic_angle`);
+    * look-at: angle between the aim ``G_e d`` (``d`` the effector's local direction,
+      normalised) and the unit vector from the joint to the target, radians.
+
+    Angles are ``atan2(|sin|, cos)`` rather than ``acos(cos)``: exact near 0 and π, where
+    ``acos`` of a rounded cosine loses half the digits (a met effector would read as about
+    1e-8 rad). ``global_rotations (B, J, 3, 3)``, ``global_positions (B, J, 3)`` metres;
+    computed on the positions' device.
+    """
+    dtype, device = torch.float64, global_positions.device
+    effectors = effectors.to(device)
+    index = torch.arange(global_positions.shape[0], device=device).unsqueeze(1)
+    rotations = global_rotations.to(device=device, dtype=dtype)[index, effectors.joint_ids]
+    positions = global_positions.to(dtype)[index, effectors.joint_ids]
+    data = effectors.data.to(dtype)
+    position_error = (positions - data[..., :3]).norm(dim=-1)
+    rotation_error = geodesic_angle(rotations, effectors.rotation_matrices.to(dtype))
+    direction = data[..., 3:] / data[..., 3:].norm(dim=-1, keepdim=True).clamp_min(1e-12)
+    aim = (rotations @ direction[..., None]).squeeze(-1)
+    wanted = data[..., :3] - positions
+    wanted = wanted / wanted.norm(dim=-1, keepdim=True).clamp_min(1e-12)
+    look_error = torch.atan2(torch.cross(aim, wanted, dim=-1).norm(dim=-1), (aim * wanted).sum(dim=-1))
+    types = effectors.types
+    error = torch.where(types == POSITION, position_error,
+                        torch.where(types == ROTATION, rotation_error, look_error))
+    return torch.where(effectors.weights > 0, error, torch.full_like(error, float("nan")))

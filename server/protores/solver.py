@@ -54,10 +54,6 @@ class SolveResult:
     solve_seconds: float
 
 
-def _weights_hash(weights_path: Path) -> str:
-    return file_sha256(weights_path)[:12]
-
-
 class Solver:
     """A model ready to answer requests. Build with :meth:`Solver.load`.
 
@@ -101,7 +97,7 @@ class Solver:
         path = DEFAULT_CHECKPOINT if path is None else Path(path)
         model, metadata = load_checkpoint(path, device=device)
         weights_path, _ = checkpoint_paths(path)
-        model_id = f"{weights_path.stem}-{_weights_hash(weights_path)}"
+        model_id = f"{weights_path.stem}-{file_sha256(weights_path)[:12]}"
         return cls(model, metadata, model_id, device=device,
                    default_refine_iterations=default_refine_iterations, jit=jit)
 
@@ -155,12 +151,13 @@ class Solver:
             root, local_q, global_pos, global_q = (pose.root_positions, pose.local_quaternions,
                                                    pose.global_positions, pose.global_quaternions)
         else:
-            from .refine import refine_pose_with_world  # imported only when used
+            from .refine import refine_pose  # imported only when used
 
             # Refinement hands back the FK of its answer too (it computed it): no second FK.
-            local, root, global_rot, global_pos = refine_pose_with_world(
-                pose.local_matrices, pose.root_positions, batch, self._offsets, self._parents,
-                int(refine_iterations))
+            refined = refine_pose(pose.local_matrices, pose.root_positions, batch, self._offsets, self._parents,
+                                  int(refine_iterations))
+            local, root = refined.local_rotations, refined.root_positions
+            global_rot, global_pos = refined.global_rotations, refined.global_positions
             with torch.inference_mode():
                 local_q, global_q = matrix_to_quaternion(local), matrix_to_quaternion(global_rot)
         result = SolveResult(root_positions=root.float(), local_rotations=local_q.float(),

@@ -21,6 +21,9 @@ Animator-facing metrics (only effectors with weight > 0 count):
   joint's solved world rotation, degrees.
 * ``look_at_deg``: angle between the joint's solved aiming axis (world rotation times the
   local direction) and the unit vector from the joint to the target, degrees.
+
+The three effector errors are :func:`protores.effectors.effector_errors` (the measure
+refinement reports too), in millimetres and degrees.
 """
 from __future__ import annotations
 
@@ -30,7 +33,7 @@ from typing import Dict, List, Optional
 import numpy as np
 import torch
 
-from protores.effectors import LOOK_AT, POSITION, ROTATION, EffectorBatch
+from protores.effectors import LOOK_AT, POSITION, ROTATION, EffectorBatch, effector_errors
 from protores.rotations import geodesic_angle
 
 __all__ = [
@@ -81,10 +84,11 @@ def local_geodesic(pred_local: torch.Tensor, true_local: torch.Tensor) -> torch.
     return geodesic_angle(_f64(pred_local), _f64(true_local)).mean(dim=-1)
 
 
-def _gather_joints(values: torch.Tensor, joint_ids: torch.Tensor) -> torch.Tensor:
-    """``values (B, J, ...)`` at ``joint_ids (B, N)`` → ``(B, N, ...)``."""
-    b = torch.arange(values.shape[0]).unsqueeze(-1).expand_as(joint_ids)
-    return values[b, joint_ids]
+def _errors_where(effectors: EffectorBatch, global_rotations: torch.Tensor, global_positions: torch.Tensor,
+                  mask: torch.Tensor) -> torch.Tensor:
+    """:func:`protores.effectors.effector_errors` (metres / radians) at ``mask``, flattened."""
+    errors = effector_errors(_f64(global_rotations), _f64(global_positions), effectors.to("cpu"))
+    return errors[mask.cpu()]
 
 
 def position_effector_errors_mm(
@@ -95,12 +99,12 @@ def position_effector_errors_mm(
     ``global_positions`` are the solved ``(B, J, 3)`` positions in metres. With
     ``strict_only`` only tolerance-0 effectors count (the ones a user pins).
     """
-    mask = effectors.mask(POSITION).cpu()
+    mask = effectors.mask(POSITION)
     if strict_only:
-        mask &= effectors.tolerances.cpu() == 0
-    joints = _gather_joints(_f64(global_positions), effectors.joint_ids.cpu())
-    distance = (joints - _f64(effectors.positions)).norm(dim=-1) * 1000.0
-    return distance[mask]
+        mask &= effectors.tolerances == 0
+    # Position errors need no rotations: identities stand in for them.
+    rotations = torch.eye(3, dtype=torch.float64).expand(global_positions.shape[:-1] + (3, 3))
+    return _errors_where(effectors, rotations, global_positions, mask) * 1000.0
 
 
 def rotation_effector_errors_deg(effectors: EffectorBatch, global_rotations: torch.Tensor) -> torch.Tensor:
@@ -108,10 +112,8 @@ def rotation_effector_errors_deg(effectors: EffectorBatch, global_rotations: tor
 
     ``global_rotations`` are the solved ``(B, J, 3, 3)`` world rotation matrices.
     """
-    mask = effectors.mask(ROTATION).cpu()
-    solved = _gather_joints(_f64(global_rotations), effectors.joint_ids.cpu())
-    target = _f64(effectors.rotation_matrices)
-    return torch.rad2deg(geodesic_angle(solved, target))[mask]
+    positions = torch.zeros(global_rotations.shape[:-1], dtype=torch.float64)  # unused by rotation errors
+    return torch.rad2deg(_errors_where(effectors, global_rotations, positions, effectors.mask(ROTATION)))
 
 
 def look_at_errors_deg(
@@ -122,18 +124,7 @@ def look_at_errors_deg(
     The aiming axis is ``G_j · d`` (``d`` the effector's local unit direction); the wanted
     direction is the unit vector from the solved joint position to the target.
     """
-    mask = effectors.mask(LOOK_AT).cpu()
-    ids = effectors.joint_ids.cpu()
-    rotation = _gather_joints(_f64(global_rotations), ids)
-    position = _gather_joints(_f64(global_positions), ids)
-    local_dir = _f64(effectors.look_at_directions)
-    local_dir = local_dir / local_dir.norm(dim=-1, keepdim=True).clamp_min(1e-12)
-    aim = (rotation @ local_dir.unsqueeze(-1)).squeeze(-1)
-    wanted = _f64(effectors.look_at_targets) - position
-    wanted = wanted / wanted.norm(dim=-1, keepdim=True).clamp_min(1e-12)
-    # atan2 of |cross| and dot is accurate at 0° and 180°, unlike arccos of the dot.
-    angle = torch.atan2(torch.cross(aim, wanted, dim=-1).norm(dim=-1), (aim * wanted).sum(dim=-1))
-    return torch.rad2deg(angle)[mask]
+    return torch.rad2deg(_errors_where(effectors, global_rotations, global_positions, effectors.mask(LOOK_AT)))
 
 
 @dataclass

@@ -1,0 +1,125 @@
+"""The public entry point, :func:`refine_pose`, and its :class:`RefineResult`."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional, Sequence
+
+import numpy as np
+import torch
+
+from ..effectors import EffectorBatch
+from .geometry import _forward_kinematics_3x4
+from .levenberg_marquardt import _refine_chunk
+from .objective import _numpy
+from .settings import _DEFAULT_SETTINGS, DEFAULT_REFINE_ITERATIONS, RefineSettings
+from .tables import _constants, _skeleton_tables
+
+__all__ = ["refine_pose", "RefineResult"]
+
+
+@dataclass(frozen=True)
+class RefineResult:
+    """What :func:`refine_pose` returns.
+
+    Attributes:
+        local_rotations: ``(B, J, 3, 3)`` the refined local rotations (root: world).
+        root_positions: ``(B, 3)`` metres.
+        global_rotations: ``(B, J, 3, 3)`` and
+        global_positions: ``(B, J, 3)``: the FK of the refined pose (the same as
+            :func:`protores.kinematics.forward_kinematics` of it, computed in float64),
+            which refinement computed anyway, so a caller need not run FK again.
+        initial_cost, final_cost: ``(B,)`` float64 values of the objective (see the
+            package docstring) before and after; the cost never increases.
+        accepted_steps: ``(B,)`` int64, iterations whose step was kept.
+
+    The pose tensors have the input's dtype and device.
+    """
+
+    local_rotations: torch.Tensor
+    root_positions: torch.Tensor
+    global_rotations: torch.Tensor
+    global_positions: torch.Tensor
+    initial_cost: torch.Tensor
+    final_cost: torch.Tensor
+    accepted_steps: torch.Tensor
+
+
+def _refine_arrays(local_rotations: torch.Tensor, root_positions: torch.Tensor, effectors: EffectorBatch,
+                   offsets, parents: Sequence[int], iterations: int, settings: Optional[RefineSettings]):
+    """Checks, then :func:`_refine_chunk` over chunks; numpy results (see there)."""
+    settings = settings or _DEFAULT_SETTINGS
+    if local_rotations.dim() != 4 or local_rotations.shape[-2:] != (3, 3):
+        raise ValueError(f"local_rotations must be (B, J, 3, 3), got {tuple(local_rotations.shape)}")
+    b = local_rotations.shape[0]
+    if tuple(root_positions.shape) != (b, 3):
+        raise ValueError(f"root_positions must be (B, 3), got {tuple(root_positions.shape)}")
+    if len(parents) != local_rotations.shape[1]:
+        raise ValueError(f"{len(parents)} parents for {local_rotations.shape[1]} joints")
+    if effectors.batch_size != b:
+        raise ValueError(f"{effectors.batch_size} effector sets for {b} poses")
+    iterations = max(0, int(iterations))
+    local, root = _numpy(local_rotations), _numpy(root_positions)
+    if b <= settings.chunk_size:
+        return _refine_chunk(local, root, effectors, offsets, parents, iterations, settings)
+    parts = []
+    for start in range(0, b, settings.chunk_size):
+        end = min(b, start + settings.chunk_size)
+        chunk_effectors = EffectorBatch(*(getattr(effectors, name)[start:end] for name in
+                                          ("joint_ids", "types", "data", "tolerances", "weights")))
+        parts.append(_refine_chunk(local[start:end], root[start:end], chunk_effectors, offsets, parents,
+                                   iterations, settings))
+    worlds = [part[5] if part[5] is not None else _world_of(part[0], part[1], offsets, parents) for part in parts]
+    return tuple(np.concatenate(field_parts) for field_parts in zip(*[part[:5] for part in parts])) + (
+        np.concatenate(worlds),)
+
+
+def _world_of(local: np.ndarray, root: np.ndarray, offsets, parents) -> np.ndarray:
+    """``(B, J, 3, 4)`` FK of a pose in joint order (for chunks refinement left alone)."""
+    tables = _skeleton_tables(tuple(int(p) for p in parents))
+    offset_frames, _, _ = _constants(tables, offsets, _DEFAULT_SETTINGS)
+    world = _forward_kinematics_3x4(local[:, tables.order], root, offset_frames, tables)
+    return world[:, tables.slot_of_joint]
+
+
+def _as_like(array: np.ndarray, like: torch.Tensor) -> torch.Tensor:
+    return torch.from_numpy(np.ascontiguousarray(array)).to(device=like.device, dtype=like.dtype)
+
+
+def refine_pose(local_rotations: torch.Tensor, root_positions: torch.Tensor, effectors: EffectorBatch,
+                offsets, parents: Sequence[int], iterations: int = DEFAULT_REFINE_ITERATIONS,
+                settings: Optional[RefineSettings] = None) -> RefineResult:
+    """Move a pose the least amount needed to meet its effectors (see the package docstring).
+
+    Args:
+        local_rotations: ``(B, J, 3, 3)`` the network's local rotations (root: world).
+        root_positions: ``(B, 3)`` metres.
+        effectors: the request's :class:`~protores.effectors.EffectorBatch` (``B`` sets);
+            tolerance 0 = strict, larger = pulls less, weight 0 = ignored.
+        offsets: ``(J, 3)`` rest offsets in metres (tensor or array).
+        parents: ``J`` parent indices, topological, ``parents[0] == -1``.
+        iterations: at most this many Levenberg–Marquardt iterations (fewer once every
+            effector is met, see ``RefineSettings.done_error``; 0 returns the input pose).
+        settings: :class:`RefineSettings` (``None``: the documented defaults).
+
+    Returns:
+        a :class:`RefineResult`; bone lengths are unchanged by construction and the cost
+        never increases.
+    """
+    if local_rotations.shape[0] == 0:
+        empty = torch.zeros(0, dtype=torch.float64)
+        no_world = local_rotations.new_zeros(local_rotations.shape)
+        return RefineResult(local_rotations.clone(), root_positions.clone(), no_world, no_world[..., 0],
+                            empty, empty, empty.long())
+    local, root, initial, final, accepted, world = _refine_arrays(local_rotations, root_positions, effectors,
+                                                                  offsets, parents, iterations, settings)
+    if world is None:
+        world = _world_of(local, root, offsets, parents)
+    return RefineResult(
+        local_rotations=_as_like(local, local_rotations),
+        root_positions=_as_like(root, root_positions),
+        global_rotations=_as_like(world[..., :3], local_rotations),
+        global_positions=_as_like(world[..., 3], root_positions),
+        initial_cost=torch.from_numpy(np.asarray(initial)),
+        final_cost=torch.from_numpy(np.asarray(final)),
+        accepted_steps=torch.from_numpy(np.asarray(accepted)),
+    )
