@@ -1,5 +1,5 @@
 """ProtoRes training: BVH import, datasets, effector sampling, losses, the trainer,
-benchmark files, metrics and the baselines the paper compares against.
+eval sets, metrics and the baselines the paper compares against.
 
 Depends on the runtime package :mod:`protores` (rotations, skeleton, kinematics, model),
 never the other way round.
