@@ -41,7 +41,7 @@ BANDAI_SMALL_CLIPS = [
 
 
 def _build_small(tmp_root: Path, name: str, bvh_dir: Path, clips, config: str, fps):
-    from protores_training.dataset import BuildOptions, build_dataset
+    from protores_training.dataset_builder import BuildOptions, build_dataset
 
     out = tmp_root / name
     build_dataset(
@@ -54,7 +54,7 @@ def _build_small(tmp_root: Path, name: str, bvh_dir: Path, clips, config: str, f
 
 @functools.lru_cache(maxsize=None)
 def _small_cmu_dataset() -> Path:
-    from protores_training.dataset import BuildOptions, build_dataset
+    from protores_training.dataset_builder import BuildOptions, build_dataset
 
     root = Path(tempfile.mkdtemp(prefix="protores-model-tests-"))
     bvh_dir = root / "bvh"

@@ -21,17 +21,9 @@ import torch
 from protores.cli import main as protores_main
 from protores.errors import ProtoresError
 from protores.kinematics import forward_kinematics
-from protores.rotations import geodesic_angle, quaternion_to_matrix
-from protores_training.dataset import (
-    SPLITS,
-    BuildOptions,
-    build_dataset,
-    load_split,
-    nominal_fps,
-    resample_plan,
-    slerp_quaternions,
-    split_clips,
-)
+from protores.rotations import geodesic_angle, quaternion_slerp, quaternion_to_matrix
+from protores_training.dataset import SPLITS, load_split
+from protores_training.dataset_builder import BuildOptions, build_dataset, nominal_fps, resample_plan, split_clips
 
 from conftest import BANDAI_SMALL_CLIPS, CMU_SMALL_CLIPS, CONFIGS
 
@@ -286,10 +278,10 @@ def test_resample_plan_and_slerp():
     assert nominal_fps(1 / 0.00833333) == 120.0 and nominal_fps(29.97) == 29.97
     q0 = torch.tensor([0.0, 0.0, 0.0, 1.0], dtype=torch.float64)
     q1 = torch.tensor([0.0, math.sin(0.5), 0.0, math.cos(0.5)], dtype=torch.float64)  # 1 rad about Y
-    half = slerp_quaternions(q0, q1, torch.tensor(0.5, dtype=torch.float64))
+    half = quaternion_slerp(q0, q1, torch.tensor(0.5, dtype=torch.float64))
     assert torch.allclose(half, torch.tensor([0.0, math.sin(0.25), 0.0, math.cos(0.25)], dtype=torch.float64))
     # the short way round: -q1 is the same rotation
-    assert torch.allclose(slerp_quaternions(q0, -q1, torch.tensor(0.5, dtype=torch.float64)), half)
+    assert torch.allclose(quaternion_slerp(q0, -q1, torch.tensor(0.5, dtype=torch.float64)), half)
 
 
 # ---------------------------------------------------------------------- bad input via the CLI
@@ -469,3 +461,12 @@ def test_full_shared_datasets_build(tmp_path, mocap_dir, sub, config, fps, joint
         expected = plain_world_positions(nodes, lines[int(test.source_frames[row])])[kept]
         assert np.abs(test.global_positions[row] - expected).max() < 1e-4
     assert len(parsed) >= 5
+
+
+def test_reading_a_dataset_does_not_load_the_builder():
+    # The format module is what training and evaluation read; the builder (and its BVH
+    # reader) loads only for 'protores data build', or when an old name is asked for.
+    code = ("import sys, protores_training.dataset as d; "
+            "print('protores_training.dataset_builder' in sys.modules, d.build_dataset.__module__)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert out == ["False", "protores_training.dataset_builder"]

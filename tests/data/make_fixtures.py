@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from protores_training.dataset import import_clip
+from protores_training.dataset_builder import import_clip
 from protores_training.joints import load_selection
 
 REPO = Path(__file__).resolve().parents[2]
