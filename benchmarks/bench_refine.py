@@ -29,7 +29,7 @@ import numpy as np
 import torch
 
 from protores.effectors import LOOK_AT, POSITION, ROTATION, EffectorBatch
-from protores.refine import DEFAULT_REFINE_ITERATIONS, effector_errors
+from protores.refine import RECOMMENDED_REFINE_ITERATIONS, effector_errors
 from protores.rotations import quaternion_to_matrix
 from protores.solver import Solver
 
@@ -117,7 +117,7 @@ def main() -> None:
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"model {solver.model_id}; torch {torch.__version__}; {args.threads} thread(s); "
           f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, load average {load:.2f} at start; "
-          f"default refine iterations {DEFAULT_REFINE_ITERATIONS}")
+          f"recommended refine iterations {RECOMMENDED_REFINE_ITERATIONS}")
 
     print(f"\nLatency per solve, batch 1, {args.repeats} requests per count, interleaved: median ms "
           f"(added over plain). 'cpu' is this thread's CPU time, which other work on the machine "

@@ -238,7 +238,7 @@ def main() -> int:
     parser.add_argument("--threads", type=int, default=1, help="torch threads of the solver/server (default 1)")
     parser.add_argument("--refine", type=int, default=None,
                         help="refinement iterations for the refined rows, 0 = none "
-                             "(default: protores.refine.DEFAULT_REFINE_ITERATIONS)")
+                             "(default: protores.refine.RECOMMENDED_REFINE_ITERATIONS)")
     parser.add_argument("--quick", action="store_true", help="fewer requests and shorter runs")
     parser.add_argument("--scaling-only", action="store_true",
                         help="only 1 and 16 closed-loop clients on one batching server, alternating, "
@@ -249,11 +249,11 @@ def main() -> int:
     sys.path.insert(0, str(REPO / "server"))
     from protores.checkpoint import DEFAULT_CHECKPOINT
 
-    from protores.refine import DEFAULT_REFINE_ITERATIONS
+    from protores.refine import RECOMMENDED_REFINE_ITERATIONS
 
     checkpoint = args.checkpoint or str(DEFAULT_CHECKPOINT)
     if args.refine is None:
-        args.refine = DEFAULT_REFINE_ITERATIONS
+        args.refine = RECOMMENDED_REFINE_ITERATIONS
     count = 100 if args.quick else 400
     seconds = 1.0 if args.quick else 2.0
     if args.scaling_only:

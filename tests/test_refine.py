@@ -17,7 +17,7 @@ import torch
 from protores.effectors import LOOK_AT, POSITION, ROTATION, Effector, EffectorBatch
 from protores.kinematics import forward_kinematics
 from protores.refine import (
-    DEFAULT_REFINE_ITERATIONS,
+    RECOMMENDED_REFINE_ITERATIONS,
     RefineSettings,
     _evaluate,
     _forward_kinematics_3x4,
@@ -161,7 +161,7 @@ def test_default_iterations_land_strict_effectors_from_a_near_pose(clip, kinds):
     start, start_root = _perturb(local[FRAMES], root[FRAMES], angle_std=0.05, root_std=0.02, seed=3)
     before = _errors(skeleton, start, start_root, batch)
     refined, refined_root = refine_pose(start.float(), start_root.float(), batch, skeleton.offsets,
-                                        skeleton.parents, DEFAULT_REFINE_ITERATIONS)
+                                        skeleton.parents, RECOMMENDED_REFINE_ITERATIONS)
     after = _errors(skeleton, refined, refined_root, batch)
     real = batch.weights > 0
     positional = (batch.types == POSITION) & real
@@ -238,7 +238,7 @@ def test_exact_pose_is_left_unchanged(clip):
     batch = EffectorBatch.from_effectors([_request(skeleton, rotations.double(), positions.double(), i)
                                           for i in range(len(FRAMES))])
     refined, refined_root = refine_pose(local32, root32, batch, offsets32, skeleton.parents,
-                                        DEFAULT_REFINE_ITERATIONS)
+                                        RECOMMENDED_REFINE_ITERATIONS)
     assert (refined - local32).abs().max().item() < 1e-6
     assert (refined_root - root32).abs().max().item() < 1e-6
 
@@ -252,7 +252,7 @@ def test_padding_and_batching_do_not_change_answers(clip):
     requests[1] = requests[1][:3]  # different effector counts → padding rows in the batch
     start, start_root = _perturb(local[FRAMES], root[FRAMES])
     start[3], start_root[3] = local[FRAMES[3]], root[FRAMES[3]]  # already exact: stops at once
-    for iterations in (3, DEFAULT_REFINE_ITERATIONS, 12):
+    for iterations in (3, RECOMMENDED_REFINE_ITERATIONS, 12):
         together = refine_pose(start, start_root, EffectorBatch.from_effectors(requests), skeleton.offsets,
                                skeleton.parents, iterations)
         for i, request in enumerate(requests):
@@ -310,13 +310,14 @@ def test_world_pose_returned_is_the_fk_of_the_refined_pose(clip):
     for chunk in (256, 2):
         settings = RefineSettings(chunk_size=chunk)
         out = refine_pose_with_world(start.float(), start_root.float(), batch, offsets32, skeleton.parents,
-                                     DEFAULT_REFINE_ITERATIONS, settings)
-        assert all(t.dtype == torch.float32 for t in out)
+                                     RECOMMENDED_REFINE_ITERATIONS, settings)
+        assert all(t.dtype == torch.float32 for t in out[:4])
+        assert out[4].tolist()[2] == 0 and all(1 <= n <= RECOMMENDED_REFINE_ITERATIONS for n in out[4].tolist()[:2])
         expected = forward_kinematics(out[0], out[1], offsets32, skeleton.parents)
         assert torch.allclose(out[2], expected[0], atol=1e-5)
         assert torch.allclose(out[3], expected[1], atol=1e-5)
         same = refine_pose(start.float(), start_root.float(), batch, offsets32, skeleton.parents,
-                           DEFAULT_REFINE_ITERATIONS, settings)
+                           RECOMMENDED_REFINE_ITERATIONS, settings)
         assert torch.equal(out[0], same[0]) and torch.equal(out[1], same[1])
         assert torch.allclose(out[0][2], start[2].float())  # the request without effectors is untouched
 
@@ -343,3 +344,41 @@ def test_degenerate_requests_stay_finite(clip):
     _, new_positions = _fk(skeleton, refined[2:3], refined_root[2:3])
     middle = positions[0, hand]
     assert (new_positions[0, hand] - middle).norm().item() < 0.05
+
+
+def _hip_look_at_requests(skeleton, rotations, positions, start_positions, frame, tolerance, distance):
+    """Strict hip and feet positions plus a hip look-at whose target sits ``distance``
+    from the start pose's hip, along a direction 20 degrees off the true aim."""
+    names = skeleton.names
+    hip = names.index("hip")
+    effectors = [Effector(names.index(n), POSITION, position=positions[frame, names.index(n)].tolist())
+                 for n in ("hip", "rFoot", "lFoot")]
+    turn = axis_angle_to_matrix(torch.tensor([0.0, math.radians(20.0), 0.0], dtype=torch.float64))
+    aim = turn @ rotations[frame, hip] @ torch.tensor([0.0, 0.0, 1.0], dtype=torch.float64)
+    target = start_positions[0, hip] + distance * aim
+    effectors.append(Effector(hip, LOOK_AT, target=target.tolist(), direction=[0.0, 0.0, 1.0],
+                              tolerance=tolerance))
+    return effectors
+
+
+def test_a_look_at_tolerance_is_metres_at_the_target(clip):
+    """Training moves a look-at target by the tolerance (metres), so refinement reads it
+    as metres at the target: twice as far with twice the tolerance is the same angular
+    allowance, so the same pose; and the tolerance does loosen the aim."""
+    skeleton, local, root = clip
+    frame = 11
+    rotations, positions = _fk(skeleton, local, root)
+    start, start_root = _perturb(local[frame:frame + 1], root[frame:frame + 1])
+    start_positions = _fk(skeleton, start, start_root)[1]
+    settings = RefineSettings(tolerance_floor=1e-12)  # the floor alone would break the scaling
+    solved = {}
+    for tolerance, distance in ((0.05, 1.0), (0.1, 2.0), (0.0, 1.0)):
+        batch = EffectorBatch.from_effectors([_hip_look_at_requests(
+            skeleton, rotations, positions, start_positions, frame, tolerance, distance)], dtype=torch.float64)
+        out = refine_pose(start, start_root, batch, skeleton.offsets, skeleton.parents, 20, settings)
+        solved[(tolerance, distance)] = (out, _errors(skeleton, *out, batch)[0, -1].item())
+    (near, near_error), (far, far_error) = solved[(0.05, 1.0)], solved[(0.1, 2.0)]
+    assert far_error == pytest.approx(near_error, rel=0.02)
+    assert torch.allclose(near[0], far[0], atol=2e-3)
+    strict_error = solved[(0.0, 1.0)][1]
+    assert strict_error < 0.5 * near_error  # the tolerance did loosen the aim

@@ -16,8 +16,9 @@ import torch
 
 from protores.client import PoseClient, position, rotation
 from protores.effectors import POSITION, ROTATION, EffectorBatch
-from protores.refine import DEFAULT_REFINE_ITERATIONS, effector_errors
+from protores.refine import RECOMMENDED_REFINE_ITERATIONS, effector_errors
 from protores.rotations import matrix_to_quaternion, quaternion_to_matrix, rotation_6d_to_matrix
+from protores.service.validation import MAX_REFINE_ITERATIONS
 from protores.solver import Solver
 
 from service_support import ServerProcess, shipped_checkpoint
@@ -25,14 +26,14 @@ from service_support import ServerProcess, shipped_checkpoint
 pytestmark = pytest.mark.service
 
 BENCH = Path(__file__).resolve().parents[1] / "benchmarks" / "cmu-test"
-SERVER_DEFAULT = DEFAULT_REFINE_ITERATIONS + 1  # differs from the constant: proves the flag is used
+SERVER_DEFAULT = RECOMMENDED_REFINE_ITERATIONS + 1  # differs from the constant: proves the flag is used
 POSES = [0, 7, 21]
 
 
 @pytest.fixture(scope="module")
 def server():
     proc = ServerProcess(["--port", "0", "--threads", "1", "--checkpoint", str(shipped_checkpoint()),
-                          "--refine-iterations", str(SERVER_DEFAULT)])
+                          "--default-refine-iterations", str(SERVER_DEFAULT)])
     yield proc
     assert proc.stop() == 0
 
@@ -77,7 +78,7 @@ def _errors(pose, batch):
 def test_server_default_refinement_lands_strict_effectors(client, requests):
     for batch, wire in requests:
         pose = client.solve(wire, return_global=True, refine_iterations=0)
-        assert pose.refine_iterations == SERVER_DEFAULT
+        assert 1 <= pose.refine_iterations <= SERVER_DEFAULT  # the default, or fewer once met
         position_errors, rotation_errors = _errors(pose, batch)
         assert position_errors.max().item() < 1e-3
         assert rotation_errors.max().item() < 0.5
@@ -89,8 +90,8 @@ def test_off_and_explicit_counts_are_carried(client, requests):
         plain = client.solve(wire, return_global=True, refine_iterations=-1)
         assert plain.refine_iterations == 0
         worst_plain = max(worst_plain, _errors(plain, batch)[0].max().item())
-        refined = client.solve(wire, return_global=True, refine_iterations=DEFAULT_REFINE_ITERATIONS)
-        assert refined.refine_iterations == DEFAULT_REFINE_ITERATIONS
+        refined = client.solve(wire, return_global=True, refine_iterations=RECOMMENDED_REFINE_ITERATIONS)
+        assert 1 <= refined.refine_iterations <= RECOMMENDED_REFINE_ITERATIONS
         assert _errors(refined, batch)[0].max().item() < 1e-3
     assert worst_plain > 3e-3  # the network alone misses by millimetres to centimetres
 
@@ -99,7 +100,20 @@ def test_service_matches_the_in_process_refined_solver(client, requests):
     torch.set_num_threads(1)
     solver = Solver.load(shipped_checkpoint())
     batch, wire = requests[0]
-    pose = client.solve(wire, return_global=True, refine_iterations=DEFAULT_REFINE_ITERATIONS)
-    expected = solver.solve(batch, refine_iterations=DEFAULT_REFINE_ITERATIONS)
+    pose = client.solve(wire, return_global=True, refine_iterations=RECOMMENDED_REFINE_ITERATIONS)
+    expected = solver.solve(batch, refine_iterations=RECOMMENDED_REFINE_ITERATIONS)
     np.testing.assert_allclose(pose.global_positions, expected.global_positions[0].numpy(), atol=1e-4)
     np.testing.assert_allclose(pose.root_position, expected.root_positions[0].numpy(), atol=1e-4)
+
+
+def test_the_response_reports_the_iterations_the_pose_ran(client, requests):
+    """Asked for the most allowed, refinement stops once the effectors are met: the
+    response says how many it ran (the same count as the in-process solver), not 1000."""
+    torch.set_num_threads(1)
+    solver = Solver.load(shipped_checkpoint())
+    for batch, wire in requests:
+        pose = client.solve(wire, return_global=True, refine_iterations=MAX_REFINE_ITERATIONS)
+        ran = int(solver.solve(batch, refine_iterations=MAX_REFINE_ITERATIONS).refine_iterations[0])
+        assert 1 <= pose.refine_iterations < MAX_REFINE_ITERATIONS
+        assert pose.refine_iterations == ran
+        assert _errors(pose, batch)[0].max().item() < 1e-3

@@ -205,7 +205,7 @@ class Pose:
     model_id: str
     solve_seconds: float
     batch_size: int
-    refine_iterations: int
+    refine_iterations: int  # refinement iterations this pose ran (0: none; see the proto)
 
     @classmethod
     def from_message(cls, message: "pb.SolveResponse") -> "Pose":
@@ -318,7 +318,9 @@ class PoseClient:
 
     def solve(self, effectors: Iterable[EffectorLike], return_global: bool = True,
               refine_iterations: int = 0, sequence: Optional[int] = None) -> Pose:
-        """Solve one pose. ``refine_iterations``: 0 server default, -1 off, N > 0."""
+        """Solve one pose. ``refine_iterations``: 0 = the server's default
+        (``info.default_refine_iterations``), -1 = off, N > 0 = up to N
+        (``protores.refine.RECOMMENDED_REFINE_ITERATIONS`` lands strict effectors)."""
         seq = self._next_sequence() if sequence is None else int(sequence)
         request = _request(effectors, seq, return_global, refine_iterations)
         return Pose.from_message(self._call(self._stub.Solve, request, "Solve"))

@@ -8,7 +8,9 @@ Three kinds (the integer is the model's type id and the wire enum's value minus 
 * ``LOOK_AT`` (2): the joint's local unit ``direction`` should point at the world point
   ``target`` (metres).
 
-``tolerance`` (metres-like noise std the model was trained with; 0 = strict) and
+``tolerance`` is the noise std the model was trained with (0 = strict): metres for a
+position, radians for a rotation, and **metres at the target** for a look-at (training
+moves the look-at target by that much, so the aim may miss it by about that distance).
 ``weight`` (blend weight; 0 removes the effector, which is also how batches are padded)
 go with every effector. Only the ratios of one request's weights matter: the solver
 divides them by their largest (:meth:`EffectorBatch.with_relative_weights`), so 1e-12 and
@@ -28,9 +30,14 @@ import torch
 
 from .rotations import matrix_to_rotation_6d, quaternion_to_matrix, rotation_6d_to_matrix
 
-__all__ = ["POSITION", "ROTATION", "LOOK_AT", "EFFECTOR_TYPES", "Effector", "EffectorBatch"]
+__all__ = ["POSITION", "ROTATION", "LOOK_AT", "EFFECTOR_TYPES", "TOLERANCE_FLOOR", "Effector", "EffectorBatch"]
 
 POSITION, ROTATION, LOOK_AT = 0, 1, 2
+
+# The smallest tolerance that means anything (1 mm / 1 mrad): training caps an effector's
+# loss weight at 1 / TOLERANCE_FLOOR (``loss_weight_from_tolerance``) and refinement adds
+# it to every tolerance, so "strict" (tolerance 0) means the same to both.
+TOLERANCE_FLOOR = 1e-3
 EFFECTOR_TYPES = {"position": POSITION, "rotation": ROTATION, "look_at": LOOK_AT}
 
 

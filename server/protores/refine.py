@@ -25,10 +25,14 @@ handled in depth order so FK is one batched product per tree level):
 
   Effector ``i`` enters the cost as ``w_i · |r_i|² / (σ_i + σ_floor)²`` with ``w_i`` its
   blend weight and ``σ_i`` its tolerance — the Gaussian reading of the tolerance the
-  network was trained with (the noise std, metres for positions, radians for
-  rotations and look-at). ``σ_floor = 1e-3`` (1 mm / 1 mrad) is the training loss's own
-  weight cap (``W = min(1000, 1/σ)``): tolerance 0 is *strict* (weight 10⁶), a tolerance
-  of 5 cm pulls about 2600 times less, and weight 0 (padding) is ignored.
+  network was trained with (the noise std: metres for positions, radians for
+  rotations). A look-at's tolerance is metres *at the target*, as in training (which
+  moves the target by that much): it is read as the angle ``(σ_i + σ_floor) / d_i``,
+  ``d_i`` the target's distance from its joint in the network's answer (fixed for the
+  whole refinement, so the objective stays one function). ``σ_floor`` =
+  :data:`~protores.effectors.TOLERANCE_FLOOR` (1 mm / 1 mrad) is the training loss's own
+  weight cap (``W = min(1/σ_floor, 1/σ)``): tolerance 0 is *strict* (weight 10⁶), a
+  tolerance of 5 cm pulls about 2600 times less, and weight 0 (padding) is ignored.
 * **Staying natural**: a Gaussian prior ``|x_j|² / σ_rot² + |x_root|² / σ_root²`` on the
   accumulated steps ``x = ΣΔ`` (the root's total move exactly, each joint's rotation
   ``log(R⁰_jᵀ R_j)`` to first order) keeps the pose near the network's answer (``σ_rot``
@@ -52,7 +56,8 @@ NaN. Only the chain of joints above each effector enters its Jacobian, so the wo
 effector is small and the whole batch is a handful of array operations per iteration.
 Each pose stops early once all its effectors are met (to 10 % of ``σ + σ_floor``,
 0.1 mm when strict) or no step changes its objective any more; stopping per pose keeps a
-batched answer identical to the same request solved alone.
+batched answer identical to the same request solved alone, and each pose reports the
+iterations it ran (``RefineReport.iterations``).
 """
 from __future__ import annotations
 
@@ -64,10 +69,10 @@ from typing import Dict, List, NamedTuple, Optional, Sequence, Tuple, Union
 import numpy as np
 import torch
 
-from .effectors import LOOK_AT, POSITION, ROTATION, EffectorBatch
+from .effectors import LOOK_AT, POSITION, ROTATION, TOLERANCE_FLOOR, EffectorBatch
 
 __all__ = [
-    "DEFAULT_REFINE_ITERATIONS",
+    "RECOMMENDED_REFINE_ITERATIONS",
     "RefineSettings",
     "refine_pose",
     "refine_pose_with_report",
@@ -80,7 +85,10 @@ __all__ = [
 # smallest count that lands strict positional effectors within 1 mm at p95 on the CMU
 # five-point, random and look-at benchmark files from the shipped model's answers. Iterations stop earlier once every
 # effector is met. Each one costs about 0.4–0.6 ms at batch 1 on the project's CPU.
-DEFAULT_REFINE_ITERATIONS = 5
+# It is what to ask for when effectors must be exact; the server's default for requests
+# that leave ``refine_iterations`` at 0 is a separate setting (off unless configured:
+# ``protores.service.server.SERVE_DEFAULT_REFINE_ITERATIONS``).
+RECOMMENDED_REFINE_ITERATIONS = 5
 
 
 @dataclass(frozen=True)
@@ -88,8 +96,9 @@ class RefineSettings:
     """Knobs of :func:`refine_pose` (the defaults are the documented behaviour).
 
     Attributes:
-        tolerance_floor: added to every tolerance before weighting (metres / radians);
-            a strict effector's weight is ``1 / tolerance_floor²``.
+        tolerance_floor: added to every tolerance before weighting (metres / radians;
+            a look-at's in metres at the target); a strict effector's weight is
+            ``1 / tolerance_floor²``. Training's loss-weight cap is the same constant.
         rotation_prior_std: radians; std of the prior on each joint's rotation delta.
         root_prior_std: metres; std of the prior on the root translation delta.
         robust_threshold: Huber threshold ``k`` on an effector's scaled error
@@ -110,7 +119,7 @@ class RefineSettings:
         chunk_size: poses refined together (bounds memory for large evaluation batches).
     """
 
-    tolerance_floor: float = 1e-3
+    tolerance_floor: float = TOLERANCE_FLOOR
     rotation_prior_std: float = 0.2
     root_prior_std: float = 0.1
     robust_threshold: float = 3.0
@@ -130,7 +139,9 @@ class RefineReport(NamedTuple):
     """What :func:`refine_pose_with_report` returns besides the pose.
 
     ``initial_cost`` and ``final_cost`` are ``(B,)`` values of the objective (see the
-    module docstring); ``accepted_steps`` ``(B,)`` counts iterations whose step was kept.
+    module docstring); ``accepted_steps`` ``(B,)`` counts iterations whose step was kept;
+    ``iterations`` ``(B,)`` counts the iterations each pose ran (kept or not) before it
+    stopped — at most the count asked for, fewer once its effectors are met.
     """
 
     local_rotations: torch.Tensor
@@ -138,6 +149,7 @@ class RefineReport(NamedTuple):
     initial_cost: torch.Tensor
     final_cost: torch.Tensor
     accepted_steps: torch.Tensor
+    iterations: torch.Tensor
 
 
 # --------------------------------------------------------------------- skeleton tables
@@ -441,6 +453,8 @@ def _make_problem(local_rotations: np.ndarray, root_positions: np.ndarray, effec
     if layout is None:
         return None
     tables = layout.tables
+    offset_frames, prior, limits = _constants(tables, offsets, settings)
+    start_rotations = local_rotations[:, tables.order]
     scale = np.sqrt(np.maximum(weights, 0.0)) / (np.maximum(tolerances, 0.0) + settings.tolerance_floor)
     row_scale = layout.kind_rows * scale[:, None]
     rotation_targets = directions = None
@@ -449,10 +463,12 @@ def _make_problem(local_rotations: np.ndarray, root_positions: np.ndarray, effec
     if layout.kinds[2]:
         norm = np.sqrt((data[:, 3:] ** 2).sum(axis=1))
         row_scale[:, -3:] *= (norm > 1e-9)[:, None]  # no aiming direction: ignored
+        # A look-at tolerance is metres at the target: as an angle, divided by its distance.
+        row_scale[:, -3:] *= _look_at_distances(start_rotations, root_positions, offset_frames, tables,
+                                                layout.effector_rows, data[:, :3])[:, None]
         directions = (data[:, 3:] / np.maximum(norm, 1e-9)[:, None])[..., None]
-    offset_frames, prior, limits = _constants(tables, offsets, settings)
     return _Problem(
-        start_rotations=local_rotations[:, tables.order],
+        start_rotations=start_rotations,
         start_root=root_positions,
         offset_frames=offset_frames,
         tables=tables,
@@ -470,6 +486,15 @@ def _make_problem(local_rotations: np.ndarray, root_positions: np.ndarray, effec
         normal_index=layout.normal_index,
         robust_threshold=float(settings.robust_threshold),
     )
+
+
+def _look_at_distances(start_rotations: np.ndarray, start_root: np.ndarray, offset_frames, tables,
+                       effector_rows: np.ndarray, targets: np.ndarray) -> np.ndarray:
+    """``(K,)`` each effector row's target distance from its joint in the start pose
+    (metres, at least 0.1 mm: a target on its joint has no direction anyway)."""
+    world = _forward_kinematics_3x4(start_rotations, start_root, offset_frames, tables)
+    points = world.reshape(-1, 3, 4)[effector_rows][:, :, 3]
+    return np.maximum(np.sqrt(((targets - points) ** 2).sum(axis=1)), 1e-4)
 
 
 def _evaluate(problem: _Problem, x: np.ndarray, local: np.ndarray, root: np.ndarray,
@@ -603,17 +628,19 @@ def _select(accept: np.ndarray, new: _State, old: _State) -> _State:
 def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effectors: EffectorBatch, offsets,
                   parents, iterations: int, settings: RefineSettings) -> Tuple[np.ndarray, ...]:
     """Refine one chunk; returns ``(local, root, initial cost, final cost, accepted steps,
-    world (B, J, 3, 4) or None)`` (``world`` is the FK of the result, None if unchanged)."""
+    iterations run, world (B, J, 3, 4) or None)`` (``world`` is the FK of the result, None
+    if unchanged)."""
     b, num_joints = local_rotations.shape[:2]
     problem = _make_problem(local_rotations, root_positions, effectors, offsets, parents, settings)
     if problem is None:  # no effector: the prior alone keeps the pose where it is
         zero = np.zeros(b)
-        return local_rotations, root_positions, zero, zero, zero.astype(np.int64), None
+        return local_rotations, root_positions, zero, zero, zero.astype(np.int64), zero.astype(np.int64), None
     x = np.zeros((b, 3 * num_joints + 3))
     state = _evaluate(problem, x, problem.start_rotations, problem.start_root, with_model=iterations > 0)
     initial_cost = state.cost
     damping = np.full(b, settings.initial_damping)
     accepted_steps = np.zeros(b, dtype=np.int64)
+    iterations_run = np.zeros(b, dtype=np.int64)
     # A pose stops (and keeps its answer) once every effector is met to done_error, or
     # once a step changes its objective by a negligible fraction either way (a rejected
     # overshoot changes it a lot, so that pose keeps iterating). Stopping per pose keeps
@@ -622,6 +649,7 @@ def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effec
     for iteration in range(iterations):
         if not active.any():
             break
+        iterations_run += active
         step = _lm_step(problem, state, damping)  # (B, J + 1, 3)
         candidate = _evaluate(problem, state.x + step.reshape(b, -1),
                               state.local_rotations @ _exp(step[:, :num_joints]),
@@ -635,7 +663,7 @@ def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effec
         active &= ~(converged | (state.worst < settings.done_error ** 2))
     slots = problem.tables.slot_of_joint
     return (state.local_rotations[:, slots], state.root_positions, initial_cost, state.cost, accepted_steps,
-            state.world[:, slots])
+            iterations_run, state.world[:, slots])
 
 
 # --------------------------------------------------------------------- public API
@@ -663,8 +691,8 @@ def _refine_arrays(local_rotations: torch.Tensor, root_positions: torch.Tensor, 
                                           ("joint_ids", "types", "data", "tolerances", "weights")))
         parts.append(_refine_chunk(local[start:end], root[start:end], chunk_effectors, offsets, parents,
                                    iterations, settings))
-    worlds = [part[5] if part[5] is not None else _world_of(part[0], part[1], offsets, parents) for part in parts]
-    return tuple(np.concatenate(field_parts) for field_parts in zip(*[part[:5] for part in parts])) + (
+    worlds = [part[6] if part[6] is not None else _world_of(part[0], part[1], offsets, parents) for part in parts]
+    return tuple(np.concatenate(field_parts) for field_parts in zip(*[part[:6] for part in parts])) + (
         np.concatenate(worlds),)
 
 
@@ -682,44 +710,48 @@ def _as_like(array: np.ndarray, like: torch.Tensor) -> torch.Tensor:
 
 def refine_pose_with_report(local_rotations: torch.Tensor, root_positions: torch.Tensor,
                             effectors: EffectorBatch, offsets, parents: Sequence[int],
-                            iterations: int = DEFAULT_REFINE_ITERATIONS,
+                            iterations: int = RECOMMENDED_REFINE_ITERATIONS,
                             settings: Optional[RefineSettings] = None) -> RefineReport:
-    """:func:`refine_pose`, also returning the objective before and after (float64)."""
+    """:func:`refine_pose`, also returning the objective before and after (float64) and
+    the iterations each pose ran."""
     if local_rotations.shape[0] == 0:
         empty = torch.zeros(0, dtype=torch.float64)
-        return RefineReport(local_rotations, root_positions, empty, empty, empty.long())
-    local, root, initial, final, accepted, _ = _refine_arrays(local_rotations, root_positions, effectors, offsets,
-                                                           parents, iterations, settings)
+        return RefineReport(local_rotations, root_positions, empty, empty, empty.long(), empty.long())
+    local, root, initial, final, accepted, ran, _ = _refine_arrays(local_rotations, root_positions, effectors,
+                                                                 offsets, parents, iterations, settings)
     return RefineReport(_as_like(local, local_rotations), _as_like(root, root_positions),
                         torch.from_numpy(np.asarray(initial)), torch.from_numpy(np.asarray(final)),
-                        torch.from_numpy(np.asarray(accepted)))
+                        torch.from_numpy(np.asarray(accepted)), torch.from_numpy(np.asarray(ran)))
 
 
 def refine_pose_with_world(local_rotations: torch.Tensor, root_positions: torch.Tensor,
                            effectors: EffectorBatch, offsets, parents: Sequence[int],
-                           iterations: int = DEFAULT_REFINE_ITERATIONS,
+                           iterations: int = RECOMMENDED_REFINE_ITERATIONS,
                            settings: Optional[RefineSettings] = None
-                           ) -> Tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+                           ) -> Tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
     """:func:`refine_pose` plus the FK of its answer, which refinement computed anyway.
 
     Returns ``(local_rotations (B, J, 3, 3), root_positions (B, 3), global_rotations
-    (B, J, 3, 3), global_positions (B, J, 3))`` in the input's dtype and device — the same
-    as :func:`protores.kinematics.forward_kinematics` of the refined pose (computed in
-    float64), so a caller need not run FK again.
+    (B, J, 3, 3), global_positions (B, J, 3), iterations (B,))`` in the input's dtype and
+    device — the pose parts the same as :func:`protores.kinematics.forward_kinematics` of
+    the refined pose (computed in float64), so a caller need not run FK again;
+    ``iterations`` (int64, CPU) what each pose ran (see :class:`RefineReport`).
     """
     if local_rotations.shape[0] == 0:
         empty = local_rotations.new_zeros(local_rotations.shape)
-        return local_rotations.clone(), root_positions.clone(), empty, empty[..., 0]
-    local, root, _, _, _, world = _refine_arrays(local_rotations, root_positions, effectors, offsets, parents,
-                                                 iterations, settings)
+        return (local_rotations.clone(), root_positions.clone(), empty, empty[..., 0],
+                torch.zeros(0, dtype=torch.int64))
+    local, root, _, _, _, ran, world = _refine_arrays(local_rotations, root_positions, effectors, offsets, parents,
+                                                      iterations, settings)
     if world is None:
         world = _world_of(local, root, offsets, parents)
     return (_as_like(local, local_rotations), _as_like(root, root_positions),
-            _as_like(world[..., :3], local_rotations), _as_like(world[..., 3], root_positions))
+            _as_like(world[..., :3], local_rotations), _as_like(world[..., 3], root_positions),
+            torch.from_numpy(np.asarray(ran, dtype=np.int64)))
 
 
 def refine_pose(local_rotations: torch.Tensor, root_positions: torch.Tensor, effectors: EffectorBatch,
-                offsets, parents: Sequence[int], iterations: int = DEFAULT_REFINE_ITERATIONS,
+                offsets, parents: Sequence[int], iterations: int = RECOMMENDED_REFINE_ITERATIONS,
                 settings: Optional[RefineSettings] = None) -> Tuple[torch.Tensor, torch.Tensor]:
     """Move a pose the least amount needed to meet its effectors (see the module docstring).
 
@@ -727,10 +759,11 @@ def refine_pose(local_rotations: torch.Tensor, root_positions: torch.Tensor, eff
         local_rotations: ``(B, J, 3, 3)`` the network's local rotations (root: world).
         root_positions: ``(B, 3)`` metres.
         effectors: the request's :class:`~protores.effectors.EffectorBatch` (``B`` sets);
-            tolerance 0 = strict, larger = pulls less, weight 0 = ignored.
+            tolerance 0 = strict, larger = pulls less (metres; radians for a rotation;
+            metres at the target for a look-at), weight 0 = ignored.
         offsets: ``(J, 3)`` rest offsets in metres (tensor or array).
         parents: ``J`` parent indices, topological, ``parents[0] == -1``.
-        iterations: at most this many Levenberg–Marquardt iterations (fewer once every
+        iterations: ``refine_iterations``, at most this many Levenberg–Marquardt iterations (fewer once every
             effector is met, see ``RefineSettings.done_error``; 0 returns the input).
         settings: :class:`RefineSettings` (``None``: the documented defaults).
 

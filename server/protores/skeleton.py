@@ -16,6 +16,7 @@ from typing import Dict, List, Sequence, Tuple
 
 import numpy as np
 
+from .errors import ProtoresError
 from .jsonfile import read_json
 
 __all__ = ["Skeleton", "detect_mirror_pairs", "SkeletonError"]
@@ -23,8 +24,11 @@ __all__ = ["Skeleton", "detect_mirror_pairs", "SkeletonError"]
 SKELETON_FORMAT = "protores.skeleton/1"
 
 
-class SkeletonError(ValueError):
-    """A skeleton description is inconsistent (bad parents, names, offsets or pairs)."""
+class SkeletonError(ProtoresError, ValueError):
+    """A skeleton description is inconsistent (bad parents, names, offsets or pairs).
+
+    A :class:`ProtoresError`, so a command given a bad skeleton reports it as a clean
+    error (exit 2); still a ``ValueError`` for code that caught it as one."""
 
 
 # Ways a left joint's name becomes its right twin's, tried in order. A candidate only

@@ -38,16 +38,27 @@ BVH_SCALE = 100.0  # metres -> centimetres
 BVH_ORDER = "ZXY"  # channels Zrotation Xrotation Yrotation: R = Rz @ Rx @ Ry
 
 
+DEFAULT_SERVER = "127.0.0.1:50051"
+# Short, so an unreachable server is reported quickly; a solve on a running server takes
+# milliseconds (the first refined one well under a second).
+DEFAULT_TIMEOUT_SECONDS = 5.0
+
+
 def configure_parser(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--server", default="127.0.0.1:50051", help="HOST:PORT of a protores server")
+    parser.add_argument("--server", default=DEFAULT_SERVER,
+                        help=f"HOST:PORT of a protores server (default {DEFAULT_SERVER})")
     parser.add_argument("--effectors", required=True, help="effector JSON file (see README)")
     parser.add_argument("--out", required=True, help="pose.json or pose.bvh")
-    parser.add_argument("--refine", type=int, default=0,
-                        help="refinement iterations: 0 = the server's default, -1 = off, N > 0 = N")
+    parser.add_argument("--refine-iterations", type=int, default=0, metavar="N",
+                        help="refinement iterations: 0 = the server's default, -1 = off, N > 0 = up to N "
+                             "(5 lands strict effectors; default 0)")
+    parser.add_argument("--refine", dest="refine_iterations", type=int, default=argparse.SUPPRESS,
+                        help=argparse.SUPPRESS)  # the old name
     parser.add_argument("--token", default=os.environ.get("PROTORES_TOKEN") or None,
                         help="token of a server started with --token (default: $PROTORES_TOKEN)")
     parser.add_argument("--tls-cert", default=None, help="CA/server certificate (PEM) of a TLS server")
-    parser.add_argument("--timeout", type=float, default=10.0, help="seconds to connect and solve (default 10)")
+    parser.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT_SECONDS,
+                        help=f"seconds to connect, and to solve (default {DEFAULT_TIMEOUT_SECONDS:g})")
 
 
 def read_effector_file(path: Path) -> Dict:
@@ -119,14 +130,17 @@ def run(args: argparse.Namespace) -> int:
     effector_path, out = Path(args.effectors), Path(args.out)
     if out.suffix.lower() not in (".json", ".bvh"):
         raise ProtoresError(f"--out {out}: the file name must end in .json or .bvh")
-    if args.refine < -1:
-        raise ProtoresError(f"--refine {args.refine}: use -1 (off), 0 (server default) or N > 0")
+    if args.refine_iterations < -1:
+        raise ProtoresError(f"--refine-iterations {args.refine_iterations}: use -1 (off), 0 (server default) "
+                            "or N > 0")
+    if not args.timeout > 0:
+        raise ProtoresError(f"--timeout {args.timeout:g}: must be > 0 seconds")
     document = read_effector_file(effector_path)
     effectors = effectors_from_json(document, str(effector_path))
     try:
         with PoseClient(args.server, token=args.token, tls_root_cert=args.tls_cert, timeout=args.timeout) as client:
             skeleton = client.skeleton
-            pose = client.solve(effectors, return_global=True, refine_iterations=args.refine)
+            pose = client.solve(effectors, return_global=True, refine_iterations=args.refine_iterations)
     except ServiceError as exc:
         raise ProtoresError(f"{effector_path}: {exc}") from None
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -45,6 +45,9 @@ class SolveResult:
         global_rotations: ``(B, J, 4)`` quaternions ``(x, y, z, w)``.
         solve_seconds: wall time of the whole :meth:`Solver.solve` call: checks,
             network, refinement and quaternion conversions.
+        refine_iterations: ``(B,)`` int64, the refinement iterations each pose ran (0
+            without refinement; at most the count asked for, fewer once its effectors
+            were met).
     """
 
     root_positions: torch.Tensor
@@ -52,6 +55,7 @@ class SolveResult:
     global_positions: torch.Tensor
     global_rotations: torch.Tensor
     solve_seconds: float
+    refine_iterations: Optional[torch.Tensor] = None
 
 
 def _weights_hash(weights_path: Path) -> str:
@@ -69,7 +73,6 @@ class Solver:
         skeleton: the model's :class:`~protores.skeleton.Skeleton`.
         model_id: ``"<checkpoint name>-<first 12 hex of the weights' sha256>"``.
         max_effectors: the most effectors one request may carry (64).
-        default_refine_iterations: refinement iterations the caller's "default" means.
         metadata: the checkpoint's JSON metadata.
         forward: the :class:`~protores.fast_forward.FastForward` that runs the network
             (``jit=False``, or ``PROTORES_NO_JIT=1`` in the environment, keeps it eager).
@@ -78,21 +81,19 @@ class Solver:
     max_effectors = MAX_EFFECTORS
 
     def __init__(self, model: torch.nn.Module, metadata: Dict, model_id: str,
-                 device: Union[str, torch.device] = "cpu", default_refine_iterations: int = 0,
-                 jit: Optional[bool] = None):
+                 device: Union[str, torch.device] = "cpu", jit: Optional[bool] = None):
         self.model = model.eval()
         self.forward = FastForward(self.model, enabled=not jit_disabled_by_env() if jit is None else jit)
         self.metadata = metadata
         self.model_id = model_id
         self.device = torch.device(device)
         self.skeleton: Skeleton = model.skeleton
-        self.default_refine_iterations = int(default_refine_iterations)
         self._offsets = torch.as_tensor(self.skeleton.offsets, dtype=torch.float32, device=self.device)
         self._parents = list(self.skeleton.parents)
 
     @classmethod
     def load(cls, path=None, device: Union[str, torch.device] = "cpu", threads: Optional[int] = None,
-             default_refine_iterations: int = 0, jit: Optional[bool] = None) -> "Solver":
+             jit: Optional[bool] = None) -> "Solver":
         """Load checkpoint ``path`` (``None``: the shipped model) onto ``device``.
 
         ``threads`` sets torch's intra-op thread count (``None`` leaves it alone);
@@ -106,8 +107,7 @@ class Solver:
         model, metadata = load_checkpoint(path, device=device)
         weights_path, _ = checkpoint_paths(path)
         model_id = f"{weights_path.stem}-{_weights_hash(weights_path)}"
-        return cls(model, metadata, model_id, device=device,
-                   default_refine_iterations=default_refine_iterations, jit=jit)
+        return cls(model, metadata, model_id, device=device, jit=jit)
 
     # ------------------------------------------------------------ checking
     def check(self, batch: EffectorBatch) -> None:
@@ -142,7 +142,8 @@ class Solver:
 
     # ------------------------------------------------------------ solving
     def solve(self, batch: EffectorBatch, refine_iterations: int = 0) -> SolveResult:
-        """Solve ``B`` requests; ``refine_iterations > 0`` refines towards the effectors.
+        """Solve ``B`` requests; ``refine_iterations > 0`` refines towards the effectors
+        with at most that many iterations per pose (``<= 0``: the network's answer).
 
         A batch marked ``validated`` (by the service's request validation) is not checked
         again and already has relative weights.
@@ -158,17 +159,18 @@ class Solver:
         if not refine:
             root, local_q, global_pos, global_q = (pose.root_positions, pose.local_quaternions,
                                                    pose.global_positions, pose.global_quaternions)
+            iterations = torch.zeros(root.shape[0], dtype=torch.int64)
         else:
             from .refine import refine_pose_with_world  # imported only when used
 
             # Refinement hands back the FK of its answer too (it computed it): no second FK.
-            local, root, global_rot, global_pos = refine_pose_with_world(
+            local, root, global_rot, global_pos, iterations = refine_pose_with_world(
                 pose.local_matrices, pose.root_positions, batch, self._offsets, self._parents,
                 int(refine_iterations))
             with torch.inference_mode():
                 local_q, global_q = matrix_to_quaternion(local), matrix_to_quaternion(global_rot)
         result = SolveResult(root_positions=root.float(), local_rotations=local_q.float(),
                              global_positions=global_pos.float(), global_rotations=global_q.float(),
-                             solve_seconds=0.0)
+                             solve_seconds=0.0, refine_iterations=iterations)
         result.solve_seconds = time.perf_counter() - start
         return result

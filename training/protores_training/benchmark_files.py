@@ -493,7 +493,10 @@ def load_benchmark(bench_dir: Union[str, Path]) -> "tuple[Dict, Skeleton, List[B
 def configure_parser(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest="action", metavar="ACTION")
     sub.required = True
-    make = sub.add_parser("make", help="write the frozen benchmark files for a dataset split")
+    make = sub.add_parser("make", help="write the frozen benchmark files for a dataset split",
+                          description="Write the frozen accuracy-benchmark files (random, five-point, six-point,"
+                          " look-at requests on poses of one dataset split, with their ground truth) and"
+                          " benchmark.json into --out; 'protores eval' scores solvers on them.")
     make.add_argument("--data", required=True, help="dataset folder made by 'protores data build'")
     make.add_argument("--split", default="test", choices=("train", "val", "test"), help="split to draw poses from (default test)")
     make.add_argument("--out", required=True, help="output folder for the benchmark files")

@@ -38,8 +38,10 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     build.add_argument("--scale", type=float, default=None, help="file units to metres (default: the config's scale, else 1)")
     build.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1)")
     build.add_argument("--quiet", action="store_true", help="no progress bar")
-    info = sub.add_parser("info", help="print a dataset folder's joints and frame counts")
-    info.add_argument("data_dir", type=Path)
+    info = sub.add_parser("info", help="print a dataset folder's joints and frame counts",
+                          description="Print a dataset folder's clip, joint and frame counts per split and its"
+                          " joint names (from its manifest.json), checking every split file on the way.")
+    info.add_argument("data_dir", type=Path, help="dataset folder made by 'protores data build'")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -12,8 +12,8 @@ paper does); ``five-point``, ``six-point`` and ``look-at`` are single files. The
 IK solver handles positional effectors only, so it is scored on the 5- and 6-point files.
 
 Learned models run through :class:`protores.solver.Solver` (the deployed path); with
-``--refine N`` each ProtoRes checkpoint gets a second row solved with ``N`` refinement
-iterations.
+``--refine-iterations N`` each ProtoRes checkpoint gets a second row solved with up to
+``N`` refinement iterations.
 """
 from __future__ import annotations
 
@@ -80,7 +80,7 @@ def _slice(batch: EffectorBatch, start: int, stop: int) -> EffectorBatch:
     return EffectorBatch(*(getattr(batch, n)[start:stop] for n in ("joint_ids", "types", "data", "tolerances", "weights")))
 
 
-def _learned_method(path: str, label: Optional[str], refine: int) -> Method:
+def _learned_method(path: str, label: Optional[str], refine_iterations: int) -> Method:
     from protores.model import count_parameters
     from protores.solver import Solver
 
@@ -98,7 +98,7 @@ def _learned_method(path: str, label: Optional[str], refine: int) -> Method:
         budget = f"{steps} × {batch}"
 
     def solve(effectors: EffectorBatch) -> SolvedPoses:
-        result = solver.solve(effectors, refine_iterations=refine)
+        result = solver.solve(effectors, refine_iterations=refine_iterations)
         return SolvedPoses(
             result.root_positions.double(),
             quaternion_to_matrix(result.local_rotations.double()),
@@ -107,11 +107,11 @@ def _learned_method(path: str, label: Optional[str], refine: int) -> Method:
         )
 
     name = label or ARCHITECTURE_LABELS.get(arch, arch)
-    if refine > 0:
-        name = f"{name} + refine {refine}"
+    if refine_iterations > 0:
+        name = f"{name} + refine {refine_iterations}"
     return Method(name, solve, solver.skeleton, count_parameters(solver.model), budget,
                   details={"checkpoint": str(path), "architecture": arch, "model_id": solver.model_id,
-                           "steps": steps, "batch_size": batch, "refine_iterations": refine,
+                           "steps": steps, "batch_size": batch, "refine_iterations": refine_iterations,
                            "training_command": meta.get("training_command")})
 
 
@@ -347,8 +347,11 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
                         help="dataset folders the benchmarks came from (classic IK starts from their mean train pose); "
                              "matched to benchmarks by manifest sha256")
     parser.add_argument("--ik-iterations", type=int, default=30, help="classic IK: CCD sweeps before polishing (default 30)")
-    parser.add_argument("--refine", type=int, default=0, metavar="N",
-                        help="also score each ProtoRes checkpoint with N refinement iterations")
+    parser.add_argument("--refine-iterations", type=int, default=0, metavar="N",
+                        help="also score each ProtoRes checkpoint with up to N refinement iterations "
+                             "(default 0 = no refined row)")
+    parser.add_argument("--refine", dest="refine_iterations", type=int, default=argparse.SUPPRESS,
+                        help=argparse.SUPPRESS)  # the old name
     parser.add_argument("--max-poses", type=int, default=None, help="score only the first N poses of each file")
     parser.add_argument("--timing-solves", type=int, default=30, help="batch-1 solves timed per method (default 30)")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
@@ -364,8 +367,8 @@ def run(args: argparse.Namespace) -> int:
         raise ProtoresError(f"--label gives {len(args.label)} names for {len(args.checkpoint)} checkpoints")
     if args.dataset_name is not None and len(args.dataset_name) != len(args.bench):
         raise ProtoresError(f"--dataset-name gives {len(args.dataset_name)} names for {len(args.bench)} benchmark folders")
-    if args.refine < 0:
-        raise ProtoresError(f"--refine must be >= 0, got {args.refine}")
+    if args.refine_iterations < 0:
+        raise ProtoresError(f"--refine-iterations must be >= 0, got {args.refine_iterations}")
     if not args.checkpoint and not args.classic_ik:
         raise ProtoresError("nothing to score: give --checkpoint FILE... and/or --classic-ik")
 
@@ -381,8 +384,8 @@ def run(args: argparse.Namespace) -> int:
     for k, path in enumerate(args.checkpoint):
         label = args.label[k] if args.label else None
         methods.append(_learned_method(path, label, 0))
-        if args.refine > 0 and methods[-1].details["architecture"] == "protores":
-            methods.append(_learned_method(path, label, args.refine))
+        if args.refine_iterations > 0 and methods[-1].details["architecture"] == "protores":
+            methods.append(_learned_method(path, label, args.refine_iterations))
     if args.classic_ik:
         if not args.data:
             raise ProtoresError("--classic-ik needs --data DIR (the dataset the benchmark was made from)")

@@ -12,11 +12,13 @@ For each batch of ground-truth poses:
    position/rotation/look-at, except that the first ``min_positions`` are positions
    (the authors' choice, so every training request has a positional anchor).
 3. **Tolerance** per effector: ``Lambda ~ U[0, 1]``, ``sigma = sigma_max · Lambda^eta``
-   and loss weight ``W = min(max_weight, 1 / sigma)``.
+   and loss weight ``W = min(max_weight, 1 / sigma)`` (``max_weight`` = 1 /
+   :data:`protores.effectors.TOLERANCE_FLOOR`, the floor refinement adds to tolerances).
 4. **Noise** with std ``sigma``: position ``g + sigma·n``; rotation ``Psi · G`` with
    ``Psi`` from Euler angles ``~ N(0, sigma²)``; look-at: a random unit local direction
    ``d``, a distance ``|N(0, lookat_distance_std²)| + 1e-3``, target
-   ``g + distance · G d + sigma·n``.
+   ``g + distance · G d + sigma·n`` — so a look-at's tolerance is metres at the target
+   (refinement reads it the same way).
 
 Conventions: right-handed, Y up, metres; matrices act on column vectors; 6D = first two
 matrix columns. All randomness comes from the ``torch.Generator`` passed in, so a seed
@@ -31,7 +33,7 @@ from typing import Dict, Optional, Tuple
 import numpy as np
 import torch
 
-from protores.effectors import POSITION, ROTATION, EffectorBatch
+from protores.effectors import POSITION, ROTATION, TOLERANCE_FLOOR, EffectorBatch
 from protores.kinematics import forward_kinematics, mirror_pose, rotate_pose_about_vertical
 from protores.rotations import euler_to_matrix, matrix_to_rotation_6d, quaternion_to_matrix
 from protores.skeleton import Skeleton
@@ -58,7 +60,7 @@ class SamplingConfig:
     min_positions: int = 3
     sigma_max: float = 0.1
     eta: float = 13.0
-    max_weight: float = 1000.0
+    max_weight: float = 1.0 / TOLERANCE_FLOOR  # 1000: refinement's floor is the same constant
     lookat_distance_std: float = 5.0
     mirror_probability: float = 0.5
     rotate_vertical: bool = True
@@ -95,7 +97,7 @@ def tolerance_from_lambda(lam: torch.Tensor, sigma_max: float = 0.1, eta: float 
     return sigma_max * lam.pow(eta)
 
 
-def loss_weight_from_tolerance(sigma: torch.Tensor, max_weight: float = 1000.0) -> torch.Tensor:
+def loss_weight_from_tolerance(sigma: torch.Tensor, max_weight: float = 1.0 / TOLERANCE_FLOOR) -> torch.Tensor:
     """``W = min(max_weight, 1 / sigma)`` (``sigma = 0`` gives ``max_weight``)."""
     return torch.where(sigma > 0, 1.0 / sigma.clamp_min(1e-30), torch.full_like(sigma, max_weight)).clamp(max=max_weight)
 

@@ -69,17 +69,18 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--steps", type=int, default=20000, help="total optimisation steps (default 20000)")
     parser.add_argument("--batch-size", type=int, default=256,
                         help="poses per step, over all processes (default 256; the paper used 2048)")
-    parser.add_argument("--threads", type=int, default=None, help="torch CPU threads per process")
-    parser.add_argument("--device", default="cpu", choices=("cpu", "cuda"))
+    parser.add_argument("--threads", type=int, default=None, help="torch CPU threads per process (default: torch's choice)")
+    parser.add_argument("--device", default="cpu", choices=("cpu", "cuda"), help="where training runs (default cpu)")
     parser.add_argument("--resume", action="store_true", help="continue the run saved in --out")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=int, default=0, help="seed of initialisation and sampling (default 0)")
     parser.add_argument("--lr", type=float, default=2e-4, help="Adam learning rate (default 2e-4)")
     parser.add_argument("--val-every", type=int, default=1000,
-                        help="validate and save checkpoints every K steps (and at the end)")
-    parser.add_argument("--val-size", type=int, default=2048, help="poses in the fixed validation set")
-    parser.add_argument("--log-every", type=int, default=50, help="write a training record every K steps")
+                        help="validate and save checkpoints every K steps, and at the end (default 1000)")
+    parser.add_argument("--val-size", type=int, default=2048, help="poses in the fixed validation set (default 2048)")
+    parser.add_argument("--log-every", type=int, default=50, help="write a training record every K steps (default 50)")
     parser.add_argument("--max-wall-minutes", type=float, default=None,
-                        help="stop (validate and save) at the first step after this much training time")
+                        help="stop (validate and save) at the first step after this much training time "
+                             "(default: no limit)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 

@@ -55,7 +55,7 @@ class SolvedPose:
     global_rotations: np.ndarray  # (J, 4) xyzw
     solve_seconds: float  # the whole forward pass (+ refinement) this request shared
     batch_size: int  # requests in that pass
-    refine_iterations: int  # iterations applied
+    refine_iterations: int  # refinement iterations this pose ran (0: not refined)
 
 
 @dataclass
@@ -196,6 +196,8 @@ class Batcher:
             local = result.local_rotations.detach().cpu().numpy()
             positions = result.global_positions.detach().cpu().numpy()
             rotations = result.global_rotations.detach().cpu().numpy()
+            ran = result.refine_iterations
+            ran = [0] * len(jobs) if ran is None else ran.tolist()
         except Exception as exc:  # reported to each caller; the worker lives on
             if not isinstance(exc, ProtoresError):
                 log.exception("solve failed for a batch of %d", len(jobs))
@@ -211,4 +213,4 @@ class Batcher:
                                                    "nothing was sent"))
                 continue
             job.finish(SolvedPose(root[i], local[i], positions[i], rotations[i],
-                                  float(result.solve_seconds), len(jobs), iterations))
+                                  float(result.solve_seconds), len(jobs), int(ran[i])))

@@ -43,7 +43,7 @@ import time
 from typing import List, Optional
 
 from ..errors import ProtoresError
-from .server import ServiceConfig, _check_config, _format_address, serve
+from .server import ServiceConfig, _check_config, _format_address, probe_port, serve
 
 __all__ = ["serve_processes"]
 
@@ -90,21 +90,9 @@ def _reserve_port(host: str, port: int):
     """Check that ``host:port`` is free, then hold it (``SO_REUSEPORT``, not listening)."""
     address = _format_address(host, port)
     busy = ProtoresError(f"cannot listen on {address} (address in use or not available)")
-    try:
-        family, _, _, _, sockaddr = socket.getaddrinfo(
-            host.strip("[]"), port, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)[0]
-    except socket.gaierror:
-        raise busy from None
     # An ordinary bind, as a single-process server makes: it fails if anyone listens on
-    # the port, another --processes group included. (SO_REUSEADDR: connections left in
-    # TIME_WAIT do not make a port busy; grpc sets it too.) For port 0 it picks the port.
-    with socket.socket(family, socket.SOCK_STREAM) as probe:
-        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        try:
-            probe.bind(sockaddr)
-        except OSError:
-            raise busy from None
-        sockaddr = (sockaddr[0], probe.getsockname()[1], *sockaddr[2:])
+    # the port, another --processes group included. For port 0 it picks the port.
+    family, sockaddr = probe_port(host, port)
     reservation = socket.socket(family, socket.SOCK_STREAM)
     try:
         reservation.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)

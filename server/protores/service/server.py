@@ -15,6 +15,7 @@ import logging
 import math
 import os
 import signal
+import socket
 import ssl
 import sys
 import threading
@@ -31,18 +32,20 @@ from ..v1 import protores_pb2 as pb
 from ..wire import SERVICE_NAME
 from .batching import Batcher
 from .servicer import PoseServicer, TokenInterceptor, pose_service_handler
+from .validation import MAX_REFINE_ITERATIONS
 
 __all__ = ["configure_parser", "run", "ServiceConfig", "RunningServer", "start_server",
-           "DEFAULT_HOST", "DEFAULT_PORT", "DEFAULT_REFINE_ITERATIONS"]
+           "DEFAULT_HOST", "DEFAULT_PORT", "SERVE_DEFAULT_REFINE_ITERATIONS"]
 
 log = logging.getLogger("protores.service")
 
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 50051
 DEFAULT_MAX_BATCH = 64
-# Refinement is off unless asked for: the network's answer is what the latency targets
-# are for; clients ask per request (or start the server with --refine-iterations N).
-DEFAULT_REFINE_ITERATIONS = 0
+# What a request's refine_iterations = 0 means unless `serve --default-refine-iterations N`
+# says otherwise: off, because the network's answer is what the latency targets are for;
+# clients ask per request (protores.refine.RECOMMENDED_REFINE_ITERATIONS for exact effectors).
+SERVE_DEFAULT_REFINE_ITERATIONS = 0
 DEFAULT_MAX_REQUEST_BYTES = 1 << 20  # 64 effectors take about 4 KiB
 DEFAULT_WORKERS = 128  # unary calls waiting on the batcher + open streams
 # Streams may take at most this share of the workers by default, so unary calls and
@@ -74,7 +77,7 @@ class ServiceConfig:
     threads: Optional[int] = None
     max_batch: int = DEFAULT_MAX_BATCH
     batch_window_ms: float = 1.0
-    refine_iterations: int = DEFAULT_REFINE_ITERATIONS
+    default_refine_iterations: int = SERVE_DEFAULT_REFINE_ITERATIONS
     token: Optional[str] = None
     tls_cert: Optional[str] = None
     tls_key: Optional[str] = None
@@ -106,9 +109,13 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
                         help=f"most requests solved in one forward pass (default {DEFAULT_MAX_BATCH}; 1 = batching off)")
     parser.add_argument("--batch-window-ms", type=float, default=1.0,
                         help="how long to wait for more requests once concurrency is seen (default 1)")
-    parser.add_argument("--refine-iterations", type=int, default=DEFAULT_REFINE_ITERATIONS,
-                        help="refinement iterations for requests that ask for the default "
-                             f"(refine_iterations = 0); default {DEFAULT_REFINE_ITERATIONS} = off")
+    parser.add_argument("--default-refine-iterations", type=int, default=SERVE_DEFAULT_REFINE_ITERATIONS,
+                        metavar="N",
+                        help="refinement iterations, at most, for requests that leave refine_iterations at 0 "
+                             "(a request's -1 is off, N > 0 is up to N; "
+                             f"default {SERVE_DEFAULT_REFINE_ITERATIONS} = off)")
+    parser.add_argument("--refine-iterations", dest="default_refine_iterations", type=int,
+                        default=argparse.SUPPRESS, help=argparse.SUPPRESS)  # the old name
     parser.add_argument("--token", default=os.environ.get("PROTORES_TOKEN"),
                         help="require metadata 'authorization: Bearer TOKEN' on every call but health "
                              "(default: $PROTORES_TOKEN, which keeps the token out of the process list)")
@@ -148,8 +155,11 @@ def _check_config(config: ServiceConfig) -> None:
         raise ProtoresError(f"--max-batch must be >= 1, got {config.max_batch}")
     if config.batch_window_ms < 0:
         raise ProtoresError(f"--batch-window-ms must be >= 0, got {config.batch_window_ms}")
-    if config.refine_iterations < 0:
-        raise ProtoresError(f"--refine-iterations must be >= 0, got {config.refine_iterations}")
+    if config.default_refine_iterations < 0:
+        raise ProtoresError(f"--default-refine-iterations must be >= 0, got {config.default_refine_iterations}")
+    if config.default_refine_iterations > MAX_REFINE_ITERATIONS:
+        raise ProtoresError(f"--default-refine-iterations {config.default_refine_iterations}: "
+                            f"the limit is {MAX_REFINE_ITERATIONS}")
     if config.processes < 1:
         raise ProtoresError(f"--processes must be >= 1, got {config.processes}")
     if config.processes > 1 and not sys.platform.startswith("linux"):
@@ -217,6 +227,29 @@ def _read_pem(path: str, flag: str) -> bytes:
 
 def _format_address(host: str, port: int) -> str:
     return f"[{host}]:{port}" if ":" in host else f"{host}:{port}"
+
+
+def probe_port(host: str, port: int):
+    """Bind ``host:port`` as the server will and let it go: returns ``(family, sockaddr)``
+    (the port the OS chose for 0), or raises the one clear "cannot listen" error.
+
+    Done before the model loads, so a port in use costs no loading and prints no
+    gRPC core error line. (SO_REUSEADDR: connections left in TIME_WAIT do not make a
+    port busy; grpc sets it too.)
+    """
+    busy = ProtoresError(f"cannot listen on {_format_address(host, port)} (address in use or not available)")
+    try:
+        family, _, _, _, sockaddr = socket.getaddrinfo(
+            host.strip("[]"), port, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)[0]
+    except socket.gaierror:
+        raise busy from None
+    with socket.socket(family, socket.SOCK_STREAM) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            probe.bind(sockaddr)
+        except OSError:
+            raise busy from None
+        return family, (sockaddr[0], probe.getsockname()[1], *sockaddr[2:])
 
 
 def _add_optional_services(server, servicer_names) -> Optional[object]:
@@ -297,7 +330,10 @@ def start_server(config: ServiceConfig, solver=None, reuse_port: bool = False) -
     whose supervisor has checked that the port was free); otherwise a port in use fails.
     """
     _check_config(config)
+    if not reuse_port and config.port != 0:
+        probe_port(config.host, config.port)
     if solver is None:
+        log.info("protores serve: loading the model (%s)", config.checkpoint or "shipped default")
         import torch
 
         from ..solver import Solver
@@ -305,10 +341,9 @@ def start_server(config: ServiceConfig, solver=None, reuse_port: bool = False) -
         if config.device == "cuda" and not torch.cuda.is_available():
             raise ProtoresError("--device cuda: no CUDA device is available to torch here")
         solver = Solver.load(config.checkpoint, device=config.device, threads=config.threads,
-                             default_refine_iterations=config.refine_iterations,
                              jit=None if config.jit else False)
     batcher = Batcher(solver, config.max_batch, config.batch_window_ms / 1000.0).start()
-    servicer = PoseServicer(solver, batcher, config.refine_iterations, config.max_request_bytes,
+    servicer = PoseServicer(solver, batcher, config.default_refine_iterations, config.max_request_bytes,
                             config.device, max_streams=config.stream_limit(),
                             stream_idle_timeout=config.stream_idle_timeout,
                             max_concurrent_calls=config.workers)
@@ -389,7 +424,6 @@ def serve(config: ServiceConfig, announce, reuse_port: bool = False) -> int:
         # A --processes supervisor starts its workers with these blocked, so that a stop
         # arriving before this point is held for the handler rather than killing them.
         signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGTERM, signal.SIGINT})
-    log.info("protores serve: loading the model (%s)", config.checkpoint or "shipped default")
     running = start_server(config, reuse_port=reuse_port)
     if received:
         log.info("protores serve: stop requested during start-up; stopping")
@@ -400,7 +434,7 @@ def serve(config: ServiceConfig, announce, reuse_port: bool = False) -> int:
         return 0
     log.info("protores serve: model %s, %d joints, max batch %d, refine default %d%s%s",
              running.servicer._info.model_id, running.servicer._info.num_joints, config.max_batch,
-             config.refine_iterations, ", TLS" if config.tls_cert else "",
+             config.default_refine_iterations, ", TLS" if config.tls_cert else "",
              ", token required" if config.token else "")
     announce(running.address)
     while not received:

@@ -446,7 +446,9 @@ namespace Protores.V1 {
     public const int DefaultRefineIterationsFieldNumber = 9;
     private int defaultRefineIterations_;
     /// <summary>
-    /// Refinement iterations applied when a request leaves refine_iterations at 0.
+    /// What a request's SolveOptions.refine_iterations = 0 means: at most this many
+    /// refinement iterations (0 = off). Set by `protores serve
+    /// --default-refine-iterations N`; off unless set.
     /// </summary>
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
@@ -2223,8 +2225,11 @@ namespace Protores.V1 {
     public const int ToleranceFieldNumber = 7;
     private float tolerance_;
     /// <summary>
-    /// How strictly to honour the effector: the noise std the model was trained with
-    /// (metres for positions, radians for rotations); 0 = strict. Must be >= 0.
+    /// How strictly to honour the effector: the noise std the model was trained with;
+    /// 0 = strict. Must be >= 0. Units: metres for POSITION, radians for ROTATION, and
+    /// metres at the target for LOOK_AT (how far the aim may pass from target_position;
+    /// as an angle that is tolerance / distance to the target). Below 0.001 (1 mm /
+    /// 1 mrad) it makes no difference: that is strict.
     /// </summary>
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
@@ -2692,9 +2697,11 @@ namespace Protores.V1 {
     public const int RefineIterationsFieldNumber = 2;
     private int refineIterations_;
     /// <summary>
-    /// Refinement (exact effectors) iterations: 0 = the server's default
+    /// Refinement (exact effectors) iterations, at most: 0 = the server's default
     /// (ServerInfo.default_refine_iterations, set by `protores serve
-    /// --refine-iterations`), -1 = off, N > 0 = N iterations.
+    /// --default-refine-iterations`), -1 = off, N > 0 = up to N iterations (at most
+    /// 1000). Refinement stops early once the effectors are met; 5 is the
+    /// recommended count for exact effectors.
     /// </summary>
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
@@ -3337,7 +3344,10 @@ namespace Protores.V1 {
     public const int RefineIterationsFieldNumber = 10;
     private int refineIterations_;
     /// <summary>
-    /// Refinement iterations actually applied.
+    /// Refinement iterations this request's pose actually ran: 0 when refinement was
+    /// off, else at most the count asked for (or the server's default), fewer when its
+    /// effectors were met earlier. Its own count, not its batch's: each pose stops on
+    /// its own, so a batched answer is the same as the request solved alone.
     /// </summary>
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
