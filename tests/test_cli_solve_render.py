@@ -96,6 +96,31 @@ def test_unreachable_server_is_a_clear_error(capsys, tmp_path):
     assert code == 2 and "cannot reach a pose server at 127.0.0.1:1" in err
 
 
+@pytest.mark.service
+def test_unreachable_server_fails_within_the_short_default_deadline(capsys, tmp_path):
+    code = main(["solve", "--server", "127.0.0.1:1", "--effectors", str(EXAMPLE), "--out", str(tmp_path / "p.json")])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.splitlines() == [f"protores solve: error: {EXAMPLE}: cannot reach a pose server at 127.0.0.1:1 "
+                                "within 5 s"]
+
+
+def test_solve_help_shows_the_defaults_and_the_old_refine_flag_still_parses():
+    import argparse
+
+    from protores import solve_cli
+
+    parser = argparse.ArgumentParser()
+    solve_cli.configure_parser(parser)
+    text = " ".join(parser.format_help().split())
+    assert "(default 127.0.0.1:50051)" in text and "(default 5)" in text
+    assert "--refine-iterations N" in text and "--refine " not in text
+    base = ["--effectors", "e.json", "--out", "p.json"]
+    assert parser.parse_args(base).refine_iterations == 0
+    assert parser.parse_args(base + ["--refine-iterations", "3"]).refine_iterations == 3
+    assert parser.parse_args(base + ["--refine", "-1"]).refine_iterations == -1  # the old name
+
+
 def test_render_draws_a_png(server, capsys, tmp_path):
     pytest.importorskip("matplotlib")
     code, _, err = _solve(capsys, server, "--effectors", str(EXAMPLE), "--out", str(tmp_path / "pose.json"))

@@ -40,6 +40,16 @@ def test_loss_weight_formula_by_hand():
     torch.testing.assert_close(loss_weight_from_tolerance(torch.tensor([0.01]), max_weight=50.0), torch.tensor([50.0]))
 
 
+def test_the_weight_cap_is_refinements_tolerance_floor():
+    """One constant: training's largest loss weight is 1 / the floor refinement adds."""
+    from protores.effectors import TOLERANCE_FLOOR
+    from protores.refine import RefineSettings
+
+    assert RefineSettings().tolerance_floor == TOLERANCE_FLOOR == 1e-3
+    assert SamplingConfig().max_weight == 1.0 / TOLERANCE_FLOOR
+    assert loss_weight_from_tolerance(torch.tensor([0.0, 1e-4, 0.5])).tolist() == pytest.approx([1000.0, 1000.0, 2.0])
+
+
 def test_noiseless_effectors_are_exact_and_look_at_targets_lie_on_the_ray(split):
     p = poses(split)
     config = SamplingConfig(sigma_max=0.0, min_positions=0)

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import signal
 import socket
+import subprocess
+import sys
 import time
 
 import grpc
@@ -11,7 +13,7 @@ import pytest
 from protores.cli import main
 from protores.client import PoseClient, ServiceError, position
 
-from service_support import ServerProcess, shipped_checkpoint
+from service_support import REPO, ServerProcess, shipped_checkpoint
 
 pytestmark = pytest.mark.service
 
@@ -73,6 +75,8 @@ def test_a_busy_port_is_a_clear_error(capsys):
     (["--checkpoint", "/nonexistent/model.pt"], "/nonexistent/model"),
     (["--port", "70000"], "--port must be 0..65535"),
     (["--max-batch", "0"], "--max-batch must be >= 1"),
+    (["--default-refine-iterations", "-1"], "--default-refine-iterations must be >= 0"),
+    (["--default-refine-iterations", "1001"], "--default-refine-iterations 1001: the limit is 1000"),
     (["--tls-cert", "x.pem"], "--tls-cert and --tls-key go together"),
 ])
 def test_bad_options_are_clear_errors(capsys, args, message):
@@ -92,3 +96,35 @@ def test_no_jit_reaches_the_solver_as_eager():
     service_server.configure_parser(parser)
     assert service_server._config_from_args(parser.parse_args([])).jit is True
     assert service_server._config_from_args(parser.parse_args(["--no-jit"])).jit is False
+
+
+def test_a_busy_port_is_one_error_line_before_the_model_loads():
+    """The whole stderr of `protores serve --port <busy>` is one line: no model loading,
+    no gRPC core log line (the port is probed before anything else)."""
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        sock.listen()
+        port = sock.getsockname()[1]
+        done = subprocess.run([sys.executable, "-m", "protores.cli", "serve", "--port", str(port)],
+                              capture_output=True, text=True, timeout=120, cwd=str(REPO))
+    assert done.returncode == 2 and done.stdout == ""
+    assert done.stderr.splitlines() == [f"protores serve: error: cannot listen on 127.0.0.1:{port} "
+                                        "(address in use or not available)"]
+
+
+def test_default_refine_iterations_flag_and_its_old_name():
+    import argparse
+
+    from protores.service import server as service_server
+
+    parser = argparse.ArgumentParser()
+    service_server.configure_parser(parser)
+
+    def config(*args):
+        return service_server._config_from_args(parser.parse_args(list(args)))
+
+    assert config().default_refine_iterations == service_server.SERVE_DEFAULT_REFINE_ITERATIONS == 0
+    assert config("--default-refine-iterations", "3").default_refine_iterations == 3
+    assert config("--refine-iterations", "4").default_refine_iterations == 4  # the old name still works
+    assert "--default-refine-iterations" in parser.format_help()
+    assert "--refine-iterations" not in parser.format_help().replace("--default-refine-iterations", "")

@@ -130,3 +130,11 @@ def test_cmu_rig_limbs_are_left_right_symmetric(cmu_skeleton):
     # the source rig's head sits 2.4 mm left of the neck's plane; everything else mirrors
     assert gap[head] == pytest.approx(2 * 0.0024384)
     assert np.delete(gap, head).max() < 1e-12
+
+
+def test_skeleton_error_is_a_user_facing_error():
+    from protores.errors import ProtoresError
+
+    with pytest.raises(ProtoresError, match="duplicate joint names"):
+        Skeleton(["hip", "leg", "leg"], [-1, 0, 0], np.zeros((3, 3)))
+    assert issubclass(SkeletonError, ValueError)  # code that caught it as a ValueError still does

@@ -64,7 +64,8 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--preset", default=None,
                         help=f"model size preset (ProtoRes: paper, medium, small, tiny; default {DEFAULT_PRESET})")
     parser.add_argument("--config", default=None,
-                        help="JSON object of model settings overriding the preset, e.g. '{\"width\": 256}'")
+                        help="JSON object of model settings overriding the preset, e.g. '{\"width\": 256}' "
+                             "(default: none, the preset as it is)")
     parser.add_argument("--out", required=True, help="run folder (checkpoints and log.jsonl)")
     parser.add_argument("--steps", type=int, default=20000, help="total optimisation steps (default 20000)")
     parser.add_argument("--batch-size", type=int, default=256,
