@@ -497,7 +497,8 @@ def test_refinement_option_is_carried_to_the_solver(client, solver):
     off = client.solve(strict, refine_iterations=-1)
     refined = client.solve(strict, refine_iterations=8)
     assert client.info.default_refine_iterations == 0
-    assert default.refine_iterations == 0 and off.refine_iterations == 0 and refined.refine_iterations == 8
+    assert default.refine_iterations == 0 and off.refine_iterations == 0
+    assert 1 <= refined.refine_iterations <= 8  # what the pose ran: up to 8, fewer once met
     np.testing.assert_allclose(default.global_positions, off.global_positions, atol=1e-6)
     before = np.linalg.norm(off.global_positions[joint] - target)
     after = np.linalg.norm(refined.global_positions[joint] - target)

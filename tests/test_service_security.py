@@ -30,8 +30,9 @@ def test_right_token_is_served(token_server):
     with PoseClient(token_server.address, token=TOKEN) as client:
         pose = client.solve([position(0, (0.0, 1.0, 0.0))])
         assert pose.local_rotations.shape[1] == 4
-        # this server was started with --refine-iterations 2: that is what 0 means here
-        assert client.info.default_refine_iterations == 2 and pose.refine_iterations == 2
+        # started with --refine-iterations 2 (the old name of --default-refine-iterations):
+        # that is what 0 means here; the pose ran up to 2
+        assert client.info.default_refine_iterations == 2 and 1 <= pose.refine_iterations <= 2
         assert client.solve([position(0, (0.0, 1.0, 0.0))], refine_iterations=-1).refine_iterations == 0
 
 
