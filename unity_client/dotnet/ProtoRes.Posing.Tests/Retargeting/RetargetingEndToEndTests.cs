@@ -88,7 +88,8 @@ namespace ProtoRes.Posing.Tests.Retargeting
             };
             var effectors = pins.Select(retargeter.ToServer).ToList();
             var pose = _server.Solve(effectors, RefineIterations);
-            Assert.Equal(RefineIterations, pose.RefineIterations);
+            // What this pose ran: up to the count asked for, fewer once its effectors were met.
+            Assert.InRange(pose.RefineIterations, 1, RefineIterations);
 
             var retargeted = retargeter.Apply(pose);
             var positions = PreciseKinematics.RigPositions(rig, retargeted);

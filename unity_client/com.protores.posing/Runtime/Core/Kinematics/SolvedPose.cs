@@ -37,7 +37,8 @@ namespace ProtoRes.Posing.Kinematics
         /// <summary>How many requests shared that forward pass.</summary>
         public uint BatchSize { get; }
 
-        /// <summary>Refinement iterations the server reports as applied.</summary>
+        /// <summary>Refinement iterations this pose ran on the server: 0 when off, else up to the
+        /// count asked for, fewer once its effectors were met.</summary>
         public int RefineIterations { get; }
 
         /// <summary>Builds a pose from its parts (tests and retargeting use this).</summary>
