@@ -27,9 +27,10 @@ handled in depth order so FK is one batched product per tree level):
   blend weight and ``σ_i`` its tolerance — the Gaussian reading of the tolerance the
   network was trained with (the noise std: metres for positions, radians for
   rotations). A look-at's tolerance is metres *at the target*, as in training (which
-  moves the target by that much): it is read as the angle ``(σ_i + σ_floor) / d_i``,
+  moves the target by that much): it is read as the angle ``σ_i / d_i + σ_floor``,
   ``d_i`` the target's distance from its joint in the network's answer (fixed for the
-  whole refinement, so the objective stays one function). ``σ_floor`` =
+  whole refinement, so the objective stays one function; the floor stays 1 mrad, so a
+  strict look-at is unchanged). ``σ_floor`` =
   :data:`~protores.effectors.TOLERANCE_FLOOR` (1 mm / 1 mrad) is the training loss's own
   weight cap (``W = min(1/σ_floor, 1/σ)``): tolerance 0 is *strict* (weight 10⁶), a
   tolerance of 5 cm pulls about 2600 times less, and weight 0 (padding) is ignored.
@@ -97,7 +98,7 @@ class RefineSettings:
 
     Attributes:
         tolerance_floor: added to every tolerance before weighting (metres / radians;
-            a look-at's in metres at the target); a strict effector's weight is
+            to a look-at's angle ``tolerance / distance``); a strict effector's weight is
             ``1 / tolerance_floor²``. Training's loss-weight cap is the same constant.
         rotation_prior_std: radians; std of the prior on each joint's rotation delta.
         root_prior_std: metres; std of the prior on the root translation delta.
@@ -462,10 +463,15 @@ def _make_problem(local_rotations: np.ndarray, root_positions: np.ndarray, effec
         rotation_targets = _rotation_6d_rows(data)
     if layout.kinds[2]:
         norm = np.sqrt((data[:, 3:] ** 2).sum(axis=1))
-        row_scale[:, -3:] *= (norm > 1e-9)[:, None]  # no aiming direction: ignored
-        # A look-at tolerance is metres at the target: as an angle, divided by its distance.
-        row_scale[:, -3:] *= _look_at_distances(start_rotations, root_positions, offset_frames, tables,
-                                                layout.effector_rows, data[:, :3])[:, None]
+        # A look-at tolerance is metres at the target: as an angle, divided by its distance
+        # (the floor stays an angle, so a strict look-at is what it always was).
+        distance = np.ones(k)
+        if (tolerances > 0).any():
+            distance = _look_at_distances(start_rotations, root_positions, offset_frames, tables,
+                                          layout.effector_rows, data[:, :3])
+        look_scale = np.sqrt(np.maximum(weights, 0.0)) / (np.maximum(tolerances, 0.0) / distance
+                                                          + settings.tolerance_floor)
+        row_scale[:, -3:] = layout.kind_rows[:, -3:] * (look_scale * (norm > 1e-9))[:, None]  # no direction: ignored
         directions = (data[:, 3:] / np.maximum(norm, 1e-9)[:, None])[..., None]
     return _Problem(
         start_rotations=start_rotations,

@@ -2228,8 +2228,9 @@ namespace Protores.V1 {
     /// How strictly to honour the effector: the noise std the model was trained with;
     /// 0 = strict. Must be >= 0. Units: metres for POSITION, radians for ROTATION, and
     /// metres at the target for LOOK_AT (how far the aim may pass from target_position;
-    /// as an angle that is tolerance / distance to the target). Below 0.001 (1 mm /
-    /// 1 mrad) it makes no difference: that is strict.
+    /// as an angle that is tolerance / distance to the target). Refinement adds a
+    /// floor of 0.001 (1 mm; 1 mrad for ROTATION and for a LOOK_AT's angle), the
+    /// weight cap the model was trained with, so 0 is strict rather than infinite.
     /// </summary>
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
