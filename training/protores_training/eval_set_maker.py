@@ -323,7 +323,10 @@ def make_eval_set(
 def configure_parser(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest="action", metavar="ACTION")
     sub.required = True
-    make = sub.add_parser("make", help="write a frozen eval set (the accuracy test files 'protores eval' scores) from a dataset split")
+    make = sub.add_parser("make", help="write a frozen eval set (the accuracy test files 'protores eval' scores) from a dataset split",
+                          description="Write a frozen eval set — accuracy test files (random, five-point, six-point,"
+                          " look-at requests on poses of one dataset split, with their ground truth) and"
+                          " benchmark.json — into --out; 'protores eval' scores solvers on them.")
     make.add_argument("--data", required=True, help="dataset folder made by 'protores data build'")
     make.add_argument("--split", default="test", choices=("train", "val", "test"), help="split to draw poses from (default test)")
     make.add_argument("--out", required=True, help="output folder for the eval set")

@@ -25,10 +25,15 @@ handled in depth order so FK is one batched product per tree level):
 
   Effector ``i`` enters the cost as ``w_i · |r_i|² / (σ_i + σ_floor)²`` with ``w_i`` its
   blend weight and ``σ_i`` its tolerance — the Gaussian reading of the tolerance the
-  network was trained with (the noise std, metres for positions, radians for
-  rotations and look-at). ``σ_floor = 1e-3`` (1 mm / 1 mrad) is the training loss's own
-  weight cap (``W = min(1000, 1/σ)``): tolerance 0 is *strict* (weight 10⁶), a tolerance
-  of 5 cm pulls about 2600 times less, and weight 0 (padding) is ignored.
+  network was trained with (the noise std: metres for positions, radians for
+  rotations). A look-at's tolerance is metres *at the target*, as in training (which
+  moves the target by that much): it is read as the angle ``σ_i / d_i + σ_floor``,
+  ``d_i`` the target's distance from its joint in the network's answer (fixed for the
+  whole refinement, so the objective stays one function; the floor stays 1 mrad, so a
+  strict look-at is unchanged). ``σ_floor`` =
+  :data:`~protores.effectors.TOLERANCE_FLOOR` (1 mm / 1 mrad) is the training loss's own
+  weight cap (``W = min(1/σ_floor, 1/σ)``): tolerance 0 is *strict* (weight 10⁶), a
+  tolerance of 5 cm pulls about 2600 times less, and weight 0 (padding) is ignored.
 * **Staying natural**: a Gaussian prior ``|x_j|² / σ_rot² + |x_root|² / σ_root²`` on the
   accumulated steps ``x = ΣΔ`` (the root's total move exactly, each joint's rotation
   ``log(R⁰_jᵀ R_j)`` to first order) keeps the pose near the network's answer (``σ_rot``
@@ -52,7 +57,8 @@ NaN. Only the chain of joints above each effector enters its Jacobian, so the wo
 effector is small and the whole batch is a handful of array operations per iteration.
 Each pose stops early once all its effectors are met (to 10 % of ``σ + σ_floor``,
 0.1 mm when strict) or no step changes its objective any more; stopping per pose keeps a
-batched answer identical to the same request solved alone.
+batched answer identical to the same request solved alone, and each pose reports the
+iterations it ran (``RefineResult.iterations``).
 
 Modules, in the order a call runs through them: :mod:`.settings` (the knobs),
 :mod:`.tables` (per-skeleton index tables), :mod:`.geometry` (small numpy pieces),
@@ -62,6 +68,6 @@ being met is :func:`protores.effectors.effector_errors`, the measure evaluation 
 """
 from ..effectors import effector_errors
 from .api import RefineResult, refine_pose
-from .settings import DEFAULT_REFINE_ITERATIONS, RefineSettings
+from .settings import RECOMMENDED_REFINE_ITERATIONS, RefineSettings
 
-__all__ = ["DEFAULT_REFINE_ITERATIONS", "RefineSettings", "refine_pose", "RefineResult", "effector_errors"]
+__all__ = ["RECOMMENDED_REFINE_ITERATIONS", "RefineSettings", "refine_pose", "RefineResult", "effector_errors"]

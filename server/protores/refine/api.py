@@ -11,7 +11,7 @@ from ..effectors import EffectorBatch
 from .geometry import _forward_kinematics_3x4
 from .levenberg_marquardt import _refine_chunk
 from .objective import _numpy
-from .settings import _DEFAULT_SETTINGS, DEFAULT_REFINE_ITERATIONS, RefineSettings
+from .settings import _DEFAULT_SETTINGS, RECOMMENDED_REFINE_ITERATIONS, RefineSettings
 from .tables import _constants, _skeleton_tables
 
 __all__ = ["refine_pose", "RefineResult"]
@@ -31,6 +31,8 @@ class RefineResult:
         initial_cost, final_cost: ``(B,)`` float64 values of the objective (see the
             package docstring) before and after; the cost never increases.
         accepted_steps: ``(B,)`` int64, iterations whose step was kept.
+        iterations: ``(B,)`` int64, the iterations each pose ran (kept or not) before it
+            stopped — at most the count asked for, fewer once its effectors are met.
 
     The pose tensors have the input's dtype and device.
     """
@@ -42,6 +44,7 @@ class RefineResult:
     initial_cost: torch.Tensor
     final_cost: torch.Tensor
     accepted_steps: torch.Tensor
+    iterations: torch.Tensor
 
 
 def _refine_arrays(local_rotations: torch.Tensor, root_positions: torch.Tensor, effectors: EffectorBatch,
@@ -68,8 +71,8 @@ def _refine_arrays(local_rotations: torch.Tensor, root_positions: torch.Tensor, 
                                           ("joint_ids", "types", "data", "tolerances", "weights")))
         parts.append(_refine_chunk(local[start:end], root[start:end], chunk_effectors, offsets, parents,
                                    iterations, settings))
-    worlds = [part[5] if part[5] is not None else _world_of(part[0], part[1], offsets, parents) for part in parts]
-    return tuple(np.concatenate(field_parts) for field_parts in zip(*[part[:5] for part in parts])) + (
+    worlds = [part[6] if part[6] is not None else _world_of(part[0], part[1], offsets, parents) for part in parts]
+    return tuple(np.concatenate(field_parts) for field_parts in zip(*[part[:6] for part in parts])) + (
         np.concatenate(worlds),)
 
 
@@ -86,7 +89,7 @@ def _as_like(array: np.ndarray, like: torch.Tensor) -> torch.Tensor:
 
 
 def refine_pose(local_rotations: torch.Tensor, root_positions: torch.Tensor, effectors: EffectorBatch,
-                offsets, parents: Sequence[int], iterations: int = DEFAULT_REFINE_ITERATIONS,
+                offsets, parents: Sequence[int], iterations: int = RECOMMENDED_REFINE_ITERATIONS,
                 settings: Optional[RefineSettings] = None) -> RefineResult:
     """Move a pose the least amount needed to meet its effectors (see the package docstring).
 
@@ -94,10 +97,11 @@ def refine_pose(local_rotations: torch.Tensor, root_positions: torch.Tensor, eff
         local_rotations: ``(B, J, 3, 3)`` the network's local rotations (root: world).
         root_positions: ``(B, 3)`` metres.
         effectors: the request's :class:`~protores.effectors.EffectorBatch` (``B`` sets);
-            tolerance 0 = strict, larger = pulls less, weight 0 = ignored.
+            tolerance 0 = strict, larger = pulls less (metres; radians for a rotation;
+            metres at the target for a look-at), weight 0 = ignored.
         offsets: ``(J, 3)`` rest offsets in metres (tensor or array).
         parents: ``J`` parent indices, topological, ``parents[0] == -1``.
-        iterations: at most this many Levenberg–Marquardt iterations (fewer once every
+        iterations: ``refine_iterations``, at most this many Levenberg–Marquardt iterations (fewer once every
             effector is met, see ``RefineSettings.done_error``; 0 returns the input pose).
         settings: :class:`RefineSettings` (``None``: the documented defaults).
 
@@ -109,9 +113,9 @@ def refine_pose(local_rotations: torch.Tensor, root_positions: torch.Tensor, eff
         empty = torch.zeros(0, dtype=torch.float64)
         no_world = local_rotations.new_zeros(local_rotations.shape)
         return RefineResult(local_rotations.clone(), root_positions.clone(), no_world, no_world[..., 0],
-                            empty, empty, empty.long())
-    local, root, initial, final, accepted, world = _refine_arrays(local_rotations, root_positions, effectors,
-                                                                  offsets, parents, iterations, settings)
+                            empty, empty, empty.long(), empty.long())
+    local, root, initial, final, accepted, ran, world = _refine_arrays(local_rotations, root_positions, effectors,
+                                                                       offsets, parents, iterations, settings)
     if world is None:
         world = _world_of(local, root, offsets, parents)
     return RefineResult(
@@ -122,4 +126,5 @@ def refine_pose(local_rotations: torch.Tensor, root_positions: torch.Tensor, eff
         initial_cost=torch.from_numpy(np.asarray(initial)),
         final_cost=torch.from_numpy(np.asarray(final)),
         accepted_steps=torch.from_numpy(np.asarray(accepted)),
+        iterations=torch.from_numpy(np.asarray(ran, dtype=np.int64)),
     )

@@ -56,17 +56,19 @@ def _select(accept: np.ndarray, new: _State, old: _State) -> _State:
 def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effectors: EffectorBatch, offsets,
                   parents, iterations: int, settings: RefineSettings) -> Tuple[np.ndarray, ...]:
     """Refine one chunk; returns ``(local, root, initial cost, final cost, accepted steps,
-    world (B, J, 3, 4) or None)`` (``world`` is the FK of the result, None if unchanged)."""
+    iterations run, world (B, J, 3, 4) or None)`` (``world`` is the FK of the result, None
+    if unchanged)."""
     b, num_joints = local_rotations.shape[:2]
     problem = _make_problem(local_rotations, root_positions, effectors, offsets, parents, settings)
     if problem is None:  # no effector: the prior alone keeps the pose where it is
         zero = np.zeros(b)
-        return local_rotations, root_positions, zero, zero, zero.astype(np.int64), None
+        return local_rotations, root_positions, zero, zero, zero.astype(np.int64), zero.astype(np.int64), None
     x = np.zeros((b, 3 * num_joints + 3))
     state = _evaluate(problem, x, problem.start_rotations, problem.start_root, with_model=iterations > 0)
     initial_cost = state.cost
     damping = np.full(b, settings.initial_damping)
     accepted_steps = np.zeros(b, dtype=np.int64)
+    iterations_run = np.zeros(b, dtype=np.int64)
     # A pose stops (and keeps its answer) once every effector is met to done_error, or
     # once a step changes its objective by a negligible fraction either way (a rejected
     # overshoot changes it a lot, so that pose keeps iterating). Stopping per pose keeps
@@ -75,6 +77,7 @@ def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effec
     for iteration in range(iterations):
         if not active.any():
             break
+        iterations_run += active
         step = _lm_step(problem, state, damping)  # (B, J + 1, 3)
         candidate = _evaluate(problem, state.x + step.reshape(b, -1),
                               state.local_rotations @ _exp(step[:, :num_joints]),
@@ -88,4 +91,4 @@ def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effec
         active &= ~(converged | (state.worst < settings.done_error ** 2))
     slots = problem.tables.slot_of_joint
     return (state.local_rotations[:, slots], state.root_positions, initial_cost, state.cost, accepted_steps,
-            state.world[:, slots])
+            iterations_run, state.world[:, slots])

@@ -149,6 +149,8 @@ def _make_problem(local_rotations: np.ndarray, root_positions: np.ndarray, effec
     if layout is None:
         return None
     tables = layout.tables
+    offset_frames, prior, limits = _constants(tables, offsets, settings)
+    start_rotations = local_rotations[:, tables.order]
     scale = np.sqrt(np.maximum(weights, 0.0)) / (np.maximum(tolerances, 0.0) + settings.tolerance_floor)
     row_scale = layout.kind_rows * scale[:, None]
     rotation_targets = directions = None
@@ -156,11 +158,18 @@ def _make_problem(local_rotations: np.ndarray, root_positions: np.ndarray, effec
         rotation_targets = _rotation_6d_rows(data)
     if layout.kinds[2]:
         norm = np.sqrt((data[:, 3:] ** 2).sum(axis=1))
-        row_scale[:, -3:] *= (norm > 1e-9)[:, None]  # no aiming direction: ignored
+        # A look-at tolerance is metres at the target: as an angle, divided by its distance
+        # (the floor stays an angle, so a strict look-at is what it always was).
+        distance = np.ones(k)
+        if (tolerances > 0).any():
+            distance = _look_at_distances(start_rotations, root_positions, offset_frames, tables,
+                                          layout.effector_rows, data[:, :3])
+        look_scale = np.sqrt(np.maximum(weights, 0.0)) / (np.maximum(tolerances, 0.0) / distance
+                                                          + settings.tolerance_floor)
+        row_scale[:, -3:] = layout.kind_rows[:, -3:] * (look_scale * (norm > 1e-9))[:, None]  # no direction: ignored
         directions = (data[:, 3:] / np.maximum(norm, 1e-9)[:, None])[..., None]
-    offset_frames, prior, limits = _constants(tables, offsets, settings)
     return _Problem(
-        start_rotations=local_rotations[:, tables.order],
+        start_rotations=start_rotations,
         start_root=root_positions,
         offset_frames=offset_frames,
         tables=tables,
@@ -178,6 +187,15 @@ def _make_problem(local_rotations: np.ndarray, root_positions: np.ndarray, effec
         normal_index=layout.normal_index,
         robust_threshold=float(settings.robust_threshold),
     )
+
+
+def _look_at_distances(start_rotations: np.ndarray, start_root: np.ndarray, offset_frames, tables,
+                       effector_rows: np.ndarray, targets: np.ndarray) -> np.ndarray:
+    """``(K,)`` each effector row's target distance from its joint in the start pose
+    (metres, at least 0.1 mm: a target on its joint has no direction anyway)."""
+    world = _forward_kinematics_3x4(start_rotations, start_root, offset_frames, tables)
+    points = world.reshape(-1, 3, 4)[effector_rows][:, :, 3]
+    return np.maximum(np.sqrt(((targets - points) ** 2).sum(axis=1)), 1e-4)
 
 
 def _evaluate(problem: _Problem, x: np.ndarray, local: np.ndarray, root: np.ndarray,

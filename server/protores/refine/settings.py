@@ -3,13 +3,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["DEFAULT_REFINE_ITERATIONS", "RefineSettings"]
+from ..effectors import TOLERANCE_FLOOR
+
+__all__ = ["RECOMMENDED_REFINE_ITERATIONS", "RefineSettings"]
 
 # Chosen by measurement (benchmarks/bench_refine.py; README "Exact effectors"): the
 # smallest count that lands strict positional effectors within 1 mm at p95 on the CMU
 # five-point, random and look-at benchmark files from the shipped model's answers. Iterations stop earlier once every
 # effector is met. Each one costs about 0.4–0.6 ms at batch 1 on the project's CPU.
-DEFAULT_REFINE_ITERATIONS = 5
+# It is what to ask for when effectors must be exact; the server's default for requests
+# that leave ``refine_iterations`` at 0 is a separate setting (off unless configured:
+# ``protores.service.server.SERVE_DEFAULT_REFINE_ITERATIONS``).
+RECOMMENDED_REFINE_ITERATIONS = 5
 
 
 @dataclass(frozen=True)
@@ -17,8 +22,9 @@ class RefineSettings:
     """Knobs of :func:`refine_pose` (the defaults are the documented behaviour).
 
     Attributes:
-        tolerance_floor: added to every tolerance before weighting (metres / radians);
-            a strict effector's weight is ``1 / tolerance_floor²``.
+        tolerance_floor: added to every tolerance before weighting (metres / radians;
+            to a look-at's angle ``tolerance / distance``); a strict effector's weight is
+            ``1 / tolerance_floor²``. Training's loss-weight cap is the same constant.
         rotation_prior_std: radians; std of the prior on each joint's rotation delta.
         root_prior_std: metres; std of the prior on the root translation delta.
         robust_threshold: Huber threshold ``k`` on an effector's scaled error
@@ -39,7 +45,7 @@ class RefineSettings:
         chunk_size: poses refined together (bounds memory for large evaluation batches).
     """
 
-    tolerance_floor: float = 1e-3
+    tolerance_floor: float = TOLERANCE_FLOOR
     rotation_prior_std: float = 0.2
     root_prior_std: float = 0.1
     robust_threshold: float = 3.0

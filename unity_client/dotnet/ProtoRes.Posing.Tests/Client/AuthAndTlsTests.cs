@@ -119,7 +119,9 @@ namespace ProtoRes.Posing.Tests.Client
         {
             var plain = new UriBuilder(_fixture.TlsServer.Uri) { Scheme = "http" }.Uri;
             var error = await Assert.ThrowsAsync<PoseServiceException>(() => PoseClient.ConnectAsync(Plain(plain)));
-            Assert.Equal(StatusCode.Unavailable, error.StatusCode);
+            // grpc-dotnet reports the TLS server's reply to an h2c preface as a broken
+            // connection (Unavailable) or a protocol error (Internal), depending on timing.
+            Assert.Contains(error.StatusCode, new[] { StatusCode.Unavailable, StatusCode.Internal });
         }
     }
 }
