@@ -29,7 +29,6 @@ import json
 import math
 import os
 import platform
-import re
 import shutil
 import subprocess
 import sys
@@ -40,48 +39,18 @@ from pathlib import Path
 
 import numpy as np
 
+from bench_support import ServerProcess, cpu_model, serve_command
+
 REPO = Path(__file__).resolve().parents[1]
 HEADLESS = REPO / "unity_client" / "dotnet" / "ProtoRes.Posing.Headless"
-LISTENING = re.compile(r"^protores: listening on (\S+)$")
 EFFECTORS = REPO / "examples" / "effectors.json"
 JOINT, RADIUS = "rHand", 0.05
 TARGET_P99_MS, TARGET_RATIO = 20.0, 1.5
 
 
-def _cpu_model() -> str:
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
-    except (OSError, subprocess.CalledProcessError):
-        return platform.processor() or "unknown CPU"
-    for line in out.splitlines():
-        if line.startswith("Model name:"):
-            return line.split(":", 1)[1].strip()
-    return "unknown CPU"
-
-
 def _percentiles(milliseconds):
     values = np.asarray(milliseconds, dtype=float)
     return tuple(float(np.percentile(values, p)) for p in (50, 95, 99))
-
-
-class Server:
-    """``protores serve --port 0`` as a subprocess; ``address`` is ``127.0.0.1:PORT``."""
-
-    def __init__(self, args):
-        env = dict(os.environ, PYTHONUNBUFFERED="1")
-        self.process = subprocess.Popen([sys.executable, "-m", "protores.cli", "serve", "--port", "0", *args],
-                                        stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
-                                        env=env, cwd=str(REPO))
-        line = self.process.stdout.readline().strip()
-        match = LISTENING.match(line)
-        if not match:
-            self.process.kill()
-            raise SystemExit(f"server did not start (first line {line!r})")
-        self.address = match.group(1)
-
-    def stop(self):
-        self.process.terminate()
-        self.process.wait(30)
 
 
 def build_headless(artifacts: Path) -> Path:
@@ -186,7 +155,7 @@ def main(argv=None) -> int:
     dotnet_version = subprocess.run(["dotnet", "--version"], capture_output=True, text=True).stdout.strip()
     import grpc
 
-    server = Server(["--threads", str(args.threads)])
+    server = ServerProcess(serve_command("--threads", str(args.threads)))
     runs = []
     try:
         load_before = os.getloadavg()
@@ -199,7 +168,7 @@ def main(argv=None) -> int:
 
     print(f"# C# vs Python client, {args.hz:g} Hz drag for {args.seconds:g} s x {args.rounds} rounds, "
           f"one server (--threads {args.threads}, refine {args.refine})")
-    print(f"# CPU: {_cpu_model()} ({os.cpu_count()} logical); load average before "
+    print(f"# CPU: {cpu_model()} ({os.cpu_count()} logical); load average before "
           f"{' '.join(f'{v:.2f}' for v in load_before)}, after {' '.join(f'{v:.2f}' for v in load_after)}")
     print(f"# .NET SDK {dotnet_version}; Python {platform.python_version()}, grpcio {grpc.__version__}; "
           f"{time.strftime('%Y-%m-%d %H:%M:%S %Z')}")

@@ -21,9 +21,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
-import re
-import subprocess
 import sys
 import time
 from concurrent import futures
@@ -31,21 +28,11 @@ from pathlib import Path
 
 import numpy as np
 
+from bench_support import ServerProcess, cpu_model, load_average, serve_command
+
 REPO = Path(__file__).resolve().parents[1]
-LISTENING = re.compile(r"^(?:protores|echo): listening on (\S+)$")
 SOLVE_METHOD = "/protores.v1.PoseService/Solve"
 ECHO_METHOD = "/bench.Echo/Echo"
-
-
-def cpu_model() -> str:
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
-        for line in out.splitlines():
-            if line.startswith("Model name:"):
-                return line.split(":", 1)[1].strip()
-    except (OSError, subprocess.CalledProcessError):
-        pass
-    return platform.processor() or "unknown CPU"
 
 
 def run_echo_server(reply_bytes: int, workers: int) -> int:
@@ -61,24 +48,6 @@ def run_echo_server(reply_bytes: int, workers: int) -> int:
     print(f"echo: listening on 127.0.0.1:{port}", flush=True)
     server.wait_for_termination()
     return 0
-
-
-class Subprocess:
-    """A server subprocess that prints ``...: listening on HOST:PORT`` first."""
-
-    def __init__(self, command, env=None):
-        self.process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
-                                        env=dict(os.environ, PYTHONUNBUFFERED="1", **(env or {})), cwd=str(REPO))
-        line = self.process.stdout.readline().strip()
-        match = LISTENING.match(line)
-        if not match:
-            self.process.kill()
-            raise SystemExit(f"{command[2:4]} did not start (first line {line!r})")
-        self.address = match.group(1)
-
-    def stop(self):
-        self.process.terminate()
-        self.process.wait(30)
 
 
 def example_request() -> bytes:
@@ -118,10 +87,9 @@ def main() -> int:
 
     checkpoint = args.checkpoint or str(DEFAULT_CHECKPOINT)
     request = example_request()
-    serve = [sys.executable, "-m", "protores.cli", "serve", "--port", "0", "--checkpoint", checkpoint,
-             "--threads", str(args.threads)]
-    servers = {"protores, traced": Subprocess(serve, {"PROTORES_NO_JIT": "0"}),
-               "protores, eager": Subprocess(serve, {"PROTORES_NO_JIT": "1"})}
+    serve = serve_command("--checkpoint", checkpoint, "--threads", str(args.threads))
+    servers = {"protores, traced": ServerProcess(serve, {"PROTORES_NO_JIT": "0"}),
+               "protores, eager": ServerProcess(serve, {"PROTORES_NO_JIT": "1"})}
     channels = []
     try:
         calls = {}
@@ -130,7 +98,7 @@ def main() -> int:
             channels.append(channel)
             calls[name] = (lambda method: lambda: method(request, timeout=30))(channel.unary_unary(SOLVE_METHOD))
         reply_bytes = len(calls["protores, traced"]())
-        servers["echo"] = Subprocess([sys.executable, __file__, "--echo-server", str(reply_bytes)])
+        servers["echo"] = ServerProcess([sys.executable, __file__, "--echo-server", str(reply_bytes)])
         channel = grpc.insecure_channel(servers["echo"].address)
         channels.append(channel)
         calls = {"echo": (lambda method: lambda: method(request, timeout=30))(channel.unary_unary(ECHO_METHOD)),
@@ -145,7 +113,7 @@ def main() -> int:
 
     floor = results["echo"][0]
     print(f"CPU {cpu_model()} ({os.cpu_count()} logical); load average "
-          f"{' '.join(f'{v:.2f}' for v in os.getloadavg())} at the end; grpcio {grpc.__version__}, "
+          f"{load_average()} at the end; grpcio {grpc.__version__}, "
           f"torch {torch.__version__}, {args.threads} torch thread(s)")
     print(f"unary round trip, one client, {args.calls} calls per server interleaved; request {len(request)} B, "
           f"reply {reply_bytes} B")

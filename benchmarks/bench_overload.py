@@ -26,7 +26,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import re
 import subprocess
 import sys
 import tempfile
@@ -36,53 +35,26 @@ from pathlib import Path
 
 import numpy as np
 
+from bench_support import ServerProcess, cpu_model, load_average, serve_command
+
 REPO = Path(__file__).resolve().parents[1]
-LISTENING = re.compile(r"^protores: listening on (\S+)$")
 RATE_HZ = 60.0
 WARM_UP_S = 1.0
 
 
-def cpu_model() -> str:
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
-        for line in out.splitlines():
-            if line.startswith("Model name:"):
-                return line.split(":", 1)[1].strip()
-    except (OSError, subprocess.CalledProcessError):
-        pass
-    return "unknown CPU"
-
-
-def load_average() -> str:
-    return " ".join(f"{x:.2f}" for x in os.getloadavg())
-
-
-class Server:
+class Server(ServerProcess):
     """``protores serve --port 0`` from ``source`` (a repository root)."""
 
     def __init__(self, source: Path, args):
-        env = dict(os.environ, PYTHONUNBUFFERED="1", OMP_NUM_THREADS="1",
-                   PYTHONPATH=os.pathsep.join([str(source / "server"), os.environ.get("PYTHONPATH", "")]))
-        self.process = subprocess.Popen([sys.executable, "-m", "protores.cli", "serve", "--port", "0",
-                                         "--threads", "1", *args],
-                                        stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
-                                        env=env, cwd=str(source))
-        line = self.process.stdout.readline().strip()
-        match = LISTENING.match(line)
-        if not match:
-            self.process.kill()
-            raise SystemExit(f"server did not start (first line {line!r})")
-        self.address = match.group(1)
+        env = {"OMP_NUM_THREADS": "1",
+               "PYTHONPATH": os.pathsep.join([str(source / "server"), os.environ.get("PYTHONPATH", "")])}
+        super().__init__(serve_command("--threads", "1", *args), env=env, cwd=source)
 
     def rss_mb(self) -> float:
         for line in Path(f"/proc/{self.process.pid}/status").read_text().splitlines():
             if line.startswith("VmRSS:"):
                 return int(line.split()[1]) / 1024.0
         return float("nan")
-
-    def stop(self):
-        self.process.terminate()
-        self.process.wait(30)
 
 
 # ---------------------------------------------------------------- client side

@@ -21,8 +21,6 @@ from __future__ import annotations
 import argparse
 import multiprocessing
 import os
-import re
-import subprocess
 import sys
 import threading
 import time
@@ -30,37 +28,18 @@ from pathlib import Path
 
 import numpy as np
 
+from bench_support import ServerProcess, cpu_model, serve_command
+
 REPO = Path(__file__).resolve().parents[1]
-LISTENING = re.compile(r"^protores: listening on (\S+)$")
 CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
 
 
-def _cpu_model() -> str:
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True, timeout=10).stdout
-    except (OSError, subprocess.SubprocessError):
-        return "unknown CPU"
-    for line in out.splitlines():
-        if line.startswith("Model name:"):
-            return line.split(":", 1)[1].strip()
-    return "unknown CPU"
-
-
-class Server:
+class Server(ServerProcess):
     """A ``protores serve --processes N`` subprocess; ``cpu_seconds()`` over its processes."""
 
     def __init__(self, checkpoint: str, processes: int, threads: int):
-        env = dict(os.environ, PYTHONUNBUFFERED="1")
-        self.process = subprocess.Popen(
-            [sys.executable, "-m", "protores.cli", "serve", "--port", "0", "--checkpoint", checkpoint,
-             "--threads", str(threads), "--processes", str(processes)],
-            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=env, cwd=str(REPO))
-        line = self.process.stdout.readline().strip()
-        match = LISTENING.match(line)
-        if not match:
-            self.process.kill()
-            raise SystemExit(f"server --processes {processes} did not start (first line {line!r})")
-        self.address = match.group(1)
+        super().__init__(serve_command("--checkpoint", checkpoint, "--threads", str(threads),
+                                       "--processes", str(processes)), stop_timeout=60.0)
         self.processes = processes
 
     def _pids(self):
@@ -84,10 +63,6 @@ class Server:
                 continue
             total += int(fields[11]) + int(fields[12])  # utime + stime
         return total / CLOCK_TICKS
-
-    def stop(self) -> None:
-        self.process.terminate()
-        self.process.wait(60)
 
 
 def closed_loop(address: str, clients: int, seconds: float):
@@ -209,7 +184,7 @@ def main() -> int:
         for server in servers.values():
             server.stop()
 
-    print(f"CPU: {_cpu_model()}; {os.cpu_count()} cores; load average {load_before:.2f} at the start, "
+    print(f"CPU: {cpu_model()}; {os.cpu_count()} cores; load average {load_before:.2f} at the start, "
           f"{os.getloadavg()[0]:.2f} at the end")
     print(f"torch threads {args.threads} per server process; {args.client_processes} load-generator "
           f"process(es); {args.rounds} alternating rounds of {args.seconds:g} s; median solves/s, "

@@ -22,8 +22,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import re
-import subprocess
 import sys
 import threading
 import time
@@ -31,8 +29,9 @@ from pathlib import Path
 
 import numpy as np
 
+from bench_support import ServerProcess, serve_command
+
 REPO = Path(__file__).resolve().parents[1]
-LISTENING = re.compile(r"^protores: listening on (\S+)$")
 
 
 def _percentiles(seconds):
@@ -55,24 +54,6 @@ def _varied(effectors, k):
         o.CopyFrom(e)
     out[2].target_position.x += 0.002 * (k % 100)
     return out
-
-
-class Server:
-    def __init__(self, args):
-        env = dict(os.environ, PYTHONUNBUFFERED="1")
-        self.process = subprocess.Popen([sys.executable, "-m", "protores.cli", "serve", "--port", "0", *args],
-                                        stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
-                                        env=env, cwd=str(REPO))
-        line = self.process.stdout.readline().strip()
-        match = LISTENING.match(line)
-        if not match:
-            self.process.kill()
-            raise SystemExit(f"server did not start (first line {line!r})")
-        self.address = match.group(1)
-
-    def stop(self):
-        self.process.terminate()
-        self.process.wait(30)
 
 
 def bench_in_process(checkpoint, threads, refine, count):
@@ -218,7 +199,7 @@ def bench_throughput(address, clients, seconds):
 
 def scaling_only(checkpoint, threads, rounds, seconds) -> int:
     """1 and 16 clients alternating on one batching server; medians and their ratio."""
-    server = Server(["--checkpoint", checkpoint, "--threads", str(threads), "--max-batch", "64"])
+    server = ServerProcess(serve_command("--checkpoint", checkpoint, "--threads", str(threads), "--max-batch", "64"))
     try:
         rates = {1: [], 16: []}
         for _ in range(rounds):
@@ -262,8 +243,8 @@ def main() -> int:
 
     common = ["--checkpoint", checkpoint, "--threads", str(args.threads)]
     throughput = {}
-    batching_on = Server(common + ["--max-batch", "64"])
-    batching_off = Server(common + ["--max-batch", "1"])
+    batching_on = ServerProcess(serve_command(*common, "--max-batch", "64"))
+    batching_off = ServerProcess(serve_command(*common, "--max-batch", "1"))
     try:
         unary = bench_unary(batching_on.address, count, args.refine)
         p50, p99 = unary[-1]

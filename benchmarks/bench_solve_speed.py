@@ -24,9 +24,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import os
-import platform
-import subprocess
 import time
 
 import numpy as np
@@ -38,18 +35,9 @@ from protores.rotations import _shepperd_constants, axis_angle_to_matrix, matrix
 from protores.skeleton import Skeleton
 from protores.solver import Solver
 
+from bench_support import cpu_model, load_average
+
 SOLVERS = ("eager", "traced", "traced, validated")
-
-
-def cpu_model() -> str:
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
-        for line in out.splitlines():
-            if line.startswith("Model name:"):
-                return line.split(":", 1)[1].strip()
-    except (OSError, subprocess.CalledProcessError):
-        pass
-    return platform.processor() or "unknown CPU"
 
 
 def five_point_request(skeleton: Skeleton, batch_size: int) -> EffectorBatch:
@@ -137,7 +125,7 @@ def main() -> None:
         rows += solver_rows(f"shipped ({shipped.model_id})", shipped.model, skeleton, batch_sizes, args.repeats)
     if skeleton is None:
         raise SystemExit("nothing to time: give --presets or --shipped")
-    print(f"CPU {cpu_model()}; load average {' '.join(f'{v:.2f}' for v in os.getloadavg())}; "
+    print(f"CPU {cpu_model()}; load average {load_average()}; "
           f"torch {torch.__version__}, {args.threads} thread(s)")
     print(f"Solver.solve latency, 5 position effectors per request, {args.repeats} repeats, "
           f"the three solvers interleaved call by call")
