@@ -25,6 +25,7 @@ from .effectors import EffectorBatch
 from .errors import ProtoresError
 from .fast_forward import FastForward, jit_disabled_by_env
 from .files import file_sha256
+from .posing import CurrentPose, PosingOptions
 from .rotations import matrix_to_quaternion
 from .skeleton import Skeleton
 
@@ -133,9 +134,14 @@ class Solver:
                 raise ProtoresError(f"{name} must be >= 0")
 
     # ------------------------------------------------------------ solving
-    def solve(self, batch: EffectorBatch, refine_iterations: int = 0) -> SolveResult:
+    def solve(self, batch: EffectorBatch, refine_iterations: int = 0, posing: Optional[PosingOptions] = None,
+              current_pose: Optional[CurrentPose] = None) -> SolveResult:
         """Solve ``B`` requests; ``refine_iterations > 0`` refines towards the effectors
         with at most that many iterations per pose (``<= 0``: the network's answer).
+
+        ``posing`` (:class:`~protores.posing.PosingOptions`, ``None``: the defaults) says
+        how what the request leaves open is completed; ``current_pose`` is the pose the
+        client showed before this request (for coherent drags), or ``None``.
 
         A batch marked ``validated`` (by the service's request validation) is not checked
         again and already has relative weights.
