@@ -57,4 +57,4 @@ class PosingOptions:
 
 
 DEFAULT_POSING = PosingOptions()
-CLASSIC_POSING = PosingOptions(ground_free_feet=False)
+CLASSIC_POSING = PosingOptions(ground_free_feet=False, refine=RefineSettings.classic())

@@ -25,7 +25,7 @@ from .effectors import EffectorBatch
 from .errors import ProtoresError
 from .fast_forward import FastForward, jit_disabled_by_env
 from .files import file_sha256
-from .posing import CurrentPose, PosingOptions
+from .posing import DEFAULT_POSING, CurrentPose, PosingOptions
 from .rotations import matrix_to_quaternion
 from .skeleton import Skeleton
 
@@ -147,6 +147,7 @@ class Solver:
         again and already has relative weights.
         """
         start = time.perf_counter()
+        posing = DEFAULT_POSING if posing is None else posing
         if not batch.validated:
             self.check(batch)
             batch = batch.with_relative_weights()
@@ -163,7 +164,7 @@ class Solver:
 
             # Refinement hands back the FK of its answer too (it computed it): no second FK.
             refined = refine_pose(pose.local_matrices, pose.root_positions, batch, self._offsets, self._parents,
-                                  int(refine_iterations))
+                                  int(refine_iterations), settings=posing.refine)
             local, root = refined.local_rotations, refined.root_positions
             global_rot, global_pos = refined.global_rotations, refined.global_positions
             iterations = refined.iterations

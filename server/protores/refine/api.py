@@ -32,7 +32,10 @@ class RefineResult:
             package docstring) before and after; the cost never increases.
         accepted_steps: ``(B,)`` int64, iterations whose step was kept.
         iterations: ``(B,)`` int64, the iterations each pose ran (kept or not) before it
-            stopped — at most the count asked for, fewer once its effectors are met.
+            stopped — at most the count asked for, fewer once its effectors are met
+            (up to that count again per demotion round).
+        demoted: ``(B, N)`` bool, strict effectors that could not be met together with
+            the others and were refined as best effort (see ``RefineSettings``).
 
     The pose tensors have the input's dtype and device.
     """
@@ -45,6 +48,7 @@ class RefineResult:
     final_cost: torch.Tensor
     accepted_steps: torch.Tensor
     iterations: torch.Tensor
+    demoted: Optional[torch.Tensor] = None
 
 
 def _refine_arrays(local_rotations: torch.Tensor, root_positions: torch.Tensor, effectors: EffectorBatch,
@@ -72,8 +76,9 @@ def _refine_arrays(local_rotations: torch.Tensor, root_positions: torch.Tensor, 
         parts.append(_refine_chunk(local[start:end], root[start:end], chunk_effectors, offsets, parents,
                                    iterations, settings))
     worlds = [part[6] if part[6] is not None else _world_of(part[0], part[1], offsets, parents) for part in parts]
+    width = effectors.joint_ids.shape[1]
     return tuple(np.concatenate(field_parts) for field_parts in zip(*[part[:6] for part in parts])) + (
-        np.concatenate(worlds),)
+        np.concatenate(worlds), np.concatenate([part[7].reshape(-1, width) for part in parts]))
 
 
 def _world_of(local: np.ndarray, root: np.ndarray, offsets, parents) -> np.ndarray:
@@ -113,8 +118,9 @@ def refine_pose(local_rotations: torch.Tensor, root_positions: torch.Tensor, eff
         empty = torch.zeros(0, dtype=torch.float64)
         no_world = local_rotations.new_zeros(local_rotations.shape)
         return RefineResult(local_rotations.clone(), root_positions.clone(), no_world, no_world[..., 0],
-                            empty, empty, empty.long(), empty.long())
-    local, root, initial, final, accepted, ran, world = _refine_arrays(local_rotations, root_positions, effectors,
+                            empty, empty, empty.long(), empty.long(), torch.zeros(0, effectors.num_effectors,
+                                                                                 dtype=torch.bool))
+    local, root, initial, final, accepted, ran, world, demoted = _refine_arrays(local_rotations, root_positions, effectors,
                                                                        offsets, parents, iterations, settings)
     if world is None:
         world = _world_of(local, root, offsets, parents)
@@ -127,4 +133,5 @@ def refine_pose(local_rotations: torch.Tensor, root_positions: torch.Tensor, eff
         final_cost=torch.from_numpy(np.asarray(final)),
         accepted_steps=torch.from_numpy(np.asarray(accepted)),
         iterations=torch.from_numpy(np.asarray(ran, dtype=np.int64)),
+        demoted=torch.from_numpy(np.asarray(demoted, dtype=bool)),
     )

@@ -1,13 +1,14 @@
 """The iterations: Levenberg–Marquardt steps, kept only when the cost goes down, per pose."""
 from __future__ import annotations
 
-from typing import Tuple
+import math
+from typing import NamedTuple, Optional, Tuple
 
 import numpy as np
 
 from ..effectors import EffectorBatch
 from .geometry import _exp
-from .objective import _evaluate, _make_problem, _Problem, _State
+from .objective import _demoted, _evaluate, _make_problem, _Problem, _State
 from .settings import RefineSettings
 
 
@@ -53,27 +54,50 @@ def _select(accept: np.ndarray, new: _State, old: _State) -> _State:
     return _State(*(pick(a, o) for a, o in zip(new, old)))
 
 
-def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effectors: EffectorBatch, offsets,
-                  parents, iterations: int, settings: RefineSettings) -> Tuple[np.ndarray, ...]:
-    """Refine one chunk; returns ``(local, root, initial cost, final cost, accepted steps,
-    iterations run, world (B, J, 3, 4) or None)`` (``world`` is the FK of the result, None
-    if unchanged)."""
-    b, num_joints = local_rotations.shape[:2]
-    problem = _make_problem(local_rotations, root_positions, effectors, offsets, parents, settings)
-    if problem is None:  # no effector: the prior alone keeps the pose where it is
-        zero = np.zeros(b)
-        return local_rotations, root_positions, zero, zero, zero.astype(np.int64), zero.astype(np.int64), None
-    x = np.zeros((b, 3 * num_joints + 3))
-    state = _evaluate(problem, x, problem.start_rotations, problem.start_root, with_model=iterations > 0)
-    initial_cost = state.cost
+class _Pose(NamedTuple):
+    """A pose of every chunk item: depth-ordered local rotations, root, FK."""
+
+    local_rotations: np.ndarray
+    root_positions: np.ndarray
+    world: np.ndarray
+
+
+def _keep(take: np.ndarray, state: _State, pose: _Pose) -> _Pose:
+    """Per item, ``state``'s pose where ``take`` else ``pose``'s."""
+    if not take.any():
+        return pose
+
+    def pick(a, o):
+        return np.where(take.reshape((-1,) + (1,) * (a.ndim - 1)), a, o)
+
+    return _Pose(pick(state.local_rotations, pose.local_rotations), pick(state.root_positions, pose.root_positions),
+                 pick(state.world, pose.world))
+
+
+def _iterate(problem: _Problem, state: _State, iterations: int, settings: RefineSettings, active: np.ndarray,
+             ignored: np.ndarray, bound: Optional[np.ndarray], safe: _Pose
+             ) -> Tuple[_State, np.ndarray, np.ndarray, _Pose, np.ndarray]:
+    """Up to ``iterations`` Levenberg–Marquardt iterations of the ``active`` poses.
+
+    A step is kept only if it lowers the pose's cost. A pose stops once every effector
+    not ``ignored`` is met to ``done_error``, or once a step changes its objective by a
+    negligible fraction either way (a rejected overshoot changes it a lot, so that pose
+    keeps iterating). Stopping per pose keeps a batched answer identical to the same
+    request solved alone. ``safe`` follows each kept step whose effectors are all within
+    ``bound`` (their ρ², ``None``: no bound). Returns the state, per pose the steps kept
+    and the iterations run, ``safe``, and which poses were still improving when the
+    iterations ran out.
+    """
+    b, num_joints = state.local_rotations.shape[:2]
+    done = settings.done_error ** 2
+
+    def met(st: _State) -> np.ndarray:
+        return np.where(ignored, 0.0, st.effector_squared).max(axis=1) < done
+
     damping = np.full(b, settings.initial_damping)
     accepted_steps = np.zeros(b, dtype=np.int64)
     iterations_run = np.zeros(b, dtype=np.int64)
-    # A pose stops (and keeps its answer) once every effector is met to done_error, or
-    # once a step changes its objective by a negligible fraction either way (a rejected
-    # overshoot changes it a lot, so that pose keeps iterating). Stopping per pose keeps
-    # a batched answer identical to the same request solved alone.
-    active = state.worst >= settings.done_error ** 2
+    active = active & ~met(state)
     for iteration in range(iterations):
         if not active.any():
             break
@@ -88,7 +112,112 @@ def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effec
         accepted_steps += accept
         damping = np.minimum(np.maximum(damping * np.where(accept, 0.3, 10.0), 1e-9), 1e9)  # cheaper than np.clip
         state = _select(accept, candidate, state)
-        active &= ~(converged | (state.worst < settings.done_error ** 2))
+        if bound is not None and accept.any():
+            safe = _keep(accept & (state.effector_squared <= bound).all(axis=1), state, safe)
+        active &= ~(converged | met(state))
+    return state, accepted_steps, iterations_run, safe, active
+
+
+def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effectors: EffectorBatch, offsets,
+                  parents, iterations: int, settings: RefineSettings) -> Tuple[np.ndarray, ...]:
+    """Refine one chunk; returns ``(local, root, initial cost, final cost, accepted steps,
+    iterations run, world (B, J, 3, 4) or None, demoted (B, N) bool)`` (``world`` is the
+    FK of the result, None if unchanged).
+
+    Stages, each of at most ``iterations`` iterations and each run only by the poses
+    that need it: (1) the objective as documented; (2) up to ``demotion_rounds`` times,
+    the strict effector furthest off (if further than ``unreachable_error``) is demoted
+    and the pose iterates again; (3) poses whose strict effectors are still not met
+    iterate with the prior ``polish_prior_scale`` times weaker, so the strict effectors
+    win over it (a constrained solve by continuation). With ``never_worse`` the answer
+    is the last kept iterate in which no strict effector (demoted ones aside) is
+    further off than in the network's answer or than ``done_error``.
+    """
+    b, num_joints = local_rotations.shape[:2]
+    problem = _make_problem(local_rotations, root_positions, effectors, offsets, parents, settings)
+    demoted = np.zeros(tuple(effectors.joint_ids.shape), dtype=bool)
+    if problem is None:  # no effector: the prior alone keeps the pose where it is
+        zero = np.zeros(b)
+        return (local_rotations, root_positions, zero, zero, zero.astype(np.int64), zero.astype(np.int64), None,
+                demoted)
+    x = np.zeros((b, 3 * num_joints + 3))
+    state = _evaluate(problem, x, problem.start_rotations, problem.start_root, with_model=iterations > 0)
+    initial_cost = state.cost
+    done = settings.done_error ** 2
+    # Never worse: the answer is the last kept iterate whose strict effectors are all
+    # within their start ρ² (or "met"); the start itself qualifies.
+    bound = None
+    if settings.never_worse:
+        bound = np.where(problem.strict, np.maximum(state.effector_squared, done) * (1.0 + 1e-9), np.inf)
+    safe = _Pose(state.local_rotations, state.root_positions, state.world)
+    counts = [np.zeros(b, dtype=np.int64), np.zeros(b, dtype=np.int64)]  # steps kept, iterations run
+
+    later = max(iterations, settings.later_stage_iterations)
+
+    def stage(stage_problem: _Problem, poses: np.ndarray, count: int, fresh: bool = True) -> np.ndarray:
+        """Iterate ``poses`` up to ``count`` times; returns those still improving at the end."""
+        nonlocal state, safe
+        if fresh:  # a changed objective (or a restart): its cost and model at the current pose
+            state = _evaluate(stage_problem, state.x, state.local_rotations, state.root_positions, with_model=True)
+        state, steps, ran, safe, unfinished = _iterate(stage_problem, state, count, settings, poses, demoted, bound,
+                                                       safe)
+        counts[0] += steps
+        counts[1] += ran
+        return unfinished
+
+    def worst_strict() -> np.ndarray:
+        """(B,) the largest ρ² among strict effectors not demoted."""
+        return np.where(problem.strict & ~demoted, state.effector_squared, 0.0).max(axis=1)
+
+    def polished(stage_problem: _Problem) -> _Problem:
+        return stage_problem._replace(prior_precision=stage_problem.prior_precision * settings.polish_prior_scale)
+
+    polish = iterations > 0 and settings.polish_prior_scale < 1.0
+    rounds = settings.demotion_rounds if iterations > 0 and math.isfinite(settings.unreachable_error) else 0
+    factor = settings.tolerance_floor / (settings.demoted_tolerance + settings.tolerance_floor)
+    start_bound = bound
+    unfinished = stage(problem, np.ones(b, dtype=bool), iterations, fresh=False)
+    if later > iterations and polish and unfinished.any():
+        # Still improving when the iterations ran out: more before judging the pose.
+        stage(problem, unfinished & (worst_strict() > done), later - iterations)
+    for round_index in range(rounds + 1):
+        # Small leftovers (a short lever the prior resisted): polish them away.
+        worst = worst_strict()
+        small = (worst > done) & (worst <= settings.polish_limit ** 2)
+        if polish and small.any():
+            stage(polished(problem), small, later)
+        if round_index == rounds:
+            break
+        # A strict effector still far off cannot be met with the others: demote the
+        # worst one per pose, so the rest are met exactly and it gets as close as it
+        # can (with the full prior, so the pose stays natural).
+        candidates = np.where(problem.strict & ~demoted, state.effector_squared, 0.0)
+        worst_row = candidates.argmax(axis=1)
+        unreachable = candidates[np.arange(b), worst_row] > settings.unreachable_error ** 2
+        if not unreachable.any():
+            break
+        demote = np.zeros_like(demoted)
+        demote[np.flatnonzero(unreachable), worst_row[unreachable]] = True
+        demoted |= demote
+        problem = _demoted(problem, demote, factor)
+        if bound is not None:
+            bound = np.where(demote, np.inf, bound)
+        stage(problem, unreachable, later)
+        # One that came within the polish limit was only slow, not out of reach: strict again.
+        back = demote & (state.effector_squared <= (settings.polish_limit * factor) ** 2)
+        if back.any():
+            demoted &= ~back
+            problem = _demoted(problem, back, 1.0 / factor)
+            if bound is not None:
+                bound = np.where(back, start_bound, bound)
+            state = _evaluate(problem, state.x, state.local_rotations, state.root_positions, with_model=True)
+    accepted_steps, iterations_run = counts
+    if bound is not None:
+        # Where the final iterate broke the bound, answer the last one that kept it.
+        final_ok = (np.where(demoted, 0.0, state.effector_squared) <= bound).all(axis=1)
+        answer = _keep(final_ok, state, safe)
+    else:
+        answer = _Pose(state.local_rotations, state.root_positions, state.world)
     slots = problem.tables.slot_of_joint
-    return (state.local_rotations[:, slots], state.root_positions, initial_cost, state.cost, accepted_steps,
-            iterations_run, state.world[:, slots])
+    return (answer.local_rotations[:, slots], answer.root_positions, initial_cost, state.cost, accepted_steps,
+            iterations_run, answer.world[:, slots], demoted)

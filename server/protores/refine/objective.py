@@ -39,6 +39,7 @@ class _Problem(NamedTuple):
     root_rows: np.ndarray  # (K, R', 3) ∂r/∂t of the position and rotation rows
     normal_index: np.ndarray  # (K·(Q+1)²,) flat index into (B, P+1, P+1) of each [J | r]ᵀ[J | r] entry
     robust_threshold: float  # Huber threshold on each effector's scaled error
+    strict: np.ndarray  # (B, N) bool: real effectors with tolerance 0
 
 
 class _State(NamedTuple):
@@ -50,6 +51,7 @@ class _State(NamedTuple):
     world: np.ndarray  # (B, J, 3, 4) depth-ordered FK of the pose: [G_j | p_j]
     cost: np.ndarray  # (B,)
     worst: np.ndarray  # (B,) largest ρ² of the pose's effectors (its worst scaled error, squared)
+    effector_squared: np.ndarray  # (B, N) each effector's ρ² (0 for padding)
     hessian: Optional[np.ndarray]  # (B, P, P) JᵀJ of the effector rows
     gradient: Optional[np.ndarray]  # (B, P) Jᵀr of the effector rows
 
@@ -151,7 +153,15 @@ def _make_problem(local_rotations: np.ndarray, root_positions: np.ndarray, effec
     tables = layout.tables
     offset_frames, prior, limits = _constants(tables, offsets, settings)
     start_rotations = local_rotations[:, tables.order]
-    scale = np.sqrt(np.maximum(weights, 0.0)) / (np.maximum(tolerances, 0.0) + settings.tolerance_floor)
+    tolerances = np.maximum(tolerances, 0.0)
+    root_weight = np.sqrt(np.maximum(weights, 0.0))
+    scale = root_weight / (tolerances + settings.tolerance_floor)
+    if settings.rotation_length is not None and layout.kinds[1]:
+        # An angle θ weighs like the move θ·L of a point L from the joint: the rotation
+        # tolerance (radians) becomes σ·L metres and the floor stays 1 mm.
+        rotation = types == ROTATION
+        scale[rotation] = root_weight[rotation] / (tolerances[rotation]
+                                                    + settings.tolerance_floor / settings.rotation_length)
     row_scale = layout.kind_rows * scale[:, None]
     rotation_targets = directions = None
     if layout.kinds[1]:
@@ -161,11 +171,15 @@ def _make_problem(local_rotations: np.ndarray, root_positions: np.ndarray, effec
         # A look-at tolerance is metres at the target: as an angle, divided by its distance
         # (the floor stays an angle, so a strict look-at is what it always was).
         distance = np.ones(k)
-        if (tolerances > 0).any():
+        if settings.rotation_length is not None or (tolerances > 0).any():
             distance = _look_at_distances(start_rotations, root_positions, offset_frames, tables,
                                           layout.effector_rows, data[:, :3])
-        look_scale = np.sqrt(np.maximum(weights, 0.0)) / (np.maximum(tolerances, 0.0) / distance
-                                                          + settings.tolerance_floor)
+        if settings.rotation_length is not None:
+            # The aiming angle weighs like its move at the target, θ·d metres, against
+            # the tolerance (metres at the target) plus the 1 mm floor.
+            look_scale = root_weight * distance / (tolerances + settings.tolerance_floor)
+        else:  # classic: the floor is an angle (1 mrad), the tolerance is read as σ/d
+            look_scale = root_weight / (tolerances / distance + settings.tolerance_floor)
         row_scale[:, -3:] = layout.kind_rows[:, -3:] * (look_scale * (norm > 1e-9))[:, None]  # no direction: ignored
         directions = (data[:, 3:] / np.maximum(norm, 1e-9)[:, None])[..., None]
     return _Problem(
@@ -186,7 +200,15 @@ def _make_problem(local_rotations: np.ndarray, root_positions: np.ndarray, effec
         root_rows=layout.root_rows,
         normal_index=layout.normal_index,
         robust_threshold=float(settings.robust_threshold),
+        strict=((tolerances == 0) & (weights > 0)).reshape(effectors.joint_ids.shape[0], -1),
     )
+
+
+def _demoted(problem: _Problem, demote: np.ndarray, factor: float) -> _Problem:
+    """``problem`` with the effectors marked in ``demote`` ``(B, N)`` weighed ``factor``
+    times less in residual (their ρ scales by ``factor``)."""
+    row_scale = problem.row_scale * np.where(demote.reshape(-1), factor, 1.0)[:, None]
+    return problem._replace(row_scale=row_scale)
 
 
 def _look_at_distances(start_rotations: np.ndarray, start_root: np.ndarray, offset_frames, tables,
@@ -231,7 +253,8 @@ def _evaluate(problem: _Problem, x: np.ndarray, local: np.ndarray, root: np.ndar
     # With m = max(ρ, k) that is ρ²·k/m + k·(m − k), and its Gauss–Newton (IRLS) row
     # weight is sqrt(k/m): 1 inside the threshold.
     squared = (residual * residual).sum(axis=1)  # (K,) ρ²
-    worst = squared.reshape(b, -1).max(axis=1)
+    effector_squared = squared.reshape(b, -1)
+    worst = effector_squared.max(axis=1)
     threshold = problem.robust_threshold
     ratio = None  # None: every effector is inside the threshold (the usual case near the end)
     effector_cost = squared
@@ -241,7 +264,7 @@ def _evaluate(problem: _Problem, x: np.ndarray, local: np.ndarray, root: np.ndar
         effector_cost = squared * ratio + threshold * (clipped - threshold)
     cost = (x * x) @ problem.prior_precision + effector_cost.reshape(b, -1).sum(axis=1)
     if not with_model:
-        return _State(x, local, root, world, cost, worst, None, None)
+        return _State(x, local, root, world, cost, worst, effector_squared, None, None)
 
     # A step Δ_j turns joint j by R_j ← R_j exp(Δ_j): about the world axes = columns of G_j.
     chain = flat_world[problem.chain_rows]  # (K, C, 3, 4)
@@ -280,5 +303,5 @@ def _evaluate(problem: _Problem, x: np.ndarray, local: np.ndarray, root: np.ndar
     side = num_params + 1
     normal = np.bincount(problem.normal_index, (augmented.transpose(0, 2, 1) @ augmented).reshape(-1),
                          minlength=b * side * side).reshape(b, side, side)
-    return _State(x, local, root, world, cost, worst, normal[:, :num_params, :num_params],
+    return _State(x, local, root, world, cost, worst, effector_squared, normal[:, :num_params, :num_params],
                   normal[:, :num_params, num_params])

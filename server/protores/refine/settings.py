@@ -1,7 +1,9 @@
 """Refinement's settings: the iteration count and the knobs of the objective."""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import Optional
 
 from ..effectors import TOLERANCE_FLOOR
 
@@ -43,6 +45,32 @@ class RefineSettings:
         max_joint_step: radians; the largest rotation change of one joint per iteration.
         max_root_step: metres; the largest root move per iteration.
         chunk_size: poses refined together (bounds memory for large evaluation batches).
+        rotation_length: metres per radian for a rotation effector's error: an angle θ
+            weighs like the move ``θ · rotation_length`` of a point that far from the
+            joint (0.1 m, a hand's length: 1° ≈ 1.7 mm). A look-at's aiming angle
+            weighs like its move *at the target* (``θ · distance``), so every residual is
+            metres and one floor (1 mm) makes every kind strict alike. ``None``: the
+            classic reading (an angle's floor is 1 mrad, so 1 mrad weighs like 1 mm).
+        never_worse: a step is kept only if no strict effector ends further from its
+            target than it was in the network's answer (or than ``done_error``,
+            whichever is larger) — so refinement can only improve each one.
+        unreachable_error: after the iterations and the polish, a strict effector
+            still further than this scaled error (2: 2 mm for a position) from its
+            target cannot be met together with the others: the worst such one per pose
+            is *demoted* to ``demoted_tolerance`` and the pose iterates again (another
+            ``iterations``, then a polish), so the other strict effectors are met
+            exactly and it gets as close as it can. ``math.inf`` turns demotion off.
+        demoted_tolerance: the tolerance (metres) a demoted effector is refined with.
+        demotion_rounds: at most this many effectors are demoted per pose.
+        polish_prior_scale: a pose whose strict effectors are still not met after the
+            iterations (and demotions) iterates once more with the prior this much
+            weaker, so a strict effector is met even where the prior resisted it (short
+            levers such as hip and thigh together). 1 turns it off.
+        polish_limit: only strict effectors within this scaled error (10: 1 cm for a
+            position) are polished; further ones are judged by ``unreachable_error``.
+        later_stage_iterations: the iterations of each stage after the first (polish,
+            demotion): at least this many, or the count asked for if larger. Only the
+            poses that need a stage run it, so an easy request costs nothing more.
     """
 
     tolerance_floor: float = TOLERANCE_FLOOR
@@ -56,6 +84,21 @@ class RefineSettings:
     max_joint_step: float = 0.5
     max_root_step: float = 0.25
     chunk_size: int = 256
+    rotation_length: Optional[float] = 0.1
+    never_worse: bool = True
+    unreachable_error: float = 2.0
+    demoted_tolerance: float = 0.1
+    demotion_rounds: int = 2
+    polish_prior_scale: float = 0.01
+    later_stage_iterations: int = 20
+    polish_limit: float = 10.0
+
+    @staticmethod
+    def classic() -> "RefineSettings":
+        """The refinement before posing behaviour (issue 9): angles floored at 1 mrad,
+        no never-worse rule, no demotion — for side-by-side evaluation."""
+        return RefineSettings(rotation_length=None, never_worse=False, unreachable_error=math.inf,
+                              polish_prior_scale=1.0)
 
 
 _DEFAULT_SETTINGS = RefineSettings()
