@@ -346,14 +346,21 @@ def test_degenerate_requests_stay_finite(clip):
     ]
     batch = EffectorBatch.from_effectors(requests)
     start, start_root = local[:1].expand(3, -1, -1, -1), root[:1].expand(3, -1)
-    refined, refined_root = _refined_pose(start, start_root, batch, skeleton.offsets, skeleton.parents, 10)
+    result = refine_pose(start, start_root, batch, skeleton.offsets, skeleton.parents, 10)
+    refined, refined_root = result.local_rotations, result.root_positions
     assert torch.isfinite(refined).all() and torch.isfinite(refined_root).all()
     errors = _errors(skeleton, refined, refined_root, batch)
     assert torch.rad2deg(errors[1]).max() < 0.5  # rotation-only request met
-    # two strict targets 0.69 m apart on one joint: the hand ends between them
-    _, new_positions = _fk(skeleton, refined[2:3], refined_root[2:3])
-    middle = positions[0, hand]
-    assert (new_positions[0, hand] - middle).norm().item() < 0.05
+    # two strict targets 0.69 m apart on one joint cannot both be met: one is demoted to
+    # best effort, the other is met (the classic refinement ended between them)
+    assert result.demoted[2].sum().item() == 1
+    kept = int((~result.demoted[2][:2]).nonzero()[0])
+    assert errors[2, kept].item() < 1e-3
+    assert errors[2, 1 - kept].item() == pytest.approx(0.4 * math.sqrt(3.0), abs=2e-3)
+    classic = refine_pose(start, start_root, batch, skeleton.offsets, skeleton.parents, 10,
+                          settings=RefineSettings.classic())
+    _, new_positions = _fk(skeleton, classic.local_rotations[2:3], classic.root_positions[2:3])
+    assert (new_positions[0, hand] - positions[0, hand]).norm().item() < 0.05
 
 
 def _hip_look_at_requests(skeleton, rotations, positions, start_positions, frame, tolerance, distance):

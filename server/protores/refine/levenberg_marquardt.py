@@ -8,7 +8,8 @@ import numpy as np
 
 from ..effectors import EffectorBatch
 from .geometry import _exp
-from .objective import _demoted, _evaluate, _make_problem, _Problem, _State
+from ..effectors import POSITION
+from .objective import _demoted, _evaluate, _make_problem, _numpy, _Problem, _State
 from .settings import RefineSettings
 
 
@@ -75,7 +76,7 @@ def _keep(take: np.ndarray, state: _State, pose: _Pose) -> _Pose:
 
 
 def _iterate(problem: _Problem, state: _State, iterations: int, settings: RefineSettings, active: np.ndarray,
-             ignored: np.ndarray, bound: Optional[np.ndarray], safe: _Pose
+             ignored: np.ndarray, bound: Optional[np.ndarray], safe: _Pose, limit: Optional[np.ndarray] = None
              ) -> Tuple[_State, np.ndarray, np.ndarray, _Pose, np.ndarray]:
     """Up to ``iterations`` Levenberg–Marquardt iterations of the ``active`` poses.
 
@@ -84,7 +85,8 @@ def _iterate(problem: _Problem, state: _State, iterations: int, settings: Refine
     negligible fraction either way (a rejected overshoot changes it a lot, so that pose
     keeps iterating). Stopping per pose keeps a batched answer identical to the same
     request solved alone. ``safe`` follows each kept step whose effectors are all within
-    ``bound`` (their ρ², ``None``: no bound). Returns the state, per pose the steps kept
+    ``bound`` (their ρ², ``None``: no bound); ``limit`` ``(B,)`` caps each pose's
+    iterations below ``iterations``. Returns the state, per pose the steps kept
     and the iterations run, ``safe``, and which poses were still improving when the
     iterations ran out.
     """
@@ -99,6 +101,8 @@ def _iterate(problem: _Problem, state: _State, iterations: int, settings: Refine
     iterations_run = np.zeros(b, dtype=np.int64)
     active = active & ~met(state)
     for iteration in range(iterations):
+        if limit is not None:
+            active &= iterations_run < limit
         if not active.any():
             break
         iterations_run += active
@@ -124,14 +128,25 @@ def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effec
     iterations run, world (B, J, 3, 4) or None, demoted (B, N) bool)`` (``world`` is the
     FK of the result, None if unchanged).
 
-    Stages, each of at most ``iterations`` iterations and each run only by the poses
-    that need it: (1) the objective as documented; (2) up to ``demotion_rounds`` times,
-    the strict effector furthest off (if further than ``unreachable_error``) is demoted
-    and the pose iterates again; (3) poses whose strict effectors are still not met
-    iterate with the prior ``polish_prior_scale`` times weaker, so the strict effectors
-    win over it (a constrained solve by continuation). With ``never_worse`` the answer
-    is the last kept iterate in which no strict effector (demoted ones aside) is
-    further off than in the network's answer or than ``done_error``.
+    ``iterations`` is each pose's budget over all stages; a stage runs at most
+    ``stage_iterations`` of it, and only for the poses that need that stage:
+
+    1. the objective as documented, until the pose is met or stops improving;
+    2. **polish**: strict effectors still off by at most ``polish_limit`` (a short lever
+       the prior resisted) iterate with the prior ``polish_prior_scale`` times weaker;
+    3. **demotion**: a strict effector still further off than ``unreachable_error``
+       cannot be met with the others; the worst one per pose is refined with
+       ``demoted_tolerance`` instead, so the others are met exactly and it gets as close
+       as it can (a demoted position with the weaker prior: the body reaches for it; a
+       demoted rotation or look-at with the full prior: the body does not contort for
+       it). One that comes within ``polish_limit`` was only slow and is strict again.
+       Then 2 again, up to ``demotion_rounds`` times;
+    4. **settle**: where an effector was demoted, the others are polished once more
+       without its pull (which moved them by a fraction of a millimetre).
+
+    With ``never_worse`` the answer is the last kept iterate in which no strict effector
+    (demoted ones aside) is further off than in the network's answer or than
+    ``done_error``, whichever is larger.
     """
     b, num_joints = local_rotations.shape[:2]
     problem = _make_problem(local_rotations, root_positions, effectors, offsets, parents, settings)
@@ -146,54 +161,49 @@ def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effec
     done = settings.done_error ** 2
     # Never worse: the answer is the last kept iterate whose strict effectors are all
     # within their start ρ² (or "met"); the start itself qualifies.
-    bound = None
+    start_bound = bound = None
     if settings.never_worse:
-        bound = np.where(problem.strict, np.maximum(state.effector_squared, done) * (1.0 + 1e-9), np.inf)
+        start_bound = bound = np.where(problem.strict, np.maximum(state.effector_squared, done) * (1.0 + 1e-9),
+                                       np.inf)
     safe = _Pose(state.local_rotations, state.root_positions, state.world)
-    counts = [np.zeros(b, dtype=np.int64), np.zeros(b, dtype=np.int64)]  # steps kept, iterations run
+    accepted_steps = np.zeros(b, dtype=np.int64)
+    iterations_run = np.zeros(b, dtype=np.int64)
+    full_prior = problem.prior_precision
+    weak_prior = full_prior * settings.polish_prior_scale
 
-    later = max(iterations, settings.later_stage_iterations)
-
-    def stage(stage_problem: _Problem, poses: np.ndarray, count: int, fresh: bool = True) -> np.ndarray:
-        """Iterate ``poses`` up to ``count`` times; returns those still improving at the end."""
-        nonlocal state, safe
-        if fresh:  # a changed objective (or a restart): its cost and model at the current pose
+    def stage(stage_problem: _Problem, poses: np.ndarray, fresh: bool = True) -> None:
+        """Iterate ``poses`` within their remaining budget (at most ``stage_iterations``)."""
+        nonlocal state, safe, accepted_steps, iterations_run
+        left = np.minimum(iterations - iterations_run, settings.stage_iterations)
+        poses = poses & (left > 0)
+        if not poses.any():
+            return
+        if fresh:  # a changed objective: its cost and model at the current pose
             state = _evaluate(stage_problem, state.x, state.local_rotations, state.root_positions, with_model=True)
-        state, steps, ran, safe, unfinished = _iterate(stage_problem, state, count, settings, poses, demoted, bound,
-                                                       safe)
-        counts[0] += steps
-        counts[1] += ran
-        return unfinished
+        state, steps, ran, safe, _ = _iterate(stage_problem, state, int(left[poses].max()), settings,
+                                              poses, demoted, bound, safe, limit=left)
+        accepted_steps = accepted_steps + steps
+        iterations_run = iterations_run + ran
 
-    def worst_strict() -> np.ndarray:
-        """(B,) the largest ρ² among strict effectors not demoted."""
-        return np.where(problem.strict & ~demoted, state.effector_squared, 0.0).max(axis=1)
+    def strict_squared() -> np.ndarray:
+        """(B, N) ρ² of the strict effectors not demoted (0 elsewhere)."""
+        return np.where(problem.strict & ~demoted, state.effector_squared, 0.0)
 
-    def polished(stage_problem: _Problem) -> _Problem:
-        return stage_problem._replace(prior_precision=stage_problem.prior_precision * settings.polish_prior_scale)
-
-    polish = iterations > 0 and settings.polish_prior_scale < 1.0
-    rounds = settings.demotion_rounds if iterations > 0 and math.isfinite(settings.unreachable_error) else 0
-    factor = settings.tolerance_floor / (settings.demoted_tolerance + settings.tolerance_floor)
-    start_bound = bound
-    unfinished = stage(problem, np.ones(b, dtype=bool), iterations, fresh=False)
-    if later > iterations and polish and unfinished.any():
-        # Still improving when the iterations ran out: more before judging the pose.
-        stage(problem, unfinished & (worst_strict() > done), later - iterations)
-    for round_index in range(rounds + 1):
-        # Small leftovers (a short lever the prior resisted): polish them away.
-        worst = worst_strict()
+    def polish() -> None:
+        worst = strict_squared().max(axis=1)
         small = (worst > done) & (worst <= settings.polish_limit ** 2)
-        if polish and small.any():
-            stage(polished(problem), small, later)
-        if round_index == rounds:
-            break
-        # A strict effector still far off cannot be met with the others: demote the
-        # worst one per pose, so the rest are met exactly and it gets as close as it
-        # can (with the full prior, so the pose stays natural).
-        candidates = np.where(problem.strict & ~demoted, state.effector_squared, 0.0)
+        if settings.polish_prior_scale < 1.0 and small.any():
+            stage(problem._replace(prior_precision=weak_prior), small)
+
+    stage(problem, np.ones(b, dtype=bool), fresh=False)
+    polish()
+    factor = settings.tolerance_floor / (settings.demoted_tolerance + settings.tolerance_floor)
+    rounds = settings.demotion_rounds if math.isfinite(settings.unreachable_error) else 0
+    for _ in range(rounds):
+        candidates = strict_squared()
         worst_row = candidates.argmax(axis=1)
         unreachable = candidates[np.arange(b), worst_row] > settings.unreachable_error ** 2
+        unreachable &= iterations_run < iterations
         if not unreachable.any():
             break
         demote = np.zeros_like(demoted)
@@ -202,16 +212,29 @@ def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effec
         problem = _demoted(problem, demote, factor)
         if bound is not None:
             bound = np.where(demote, np.inf, bound)
-        stage(problem, unreachable, later)
-        # One that came within the polish limit was only slow, not out of reach: strict again.
+        # A pose reaches for a demoted position (weak prior) but not for a rotation or look-at.
+        demoted_kind = _numpy(effectors.types, np.int64)[np.arange(b), worst_row]
+        reach = (unreachable & (demoted_kind == POSITION))[:, None]
+        stage(problem._replace(prior_precision=np.where(reach, weak_prior, full_prior)), unreachable)
+        problem = problem._replace(prior_precision=full_prior)
         back = demote & (state.effector_squared <= (settings.polish_limit * factor) ** 2)
-        if back.any():
+        if back.any():  # only slow, not out of reach: strict again
             demoted &= ~back
             problem = _demoted(problem, back, 1.0 / factor)
             if bound is not None:
                 bound = np.where(back, start_bound, bound)
             state = _evaluate(problem, state.x, state.local_rotations, state.root_positions, with_model=True)
-    accepted_steps, iterations_run = counts
+        polish()
+    if demoted.any():
+        # The pull of a demoted effector still moves the others a little (a fraction of a
+        # millimetre): a last polish without it lands them while it stays where it got.
+        worst = strict_squared().max(axis=1)
+        settle = demoted.any(axis=1) & (worst > done)
+        if settle.any():
+            # The prior measured from here (x = 0): joints that only served the demoted
+            # effector stay where they got instead of relaxing back.
+            state = state._replace(x=np.where(settle[:, None], 0.0, state.x))
+            stage(_demoted(problem, demoted, 0.0)._replace(prior_precision=weak_prior), settle)
     if bound is not None:
         # Where the final iterate broke the bound, answer the last one that kept it.
         final_ok = (np.where(demoted, 0.0, state.effector_squared) <= bound).all(axis=1)

@@ -26,7 +26,7 @@ class _Problem(NamedTuple):
     start_root: np.ndarray  # (B, 3)
     offset_frames: np.ndarray  # (J, 4, 4)
     tables: _SkeletonTables
-    prior_precision: np.ndarray  # (P,) 1/σ² per unknown
+    prior_precision: np.ndarray  # (P,) or (B, P) 1/σ² per unknown
     step_limits: np.ndarray  # (J + 1, 1) largest step norm per joint (radians), then the root's (metres)
     effector_rows: np.ndarray  # (K,) row of the effector's joint in world.reshape(B·J, 3, 4)
     chain_rows: np.ndarray  # (K, C) rows of the joints at or above it (padded)
@@ -262,7 +262,7 @@ def _evaluate(problem: _Problem, x: np.ndarray, local: np.ndarray, root: np.ndar
         clipped = np.maximum(np.sqrt(squared), threshold)
         ratio = threshold / clipped
         effector_cost = squared * ratio + threshold * (clipped - threshold)
-    cost = (x * x) @ problem.prior_precision + effector_cost.reshape(b, -1).sum(axis=1)
+    cost = ((x * x) * problem.prior_precision).sum(axis=1) + effector_cost.reshape(b, -1).sum(axis=1)
     if not with_model:
         return _State(x, local, root, world, cost, worst, effector_squared, None, None)
 

@@ -9,14 +9,13 @@ from ..effectors import TOLERANCE_FLOOR
 
 __all__ = ["RECOMMENDED_REFINE_ITERATIONS", "RefineSettings"]
 
-# Chosen by measurement (benchmarks/bench_refine.py; README "Exact effectors"): the
-# smallest count that lands strict positional effectors within 1 mm at p95 on the CMU
-# five-point, random and look-at benchmark files from the shipped model's answers. Iterations stop earlier once every
-# effector is met. Each one costs about 0.4–0.6 ms at batch 1 on the project's CPU.
-# It is what to ask for when effectors must be exact; the server's default for requests
-# that leave ``refine_iterations`` at 0 is a separate setting (off unless configured:
-# ``protores.service.server.SERVE_DEFAULT_REFINE_ITERATIONS``).
-RECOMMENDED_REFINE_ITERATIONS = 5
+# A pose's budget over all of refinement's stages (see levenberg_marquardt): chosen by
+# measurement (benchmarks/bench_refine.py) as the smallest count with which every strict
+# positional effector of the CMU paper-protocol files ends within 1 mm (max) and pinned
+# feet stay within 1 mm of their pins beside an unreachable hand. Poses stop as soon as
+# their effectors are met — most after 2–5 iterations — so the count bounds the hard
+# cases' cost, not the usual one.
+RECOMMENDED_REFINE_ITERATIONS = 30
 
 
 @dataclass(frozen=True)
@@ -68,9 +67,9 @@ class RefineSettings:
             levers such as hip and thigh together). 1 turns it off.
         polish_limit: only strict effectors within this scaled error (10: 1 cm for a
             position) are polished; further ones are judged by ``unreachable_error``.
-        later_stage_iterations: the iterations of each stage after the first (polish,
-            demotion): at least this many, or the count asked for if larger. Only the
-            poses that need a stage run it, so an easy request costs nothing more.
+        stage_iterations: the most iterations of one stage (the first, each polish,
+            each demotion) out of a pose's budget. Only the poses that need a stage run
+            it, so an easy request costs no more.
     """
 
     tolerance_floor: float = TOLERANCE_FLOOR
@@ -87,10 +86,10 @@ class RefineSettings:
     rotation_length: Optional[float] = 0.1
     never_worse: bool = True
     unreachable_error: float = 2.0
-    demoted_tolerance: float = 0.1
+    demoted_tolerance: float = 0.01
     demotion_rounds: int = 2
     polish_prior_scale: float = 0.01
-    later_stage_iterations: int = 20
+    stage_iterations: int = 10
     polish_limit: float = 10.0
 
     @staticmethod
