@@ -19,12 +19,16 @@ Conventions: right-handed, Y up, metres; quaternions ``(x, y, z, w)``.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import List, Optional, Tuple
 
 import torch
 
+from .effectors import POSITION, EffectorBatch
 from .refine.settings import RefineSettings
+from .skeleton import Skeleton
 
-__all__ = ["PosingOptions", "CurrentPose", "DEFAULT_POSING", "CLASSIC_POSING"]
+__all__ = ["PosingOptions", "CurrentPose", "DEFAULT_POSING", "CLASSIC_POSING", "contact_joints", "leg_joints",
+           "grounding_effectors"]
 
 
 @dataclass(frozen=True)
@@ -45,16 +49,105 @@ class PosingOptions:
     """How the solver completes a request (defaults: the documented behaviour).
 
     Attributes:
-        ground_free_feet: keep the feet on the floor when no effector is on the hips or
-            a leg.
+        ground_free_feet: when no effector is on a leg (thigh, shin, foot, toe), soft
+            position effectors (tolerance ``ground_tolerance``) hold the foot and toe
+            joints where the network put them, moved vertically onto the floor; where
+            that moved them by more than ``ground_margin`` the network answers again
+            with them, and refinement keeps them. Strict effectors win over them: a hand
+            held higher than the body can reach lifts the feet.
         floor_height: the floor's Y, metres (the training data's floor is 0).
+        foot_clearance: metres; the lowest foot joint's height above the floor when the
+            foot is on it (0.03: the CMU training split's first quartile of the lowest
+            foot joint's height — the toe joint sits a few centimetres up).
+        ground_margin: metres; feet already this close to the floor are left alone.
+        ground_tolerance: metres; the tolerance of the implicit foot effectors.
         refine: the refinement's settings.
     """
 
     ground_free_feet: bool = True
     floor_height: float = 0.0
+    foot_clearance: float = 0.03
+    ground_margin: float = 0.01
+    ground_tolerance: float = 0.005
     refine: RefineSettings = field(default_factory=RefineSettings)
 
 
 DEFAULT_POSING = PosingOptions()
 CLASSIC_POSING = PosingOptions(ground_free_feet=False, refine=RefineSettings.classic())
+
+
+def contact_joints(skeleton: Skeleton) -> List[int]:
+    """Joints that touch the floor when the character stands: those within 15 cm of the
+    lowest joint of the rest pose (CMU: both feet and toes)."""
+    heights = rest_heights(skeleton)
+    lowest = min(heights)
+    return [j for j, h in enumerate(heights) if h <= lowest + 0.15]
+
+
+def leg_joints(skeleton: Skeleton) -> List[int]:
+    """The contact joints and their ancestors below the root (thighs, shins, feet, toes)."""
+    legs = set()
+    for joint in contact_joints(skeleton):
+        while joint > 0 and joint not in legs:
+            legs.add(joint)
+            joint = skeleton.parents[joint]
+    return sorted(legs)
+
+
+def rest_heights(skeleton: Skeleton) -> List[float]:
+    """Each joint's height (Y, metres) in the rest pose, the root at 0."""
+    heights: List[float] = []
+    for joint, parent in enumerate(skeleton.parents):
+        heights.append(float(skeleton.offsets[joint][1]) + (heights[parent] if parent >= 0 else 0.0))
+    return heights
+
+
+def grounding_effectors(batch: EffectorBatch, global_positions: torch.Tensor, contacts: List[int],
+                        legs: List[int], options: PosingOptions) -> Optional[Tuple[torch.Tensor, EffectorBatch]]:
+    """Soft foot effectors for the requests that leave the legs free while the network put
+    the feet off the floor; ``None`` when no request needs them.
+
+    Args:
+        batch: ``B`` requests (relative weights).
+        global_positions: ``(B, J, 3)`` the network's answer to them.
+        contacts, legs: :func:`contact_joints` and :func:`leg_joints` of the skeleton.
+
+    Returns:
+        ``(moved, batch')``: a ``(B,)`` bool mask of the requests whose feet were off the
+        floor by more than ``ground_margin`` (the network must answer them again), and the
+        batch with ``len(contacts)`` rows appended to every request: for each request that
+        leaves the legs free, its contact joints' positions in the network's answer moved
+        vertically so the lowest sits ``foot_clearance`` above ``floor_height`` (weight 0,
+        i.e. padding, for the others). Refinement keeps them even where the network had
+        the feet right, so reaching a hand does not lift the body.
+    """
+    real = batch.weights > 0
+    on_legs = torch.zeros_like(real)
+    for joint in legs:
+        on_legs |= real & (batch.joint_ids == joint)
+    free = ~on_legs.any(dim=1)
+    feet = global_positions[:, contacts]  # (B, C, 3)
+    lowest = feet[..., 1].min(dim=1).values
+    lift = options.floor_height + options.foot_clearance - lowest  # (B,)
+    if not bool(free.any()):
+        return None
+    moved = free & (lift.abs() > options.ground_margin)
+    lift = torch.where(moved, lift, torch.zeros_like(lift))
+    b, c = feet.shape[:2]
+    targets = feet.clone()
+    targets[..., 1] += lift[:, None]
+    dtype, device = batch.data.dtype, batch.data.device
+    joint_ids = torch.tensor(contacts, dtype=batch.joint_ids.dtype, device=device).expand(b, c)
+    types = torch.full((b, c), POSITION, dtype=batch.types.dtype, device=device)
+    data = torch.cat((targets.to(dtype), torch.zeros(b, c, 3, dtype=dtype, device=device)), dim=2)
+    tolerances = torch.full((b, c), options.ground_tolerance, dtype=dtype, device=device)
+    weights = free.to(dtype)[:, None].expand(b, c)
+    extended = EffectorBatch(
+        torch.cat((batch.joint_ids, joint_ids), dim=1),
+        torch.cat((batch.types, types), dim=1),
+        torch.cat((batch.data, data), dim=1),
+        torch.cat((batch.tolerances, tolerances), dim=1),
+        torch.cat((batch.weights, weights), dim=1),
+        validated=batch.validated,
+    )
+    return moved, extended

@@ -25,7 +25,7 @@ from .effectors import EffectorBatch
 from .errors import ProtoresError
 from .fast_forward import FastForward, jit_disabled_by_env
 from .files import file_sha256
-from .posing import DEFAULT_POSING, CurrentPose, PosingOptions
+from .posing import DEFAULT_POSING, CurrentPose, PosingOptions, contact_joints, grounding_effectors, leg_joints
 from .rotations import matrix_to_quaternion
 from .skeleton import Skeleton
 
@@ -83,6 +83,8 @@ class Solver:
         self.skeleton: Skeleton = model.skeleton
         self._offsets = torch.as_tensor(self.skeleton.offsets, dtype=torch.float32, device=self.device)
         self._parents = list(self.skeleton.parents)
+        self._contacts = contact_joints(self.skeleton)
+        self._legs = leg_joints(self.skeleton)
 
     @classmethod
     def load(cls, path=None, device: Union[str, torch.device] = "cpu", threads: Optional[int] = None,
@@ -134,6 +136,25 @@ class Solver:
                 raise ProtoresError(f"{name} must be >= 0")
 
     # ------------------------------------------------------------ solving
+    def _grounded(self, batch: EffectorBatch, pose, posing: PosingOptions):
+        """The network's answer again, with soft foot effectors on the floor, for the
+        requests that leave the legs free (:func:`protores.posing.grounding_effectors`);
+        returns ``(pose, batch)``, the batch with the implicit rows for refinement."""
+        found = grounding_effectors(batch, pose.global_positions, self._contacts, self._legs, posing)
+        if found is None:
+            return pose, batch
+        moved, extended = found
+        rows = moved.nonzero().flatten()
+        if rows.numel() == 0:  # the feet were on the floor: the same answer, the rows for refinement
+            return pose, extended
+        if rows.numel() == batch.batch_size:
+            return self.forward(extended), extended
+        again = self.forward(EffectorBatch(*(getattr(extended, name)[rows] for name in
+                                             ("joint_ids", "types", "data", "tolerances", "weights")),
+                                           validated=extended.validated))
+        merged = type(pose)(*(whole.index_copy(0, rows, part) for whole, part in zip(pose, again)))
+        return merged, extended
+
     def solve(self, batch: EffectorBatch, refine_iterations: int = 0, posing: Optional[PosingOptions] = None,
               current_pose: Optional[CurrentPose] = None) -> SolveResult:
         """Solve ``B`` requests; ``refine_iterations > 0`` refines towards the effectors
@@ -154,6 +175,8 @@ class Solver:
         batch = batch.to(self.device, torch.float32)
         with torch.inference_mode():
             pose = self.forward(batch)
+            if posing.ground_free_feet:
+                pose, batch = self._grounded(batch, pose, posing)
         refine = bool(refine_iterations and refine_iterations > 0)
         if not refine:
             root, local_q, global_pos, global_q = (pose.root_positions, pose.local_quaternions,
