@@ -24,7 +24,7 @@ import queue
 import threading
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Iterator, List, Mapping, Optional, Sequence, Union
+from typing import Iterable, Iterator, List, Mapping, Optional, Sequence, Tuple, Union
 
 import grpc
 import numpy as np
@@ -206,6 +206,7 @@ class Pose:
     solve_seconds: float
     batch_size: int
     refine_iterations: int  # refinement iterations this pose ran (0: none; see the proto)
+    unmet_effectors: Tuple[int, ...] = ()  # strict effectors out of reach (indices into the request's)
 
     @classmethod
     def from_message(cls, message: "pb.SolveResponse") -> "Pose":
@@ -223,16 +224,24 @@ class Pose:
             solve_seconds=float(message.solve_seconds),
             batch_size=int(message.batch_size),
             refine_iterations=int(message.refine_iterations),
+            unmet_effectors=tuple(int(i) for i in message.unmet_effectors),
         )
 
 
 def _request(effectors: Iterable[EffectorLike], sequence: int, return_global: bool,
-             refine_iterations: int) -> "pb.SolveRequest":
-    return pb.SolveRequest(
+             refine_iterations: int, free_feet: bool = False,
+             current_pose: Optional["Pose"] = None) -> "pb.SolveRequest":
+    request = pb.SolveRequest(
         sequence=int(sequence),
         effectors=[_to_message(e) for e in effectors],
-        options=pb.SolveOptions(return_global=bool(return_global), refine_iterations=int(refine_iterations)),
+        options=pb.SolveOptions(return_global=bool(return_global), refine_iterations=int(refine_iterations),
+                                free_feet=bool(free_feet)),
     )
+    if current_pose is not None:
+        request.current_pose.root_position.extend(np.asarray(current_pose.root_position, np.float32).ravel().tolist())
+        request.current_pose.local_rotations.extend(
+            np.asarray(current_pose.local_rotations, np.float32).ravel().tolist())
+    return request
 
 
 # ---------------------------------------------------------------- the client
@@ -317,19 +326,23 @@ class PoseClient:
         return self._skeleton
 
     def solve(self, effectors: Iterable[EffectorLike], return_global: bool = True,
-              refine_iterations: int = 0, sequence: Optional[int] = None) -> Pose:
+              refine_iterations: int = 0, sequence: Optional[int] = None, free_feet: bool = False,
+              current_pose: Optional[Pose] = None) -> Pose:
         """Solve one pose. ``refine_iterations``: 0 = the server's default
-        (``info.default_refine_iterations``), -1 = off, N > 0 = up to N
-        (``protores.refine.RECOMMENDED_REFINE_ITERATIONS`` lands strict effectors)."""
+        (``info.default_refine_iterations``), -1 = off, N > 0 = a budget of up to N
+        (``protores.refine.RECOMMENDED_REFINE_ITERATIONS`` lands strict effectors).
+        ``free_feet`` turns grounding off; ``current_pose`` (a :class:`Pose`, or anything
+        with ``root_position`` (3,) and ``local_rotations`` (J, 4)) is the pose on
+        screen, refined from so a drag moves as little as its effectors need."""
         seq = self._next_sequence() if sequence is None else int(sequence)
-        request = _request(effectors, seq, return_global, refine_iterations)
+        request = _request(effectors, seq, return_global, refine_iterations, free_feet, current_pose)
         return Pose.from_message(self._call(self._stub.Solve, request, "Solve"))
 
     def stream(self, return_global: bool = True, refine_iterations: int = 0,
-               max_unsent: int = 1024, max_unread: int = 256) -> "DragSession":
+               max_unsent: int = 1024, max_unread: int = 256, free_feet: bool = False) -> "DragSession":
         """A live-drag session (latest wins); see :class:`DragSession`."""
         return DragSession(self._stub, self._metadata, return_global, refine_iterations,
-                           max_unsent=max_unsent, max_unread=max_unread)
+                           max_unsent=max_unsent, max_unread=max_unread, free_feet=free_feet)
 
 
 
@@ -349,10 +362,10 @@ class DragSession:
     """
 
     def __init__(self, stub, metadata, return_global: bool, refine_iterations: int,
-                 max_unsent: int = 1024, max_unread: int = 256):
+                 max_unsent: int = 1024, max_unread: int = 256, free_feet: bool = False):
         if max_unsent < 1 or max_unread < 1:
             raise ValueError("max_unsent and max_unread must be >= 1")
-        self._options = (bool(return_global), int(refine_iterations))
+        self._options = (bool(return_global), int(refine_iterations), bool(free_feet))
         self._max_unsent = int(max_unsent)
         self._unsent: "collections.deque" = collections.deque()
         self._unread: "collections.deque" = collections.deque(maxlen=int(max_unread))
@@ -397,14 +410,15 @@ class DragSession:
                 self._finished = True
                 self._cond.notify_all()
 
-    def send(self, effectors: Iterable[EffectorLike]) -> int:
-        """Queue a request with the next sequence number; returns that number."""
+    def send(self, effectors: Iterable[EffectorLike], current_pose: Optional[Pose] = None) -> int:
+        """Queue a request with the next sequence number; returns that number.
+        ``current_pose``: the pose on screen (e.g. :attr:`latest`), see :meth:`PoseClient.solve`."""
         with self._cond:
             if self._closing:
                 raise ServiceError(grpc.StatusCode.FAILED_PRECONDITION, "send after close")
             self.last_sent += 1
             self.sent += 1
-            self._unsent.append(_request(effectors, self.last_sent, *self._options))
+            self._unsent.append(_request(effectors, self.last_sent, *self._options, current_pose=current_pose))
             if len(self._unsent) > self._max_unsent:
                 self._unsent.popleft()
                 self.dropped += 1

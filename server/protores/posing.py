@@ -27,7 +27,7 @@ from .effectors import POSITION, EffectorBatch
 from .refine.settings import RefineSettings
 from .skeleton import Skeleton
 
-__all__ = ["PosingOptions", "CurrentPose", "DEFAULT_POSING", "CLASSIC_POSING", "contact_joints", "leg_joints",
+__all__ = ["PosingOptions", "CurrentPose", "DEFAULT_POSING", "CLASSIC_POSING", "FREE_FEET_POSING", "contact_joints", "leg_joints",
            "grounding_effectors"]
 
 
@@ -73,6 +73,7 @@ class PosingOptions:
 
 
 DEFAULT_POSING = PosingOptions()
+FREE_FEET_POSING = PosingOptions(ground_free_feet=False)
 CLASSIC_POSING = PosingOptions(ground_free_feet=False, refine=RefineSettings.classic())
 
 
@@ -102,8 +103,21 @@ def rest_heights(skeleton: Skeleton) -> List[float]:
     return heights
 
 
+def _feet_of(contacts: List[int], legs: List[int], num_joints: int, parents) -> List[List[int]]:
+    """The contact joints grouped by foot: positions in ``contacts`` of the joints that
+    share their topmost leg joint (the thigh)."""
+    leg_set = set(legs)
+    groups: dict = {}
+    for position, joint in enumerate(contacts):
+        top = joint
+        while parents[top] in leg_set:
+            top = parents[top]
+        groups.setdefault(top, []).append(position)
+    return list(groups.values())
+
+
 def grounding_effectors(batch: EffectorBatch, global_positions: torch.Tensor, contacts: List[int],
-                        legs: List[int], options: PosingOptions) -> Optional[Tuple[torch.Tensor, EffectorBatch]]:
+                        legs: List[int], options: PosingOptions, parents) -> Optional[Tuple[torch.Tensor, EffectorBatch]]:
     """Soft foot effectors for the requests that leave the legs free while the network put
     the feet off the floor; ``None`` when no request needs them.
 
@@ -111,13 +125,16 @@ def grounding_effectors(batch: EffectorBatch, global_positions: torch.Tensor, co
         batch: ``B`` requests (relative weights).
         global_positions: ``(B, J, 3)`` the network's answer to them.
         contacts, legs: :func:`contact_joints` and :func:`leg_joints` of the skeleton.
+        options: the grounding settings.
+        parents: the skeleton's parent indices.
 
     Returns:
         ``(moved, batch')``: a ``(B,)`` bool mask of the requests whose feet were off the
         floor by more than ``ground_margin`` (the network must answer them again), and the
         batch with ``len(contacts)`` rows appended to every request: for each request that
         leaves the legs free, its contact joints' positions in the network's answer moved
-        vertically so the lowest sits ``foot_clearance`` above ``floor_height`` (weight 0,
+        vertically, foot by foot, so each foot's lowest joint sits ``foot_clearance`` above
+        ``floor_height`` (weight 0,
         i.e. padding, for the others). Refinement keeps them even where the network had
         the feet right, so reaching a hand does not lift the body.
     """
@@ -126,16 +143,21 @@ def grounding_effectors(batch: EffectorBatch, global_positions: torch.Tensor, co
     for joint in legs:
         on_legs |= real & (batch.joint_ids == joint)
     free = ~on_legs.any(dim=1)
-    feet = global_positions[:, contacts]  # (B, C, 3)
-    lowest = feet[..., 1].min(dim=1).values
-    lift = options.floor_height + options.foot_clearance - lowest  # (B,)
     if not bool(free.any()):
         return None
-    moved = free & (lift.abs() > options.ground_margin)
-    lift = torch.where(moved, lift, torch.zeros_like(lift))
+    feet = global_positions[:, contacts]  # (B, C, 3)
+    # Each foot (its contact joints: ankle and toe) onto the floor on its own, so a
+    # sparse request stands on both feet.
+    groups = _feet_of(contacts, legs, global_positions.shape[1], parents)
+    lift = torch.zeros(feet.shape[:2], dtype=feet.dtype, device=feet.device)  # (B, C)
+    for members in groups:
+        lowest = feet[:, members, 1].min(dim=1).values
+        lift[:, members] = (options.floor_height + options.foot_clearance - lowest)[:, None]
+    moved = free & (lift.abs() > options.ground_margin).any(dim=1)
+    lift = torch.where(free[:, None], lift, torch.zeros_like(lift))
     b, c = feet.shape[:2]
     targets = feet.clone()
-    targets[..., 1] += lift[:, None]
+    targets[..., 1] += lift
     dtype, device = batch.data.dtype, batch.data.device
     joint_ids = torch.tensor(contacts, dtype=batch.joint_ids.dtype, device=device).expand(b, c)
     types = torch.full((b, c), POSITION, dtype=batch.types.dtype, device=device)

@@ -23,10 +23,11 @@ import torch
 from .checkpoint import DEFAULT_CHECKPOINT, checkpoint_paths, load_checkpoint
 from .effectors import EffectorBatch
 from .errors import ProtoresError
-from .fast_forward import FastForward, jit_disabled_by_env
+from .fast_forward import FastForward, PoseTensors, jit_disabled_by_env
 from .files import file_sha256
 from .posing import DEFAULT_POSING, CurrentPose, PosingOptions, contact_joints, grounding_effectors, leg_joints
-from .rotations import matrix_to_quaternion
+from .kinematics import forward_kinematics
+from .rotations import matrix_to_quaternion, quaternion_to_matrix
 from .skeleton import Skeleton
 
 __all__ = ["Solver", "SolveResult", "MAX_EFFECTORS"]
@@ -49,6 +50,9 @@ class SolveResult:
         refine_iterations: ``(B,)`` int64, the refinement iterations each pose ran (0
             without refinement; at most the count asked for, fewer once its effectors
             were met).
+        demoted: ``(B, N)`` bool, the request's strict effectors that could not be met
+            together with its others and were reached for as far as possible instead
+            (always False without refinement).
     """
 
     root_positions: torch.Tensor
@@ -57,6 +61,7 @@ class SolveResult:
     global_rotations: torch.Tensor
     solve_seconds: float
     refine_iterations: Optional[torch.Tensor] = None
+    demoted: Optional[torch.Tensor] = None
 
 
 class Solver:
@@ -136,11 +141,30 @@ class Solver:
                 raise ProtoresError(f"{name} must be >= 0")
 
     # ------------------------------------------------------------ solving
+    def _pose_of(self, current: CurrentPose, batch_size: int) -> PoseTensors:
+        """A client's current pose as the network's output would be (FK included)."""
+        local_q = torch.as_tensor(current.local_rotations, dtype=torch.float32, device=self.device)
+        root = torch.as_tensor(current.root_positions, dtype=torch.float32, device=self.device)
+        j = self.skeleton.num_joints
+        if tuple(local_q.shape) != (batch_size, j, 4) or tuple(root.shape) != (batch_size, 3):
+            raise ProtoresError(f"current_pose must hold ({batch_size}, {j}, 4) local rotations and ({batch_size}, 3) "
+                                f"root positions, got {tuple(local_q.shape)} and {tuple(root.shape)}")
+        if not (bool(torch.isfinite(local_q).all()) and bool(torch.isfinite(root).all())):
+            raise ProtoresError("current_pose contains NaN or infinite values")
+        norms = local_q.norm(dim=-1, keepdim=True)
+        if bool((norms < 1e-6).any()):
+            raise ProtoresError("current_pose has a zero quaternion")
+        local_q = local_q / norms
+        local = quaternion_to_matrix(local_q)
+        global_rot, global_pos = forward_kinematics(local, root, self._offsets, self._parents)
+        return PoseTensors(root, local, global_pos, global_rot, local_q, matrix_to_quaternion(global_rot))
+
     def _grounded(self, batch: EffectorBatch, pose, posing: PosingOptions):
         """The network's answer again, with soft foot effectors on the floor, for the
         requests that leave the legs free (:func:`protores.posing.grounding_effectors`);
         returns ``(pose, batch)``, the batch with the implicit rows for refinement."""
-        found = grounding_effectors(batch, pose.global_positions, self._contacts, self._legs, posing)
+        found = grounding_effectors(batch, pose.global_positions, self._contacts, self._legs, posing,
+                                               self._parents)
         if found is None:
             return pose, batch
         moved, extended = found
@@ -161,8 +185,11 @@ class Solver:
         with at most that many iterations per pose (``<= 0``: the network's answer).
 
         ``posing`` (:class:`~protores.posing.PosingOptions`, ``None``: the defaults) says
-        how what the request leaves open is completed; ``current_pose`` is the pose the
-        client showed before this request (for coherent drags), or ``None``.
+        how what the request leaves open is completed. ``current_pose``
+        (:class:`~protores.posing.CurrentPose`, one per request) is the pose the client
+        shows before this request: with refinement on, the answer is refined from it
+        instead of from the network's answer, so a drag moves the pose as little as its
+        effectors need (coherent from step to step); without refinement it is ignored.
 
         A batch marked ``validated`` (by the service's request validation) is not checked
         again and already has relative weights.
@@ -173,11 +200,22 @@ class Solver:
             self.check(batch)
             batch = batch.with_relative_weights()
         batch = batch.to(self.device, torch.float32)
-        with torch.inference_mode():
-            pose = self.forward(batch)
-            if posing.ground_free_feet:
-                pose, batch = self._grounded(batch, pose, posing)
+        requested = batch.num_effectors
         refine = bool(refine_iterations and refine_iterations > 0)
+        with torch.inference_mode():
+            if current_pose is not None and refine:
+                # A drag: refine from the pose on screen, so it changes as little as the
+                # effectors need (the network's answer to each step alone may jump).
+                pose = self._pose_of(current_pose, batch.batch_size)
+                if posing.ground_free_feet:
+                    found = grounding_effectors(batch, pose.global_positions, self._contacts, self._legs, posing,
+                                               self._parents)
+                    batch = batch if found is None else found[1]
+            else:
+                pose = self.forward(batch)
+                if posing.ground_free_feet:
+                    pose, batch = self._grounded(batch, pose, posing)
+        demoted = torch.zeros(batch.batch_size, requested, dtype=torch.bool)
         if not refine:
             root, local_q, global_pos, global_q = (pose.root_positions, pose.local_quaternions,
                                                    pose.global_positions, pose.global_quaternions)
@@ -191,10 +229,11 @@ class Solver:
             local, root = refined.local_rotations, refined.root_positions
             global_rot, global_pos = refined.global_rotations, refined.global_positions
             iterations = refined.iterations
+            demoted = refined.demoted[:, :requested]
             with torch.inference_mode():
                 local_q, global_q = matrix_to_quaternion(local), matrix_to_quaternion(global_rot)
         result = SolveResult(root_positions=root.float(), local_rotations=local_q.float(),
                              global_positions=global_pos.float(), global_rotations=global_q.float(),
-                             solve_seconds=0.0, refine_iterations=iterations)
+                             solve_seconds=0.0, refine_iterations=iterations, demoted=demoted)
         result.solve_seconds = time.perf_counter() - start
         return result

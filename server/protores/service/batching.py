@@ -29,12 +29,14 @@ import queue
 import threading
 import time
 from dataclasses import dataclass, field
-from typing import Callable, Dict, List, Optional
+from typing import Callable, Dict, List, Optional, Tuple
 
 import numpy as np
+import torch
 
 from ..effectors import EffectorBatch
 from ..errors import ProtoresError
+from ..posing import FREE_FEET_POSING, CurrentPose
 
 __all__ = ["SolveJob", "SolvedPose", "Batcher", "NonFiniteSolution"]
 
@@ -56,6 +58,7 @@ class SolvedPose:
     solve_seconds: float  # the whole forward pass (+ refinement) this request shared
     batch_size: int  # requests in that pass
     refine_iterations: int  # refinement iterations this pose ran (0: not refined)
+    unmet_effectors: Tuple[int, ...] = ()  # strict effectors refinement could not meet with the others
 
 
 @dataclass
@@ -70,6 +73,8 @@ class SolveJob:
 
     batch: Optional[EffectorBatch]
     refine_iterations: int
+    free_feet: bool = False
+    current_pose: Optional[Tuple[np.ndarray, np.ndarray]] = None  # (J, 4) xyzw, (3,)
     sequence: int = 0
     return_global: bool = False
     skipped: int = 0
@@ -90,6 +95,11 @@ class SolveJob:
 
 
 _STOP = object()
+
+
+def _group_key(job: SolveJob) -> tuple:
+    """Jobs solved in one pass must agree on these (the solver takes them per batch)."""
+    return job.refine_iterations, job.free_feet, job.current_pose is not None and job.refine_iterations > 0
 
 
 class Batcher:
@@ -158,11 +168,11 @@ class Batcher:
             with self._solving:
                 jobs, stopping = self._gather(first)
                 self._last_batch_size = len(jobs)
-                groups: Dict[int, List[SolveJob]] = {}
+                groups: Dict[tuple, List[SolveJob]] = {}
                 for job in self._prepared(jobs):
-                    groups.setdefault(job.refine_iterations, []).append(job)
-                for iterations, group in groups.items():
-                    self._solve_group(group, iterations)
+                    groups.setdefault(_group_key(job), []).append(job)
+                for group in groups.values():
+                    self._solve_group(group, group[0].refine_iterations)
             if stopping:
                 # drain what arrived before the stop so no caller waits forever
                 while True:
@@ -189,9 +199,17 @@ class Batcher:
         return ready
 
     def _solve_group(self, jobs: List[SolveJob], iterations: int) -> None:
+        """Solve jobs that share :func:`_group_key` in one pass."""
         try:
             batch = jobs[0].batch if len(jobs) == 1 else EffectorBatch.concatenate([j.batch for j in jobs])
-            result = self.solver.solve(batch, refine_iterations=iterations)
+            posing = FREE_FEET_POSING if jobs[0].free_feet else None
+            current = None
+            if jobs[0].current_pose is not None and iterations > 0:
+                current = CurrentPose(torch.from_numpy(np.stack([j.current_pose[0] for j in jobs])),
+                                      torch.from_numpy(np.stack([j.current_pose[1] for j in jobs])))
+            result = self.solver.solve(batch, refine_iterations=iterations, posing=posing, current_pose=current)
+            unmet = [()] * len(jobs) if result.demoted is None else [
+                tuple(int(k) for k in row.nonzero().flatten().tolist()) for row in result.demoted]
             root = result.root_positions.detach().cpu().numpy()
             local = result.local_rotations.detach().cpu().numpy()
             positions = result.global_positions.detach().cpu().numpy()
@@ -213,4 +231,4 @@ class Batcher:
                                                    "nothing was sent"))
                 continue
             job.finish(SolvedPose(root[i], local[i], positions[i], rotations[i],
-                                  float(result.solve_seconds), len(jobs), int(ran[i])))
+                                  float(result.solve_seconds), len(jobs), int(ran[i]), unmet[i]))

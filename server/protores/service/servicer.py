@@ -134,6 +134,8 @@ class PoseServicer(pb_grpc.PoseServiceServicer):
         job.refine_iterations = self.default_refine_iterations if refine == 0 else max(refine, 0)
         job.sequence = valid.sequence
         job.return_global = valid.return_global
+        job.free_feet = valid.free_feet
+        job.current_pose = valid.current_pose
         return job
 
     def make_response(self, job: SolveJob) -> "pb.SolveResponse":
@@ -145,6 +147,7 @@ class PoseServicer(pb_grpc.PoseServiceServicer):
             solve_seconds=pose.solve_seconds,
             batch_size=pose.batch_size,
             refine_iterations=pose.refine_iterations,
+            unmet_effectors=pose.unmet_effectors,
         )
         if job.return_global:
             return fill_response(response, pose.root_position, pose.local_rotations,

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Dict, Sequence
+from typing import Dict, Optional, Sequence, Tuple
 
 import numpy as np
 import torch
@@ -47,6 +47,8 @@ class ValidRequest:
     batch: EffectorBatch
     return_global: bool
     refine_iterations: int
+    free_feet: bool = False
+    current_pose: Optional[Tuple[np.ndarray, np.ndarray]] = None  # (J, 4) xyzw, (3,) metres
 
 
 def _finite_vector(values: Sequence[float], effector: str, name: str,
@@ -205,4 +207,27 @@ def validate_request(request, joint_index: Dict[str, int], max_effectors: int) -
     ids = torch.from_numpy(np.array([[joint_ids], [kinds]], dtype=np.int64))  # (2, 1, N)
     batch = EffectorBatch(joint_ids=ids[0], types=ids[1], data=numbers[..., :6],
                           tolerances=numbers[..., 6], weights=numbers[..., 7], validated=True)
-    return ValidRequest(int(request.sequence), batch, bool(options.return_global), refine)
+    current = _current_pose(request, num_joints) if request.HasField("current_pose") else None
+    return ValidRequest(int(request.sequence), batch, bool(options.return_global), refine,
+                        free_feet=bool(options.free_feet), current_pose=current)
+
+
+def _current_pose(request, num_joints: int) -> Tuple[np.ndarray, np.ndarray]:
+    """``current_pose`` as ``(local rotations (J, 4), root (3,))`` float32, checked."""
+    pose = request.current_pose
+    root = np.asarray(pose.root_position, dtype=np.float64)
+    local = np.asarray(pose.local_rotations, dtype=np.float64)
+    if root.shape != (3,):
+        raise RequestError(f"current_pose.root_position: {root.size} floats; 3 expected (metres)")
+    if local.shape != (4 * num_joints,):
+        raise RequestError(f"current_pose.local_rotations: {local.size} floats; {4 * num_joints} expected "
+                           f"(4 per joint, {num_joints} joints)")
+    if not np.isfinite(root).all():
+        raise RequestError("current_pose.root_position: not finite (NaN or infinity)")
+    if not np.isfinite(local).all():
+        raise RequestError("current_pose.local_rotations: not finite (NaN or infinity)")
+    local = local.reshape(num_joints, 4)
+    norms = np.sqrt((local * local).sum(axis=1))
+    if (norms < 1e-6).any():
+        raise RequestError(f"current_pose.local_rotations: joint {int(np.argmax(norms < 1e-6))} has a zero quaternion")
+    return (local / norms[:, None]).astype(np.float32), root.astype(np.float32)

@@ -10,6 +10,14 @@ EFFECTOR_TYPE_POSITION: EffectorType
 EFFECTOR_TYPE_ROTATION: EffectorType
 EFFECTOR_TYPE_UNSPECIFIED: EffectorType
 
+class CurrentPose(_message.Message):
+    __slots__ = ["local_rotations", "root_position"]
+    LOCAL_ROTATIONS_FIELD_NUMBER: _ClassVar[int]
+    ROOT_POSITION_FIELD_NUMBER: _ClassVar[int]
+    local_rotations: _containers.RepeatedScalarFieldContainer[float]
+    root_position: _containers.RepeatedScalarFieldContainer[float]
+    def __init__(self, root_position: _Optional[_Iterable[float]] = ..., local_rotations: _Optional[_Iterable[float]] = ...) -> None: ...
+
 class Effector(_message.Message):
     __slots__ = ["joint_index", "joint_name", "look_at_direction", "rotation", "target_position", "tolerance", "type", "weight"]
     JOINT_INDEX_FIELD_NUMBER: _ClassVar[int]
@@ -97,25 +105,29 @@ class Skeleton(_message.Message):
     def __init__(self, joint_names: _Optional[_Iterable[str]] = ..., parents: _Optional[_Iterable[int]] = ..., rest_offsets: _Optional[_Iterable[float]] = ..., mirror_pairs: _Optional[_Iterable[int]] = ...) -> None: ...
 
 class SolveOptions(_message.Message):
-    __slots__ = ["refine_iterations", "return_global"]
+    __slots__ = ["free_feet", "refine_iterations", "return_global"]
+    FREE_FEET_FIELD_NUMBER: _ClassVar[int]
     REFINE_ITERATIONS_FIELD_NUMBER: _ClassVar[int]
     RETURN_GLOBAL_FIELD_NUMBER: _ClassVar[int]
+    free_feet: bool
     refine_iterations: int
     return_global: bool
-    def __init__(self, return_global: bool = ..., refine_iterations: _Optional[int] = ...) -> None: ...
+    def __init__(self, return_global: bool = ..., refine_iterations: _Optional[int] = ..., free_feet: bool = ...) -> None: ...
 
 class SolveRequest(_message.Message):
-    __slots__ = ["effectors", "options", "sequence"]
+    __slots__ = ["current_pose", "effectors", "options", "sequence"]
+    CURRENT_POSE_FIELD_NUMBER: _ClassVar[int]
     EFFECTORS_FIELD_NUMBER: _ClassVar[int]
     OPTIONS_FIELD_NUMBER: _ClassVar[int]
     SEQUENCE_FIELD_NUMBER: _ClassVar[int]
+    current_pose: CurrentPose
     effectors: _containers.RepeatedCompositeFieldContainer[Effector]
     options: SolveOptions
     sequence: int
-    def __init__(self, sequence: _Optional[int] = ..., effectors: _Optional[_Iterable[_Union[Effector, _Mapping]]] = ..., options: _Optional[_Union[SolveOptions, _Mapping]] = ...) -> None: ...
+    def __init__(self, sequence: _Optional[int] = ..., effectors: _Optional[_Iterable[_Union[Effector, _Mapping]]] = ..., options: _Optional[_Union[SolveOptions, _Mapping]] = ..., current_pose: _Optional[_Union[CurrentPose, _Mapping]] = ...) -> None: ...
 
 class SolveResponse(_message.Message):
-    __slots__ = ["batch_size", "global_positions", "global_rotations", "local_rotations", "model_id", "refine_iterations", "root_position", "sequence", "skipped", "solve_seconds"]
+    __slots__ = ["batch_size", "global_positions", "global_rotations", "local_rotations", "model_id", "refine_iterations", "root_position", "sequence", "skipped", "solve_seconds", "unmet_effectors"]
     BATCH_SIZE_FIELD_NUMBER: _ClassVar[int]
     GLOBAL_POSITIONS_FIELD_NUMBER: _ClassVar[int]
     GLOBAL_ROTATIONS_FIELD_NUMBER: _ClassVar[int]
@@ -126,6 +138,7 @@ class SolveResponse(_message.Message):
     SEQUENCE_FIELD_NUMBER: _ClassVar[int]
     SKIPPED_FIELD_NUMBER: _ClassVar[int]
     SOLVE_SECONDS_FIELD_NUMBER: _ClassVar[int]
+    UNMET_EFFECTORS_FIELD_NUMBER: _ClassVar[int]
     batch_size: int
     global_positions: _containers.RepeatedScalarFieldContainer[float]
     global_rotations: _containers.RepeatedScalarFieldContainer[float]
@@ -136,7 +149,8 @@ class SolveResponse(_message.Message):
     sequence: int
     skipped: int
     solve_seconds: float
-    def __init__(self, sequence: _Optional[int] = ..., skipped: _Optional[int] = ..., root_position: _Optional[_Iterable[float]] = ..., local_rotations: _Optional[_Iterable[float]] = ..., global_positions: _Optional[_Iterable[float]] = ..., global_rotations: _Optional[_Iterable[float]] = ..., model_id: _Optional[str] = ..., solve_seconds: _Optional[float] = ..., batch_size: _Optional[int] = ..., refine_iterations: _Optional[int] = ...) -> None: ...
+    unmet_effectors: _containers.RepeatedScalarFieldContainer[int]
+    def __init__(self, sequence: _Optional[int] = ..., skipped: _Optional[int] = ..., root_position: _Optional[_Iterable[float]] = ..., local_rotations: _Optional[_Iterable[float]] = ..., global_positions: _Optional[_Iterable[float]] = ..., global_rotations: _Optional[_Iterable[float]] = ..., model_id: _Optional[str] = ..., solve_seconds: _Optional[float] = ..., batch_size: _Optional[int] = ..., refine_iterations: _Optional[int] = ..., unmet_effectors: _Optional[_Iterable[int]] = ...) -> None: ...
 
 class Vec3(_message.Message):
     __slots__ = ["x", "y", "z"]

@@ -45,25 +45,29 @@ namespace Protores.V1 {
             "ASgLMhcucHJvdG9yZXMudjEuUXVhdGVybmlvbhIsChFsb29rX2F0X2RpcmVj",
             "dGlvbhgGIAEoCzIRLnByb3RvcmVzLnYxLlZlYzMSEQoJdG9sZXJhbmNlGAcg",
             "ASgCEhMKBndlaWdodBgIIAEoAkgBiAEBQgcKBWpvaW50QgkKB193ZWlnaHQi",
-            "QAoMU29sdmVPcHRpb25zEhUKDXJldHVybl9nbG9iYWwYASABKAgSGQoRcmVm",
-            "aW5lX2l0ZXJhdGlvbnMYAiABKAUidgoMU29sdmVSZXF1ZXN0EhAKCHNlcXVl",
-            "bmNlGAEgASgEEigKCWVmZmVjdG9ycxgCIAMoCzIVLnByb3RvcmVzLnYxLkVm",
-            "ZmVjdG9yEioKB29wdGlvbnMYAyABKAsyGS5wcm90b3Jlcy52MS5Tb2x2ZU9w",
-            "dGlvbnMi7gEKDVNvbHZlUmVzcG9uc2USEAoIc2VxdWVuY2UYASABKAQSDwoH",
-            "c2tpcHBlZBgCIAEoDRIVCg1yb290X3Bvc2l0aW9uGAMgAygCEhcKD2xvY2Fs",
-            "X3JvdGF0aW9ucxgEIAMoAhIYChBnbG9iYWxfcG9zaXRpb25zGAUgAygCEhgK",
-            "EGdsb2JhbF9yb3RhdGlvbnMYBiADKAISEAoIbW9kZWxfaWQYByABKAkSFQoN",
-            "c29sdmVfc2Vjb25kcxgIIAEoAhISCgpiYXRjaF9zaXplGAkgASgNEhkKEXJl",
-            "ZmluZV9pdGVyYXRpb25zGAogASgFKoABCgxFZmZlY3RvclR5cGUSHQoZRUZG",
-            "RUNUT1JfVFlQRV9VTlNQRUNJRklFRBAAEhoKFkVGRkVDVE9SX1RZUEVfUE9T",
-            "SVRJT04QARIaChZFRkZFQ1RPUl9UWVBFX1JPVEFUSU9OEAISGQoVRUZGRUNU",
-            "T1JfVFlQRV9MT09LX0FUEAMynwIKC1Bvc2VTZXJ2aWNlEj8KB0dldEluZm8S",
-            "Gy5wcm90b3Jlcy52MS5HZXRJbmZvUmVxdWVzdBoXLnByb3RvcmVzLnYxLlNl",
-            "cnZlckluZm8SRQoLR2V0U2tlbGV0b24SHy5wcm90b3Jlcy52MS5HZXRTa2Vs",
-            "ZXRvblJlcXVlc3QaFS5wcm90b3Jlcy52MS5Ta2VsZXRvbhI+CgVTb2x2ZRIZ",
-            "LnByb3RvcmVzLnYxLlNvbHZlUmVxdWVzdBoaLnByb3RvcmVzLnYxLlNvbHZl",
-            "UmVzcG9uc2USSAoLU29sdmVTdHJlYW0SGS5wcm90b3Jlcy52MS5Tb2x2ZVJl",
-            "cXVlc3QaGi5wcm90b3Jlcy52MS5Tb2x2ZVJlc3BvbnNlKAEwAWIGcHJvdG8z"));
+            "UwoMU29sdmVPcHRpb25zEhUKDXJldHVybl9nbG9iYWwYASABKAgSGQoRcmVm",
+            "aW5lX2l0ZXJhdGlvbnMYAiABKAUSEQoJZnJlZV9mZWV0GAMgASgIIj0KC0N1",
+            "cnJlbnRQb3NlEhUKDXJvb3RfcG9zaXRpb24YASADKAISFwoPbG9jYWxfcm90",
+            "YXRpb25zGAIgAygCIqYBCgxTb2x2ZVJlcXVlc3QSEAoIc2VxdWVuY2UYASAB",
+            "KAQSKAoJZWZmZWN0b3JzGAIgAygLMhUucHJvdG9yZXMudjEuRWZmZWN0b3IS",
+            "KgoHb3B0aW9ucxgDIAEoCzIZLnByb3RvcmVzLnYxLlNvbHZlT3B0aW9ucxIu",
+            "CgxjdXJyZW50X3Bvc2UYBCABKAsyGC5wcm90b3Jlcy52MS5DdXJyZW50UG9z",
+            "ZSKHAgoNU29sdmVSZXNwb25zZRIQCghzZXF1ZW5jZRgBIAEoBBIPCgdza2lw",
+            "cGVkGAIgASgNEhUKDXJvb3RfcG9zaXRpb24YAyADKAISFwoPbG9jYWxfcm90",
+            "YXRpb25zGAQgAygCEhgKEGdsb2JhbF9wb3NpdGlvbnMYBSADKAISGAoQZ2xv",
+            "YmFsX3JvdGF0aW9ucxgGIAMoAhIQCghtb2RlbF9pZBgHIAEoCRIVCg1zb2x2",
+            "ZV9zZWNvbmRzGAggASgCEhIKCmJhdGNoX3NpemUYCSABKA0SGQoRcmVmaW5l",
+            "X2l0ZXJhdGlvbnMYCiABKAUSFwoPdW5tZXRfZWZmZWN0b3JzGAsgAygNKoAB",
+            "CgxFZmZlY3RvclR5cGUSHQoZRUZGRUNUT1JfVFlQRV9VTlNQRUNJRklFRBAA",
+            "EhoKFkVGRkVDVE9SX1RZUEVfUE9TSVRJT04QARIaChZFRkZFQ1RPUl9UWVBF",
+            "X1JPVEFUSU9OEAISGQoVRUZGRUNUT1JfVFlQRV9MT09LX0FUEAMynwIKC1Bv",
+            "c2VTZXJ2aWNlEj8KB0dldEluZm8SGy5wcm90b3Jlcy52MS5HZXRJbmZvUmVx",
+            "dWVzdBoXLnByb3RvcmVzLnYxLlNlcnZlckluZm8SRQoLR2V0U2tlbGV0b24S",
+            "Hy5wcm90b3Jlcy52MS5HZXRTa2VsZXRvblJlcXVlc3QaFS5wcm90b3Jlcy52",
+            "MS5Ta2VsZXRvbhI+CgVTb2x2ZRIZLnByb3RvcmVzLnYxLlNvbHZlUmVxdWVz",
+            "dBoaLnByb3RvcmVzLnYxLlNvbHZlUmVzcG9uc2USSAoLU29sdmVTdHJlYW0S",
+            "GS5wcm90b3Jlcy52MS5Tb2x2ZVJlcXVlc3QaGi5wcm90b3Jlcy52MS5Tb2x2",
+            "ZVJlc3BvbnNlKAEwAWIGcHJvdG8z"));
       descriptor = pbr::FileDescriptor.FromGeneratedCode(descriptorData,
           new pbr::FileDescriptor[] { },
           new pbr::GeneratedClrTypeInfo(new[] {typeof(global::Protores.V1.EffectorType), }, null, new pbr::GeneratedClrTypeInfo[] {
@@ -74,9 +78,10 @@ namespace Protores.V1 {
             new pbr::GeneratedClrTypeInfo(typeof(global::Protores.V1.Vec3), global::Protores.V1.Vec3.Parser, new[]{ "X", "Y", "Z" }, null, null, null, null),
             new pbr::GeneratedClrTypeInfo(typeof(global::Protores.V1.Quaternion), global::Protores.V1.Quaternion.Parser, new[]{ "X", "Y", "Z", "W" }, null, null, null, null),
             new pbr::GeneratedClrTypeInfo(typeof(global::Protores.V1.Effector), global::Protores.V1.Effector.Parser, new[]{ "JointIndex", "JointName", "Type", "TargetPosition", "Rotation", "LookAtDirection", "Tolerance", "Weight" }, new[]{ "Joint", "Weight" }, null, null, null),
-            new pbr::GeneratedClrTypeInfo(typeof(global::Protores.V1.SolveOptions), global::Protores.V1.SolveOptions.Parser, new[]{ "ReturnGlobal", "RefineIterations" }, null, null, null, null),
-            new pbr::GeneratedClrTypeInfo(typeof(global::Protores.V1.SolveRequest), global::Protores.V1.SolveRequest.Parser, new[]{ "Sequence", "Effectors", "Options" }, null, null, null, null),
-            new pbr::GeneratedClrTypeInfo(typeof(global::Protores.V1.SolveResponse), global::Protores.V1.SolveResponse.Parser, new[]{ "Sequence", "Skipped", "RootPosition", "LocalRotations", "GlobalPositions", "GlobalRotations", "ModelId", "SolveSeconds", "BatchSize", "RefineIterations" }, null, null, null, null)
+            new pbr::GeneratedClrTypeInfo(typeof(global::Protores.V1.SolveOptions), global::Protores.V1.SolveOptions.Parser, new[]{ "ReturnGlobal", "RefineIterations", "FreeFeet" }, null, null, null, null),
+            new pbr::GeneratedClrTypeInfo(typeof(global::Protores.V1.CurrentPose), global::Protores.V1.CurrentPose.Parser, new[]{ "RootPosition", "LocalRotations" }, null, null, null, null),
+            new pbr::GeneratedClrTypeInfo(typeof(global::Protores.V1.SolveRequest), global::Protores.V1.SolveRequest.Parser, new[]{ "Sequence", "Effectors", "Options", "CurrentPose" }, null, null, null, null),
+            new pbr::GeneratedClrTypeInfo(typeof(global::Protores.V1.SolveResponse), global::Protores.V1.SolveResponse.Parser, new[]{ "Sequence", "Skipped", "RootPosition", "LocalRotations", "GlobalPositions", "GlobalRotations", "ModelId", "SolveSeconds", "BatchSize", "RefineIterations", "UnmetEffectors" }, null, null, null, null)
           }));
     }
     #endregion
@@ -2670,6 +2675,7 @@ namespace Protores.V1 {
     public SolveOptions(SolveOptions other) : this() {
       returnGlobal_ = other.returnGlobal_;
       refineIterations_ = other.refineIterations_;
+      freeFeet_ = other.freeFeet_;
       _unknownFields = pb::UnknownFieldSet.Clone(other._unknownFields);
     }
 
@@ -2700,9 +2706,9 @@ namespace Protores.V1 {
     /// <summary>
     /// Refinement (exact effectors) iterations, at most: 0 = the server's default
     /// (ServerInfo.default_refine_iterations, set by `protores serve
-    /// --default-refine-iterations`), -1 = off, N > 0 = up to N iterations (at most
-    /// 1000). Refinement stops early once the effectors are met; 5 is the
-    /// recommended count for exact effectors.
+    /// --default-refine-iterations`), -1 = off, N > 0 = a budget of up to N
+    /// iterations (at most 1000). Refinement stops early once the effectors are met;
+    /// 30 is the recommended budget for exact effectors (most poses use 2-5).
     /// </summary>
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
@@ -2710,6 +2716,23 @@ namespace Protores.V1 {
       get { return refineIterations_; }
       set {
         refineIterations_ = value;
+      }
+    }
+
+    /// <summary>Field number for the "free_feet" field.</summary>
+    public const int FreeFeetFieldNumber = 3;
+    private bool freeFeet_;
+    /// <summary>
+    /// Grounding. false (the default): when no effector is on a leg (thigh, shin,
+    /// foot, toe), the feet are kept on the floor (y = 0) by soft effectors that
+    /// strict effectors override. true: the feet are left where the network puts them.
+    /// </summary>
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public bool FreeFeet {
+      get { return freeFeet_; }
+      set {
+        freeFeet_ = value;
       }
     }
 
@@ -2730,6 +2753,7 @@ namespace Protores.V1 {
       }
       if (ReturnGlobal != other.ReturnGlobal) return false;
       if (RefineIterations != other.RefineIterations) return false;
+      if (FreeFeet != other.FreeFeet) return false;
       return Equals(_unknownFields, other._unknownFields);
     }
 
@@ -2739,6 +2763,7 @@ namespace Protores.V1 {
       int hash = 1;
       if (ReturnGlobal != false) hash ^= ReturnGlobal.GetHashCode();
       if (RefineIterations != 0) hash ^= RefineIterations.GetHashCode();
+      if (FreeFeet != false) hash ^= FreeFeet.GetHashCode();
       if (_unknownFields != null) {
         hash ^= _unknownFields.GetHashCode();
       }
@@ -2765,6 +2790,10 @@ namespace Protores.V1 {
         output.WriteRawTag(16);
         output.WriteInt32(RefineIterations);
       }
+      if (FreeFeet != false) {
+        output.WriteRawTag(24);
+        output.WriteBool(FreeFeet);
+      }
       if (_unknownFields != null) {
         _unknownFields.WriteTo(output);
       }
@@ -2783,6 +2812,10 @@ namespace Protores.V1 {
         output.WriteRawTag(16);
         output.WriteInt32(RefineIterations);
       }
+      if (FreeFeet != false) {
+        output.WriteRawTag(24);
+        output.WriteBool(FreeFeet);
+      }
       if (_unknownFields != null) {
         _unknownFields.WriteTo(ref output);
       }
@@ -2798,6 +2831,9 @@ namespace Protores.V1 {
       }
       if (RefineIterations != 0) {
         size += 1 + pb::CodedOutputStream.ComputeInt32Size(RefineIterations);
+      }
+      if (FreeFeet != false) {
+        size += 1 + 1;
       }
       if (_unknownFields != null) {
         size += _unknownFields.CalculateSize();
@@ -2816,6 +2852,9 @@ namespace Protores.V1 {
       }
       if (other.RefineIterations != 0) {
         RefineIterations = other.RefineIterations;
+      }
+      if (other.FreeFeet != false) {
+        FreeFeet = other.FreeFeet;
       }
       _unknownFields = pb::UnknownFieldSet.MergeFrom(_unknownFields, other._unknownFields);
     }
@@ -2842,6 +2881,10 @@ namespace Protores.V1 {
           }
           case 16: {
             RefineIterations = input.ReadInt32();
+            break;
+          }
+          case 24: {
+            FreeFeet = input.ReadBool();
             break;
           }
         }
@@ -2871,6 +2914,237 @@ namespace Protores.V1 {
             RefineIterations = input.ReadInt32();
             break;
           }
+          case 24: {
+            FreeFeet = input.ReadBool();
+            break;
+          }
+        }
+      }
+    }
+    #endif
+
+  }
+
+  /// <summary>
+  /// The pose a client shows now (while dragging: the previous answer).
+  /// </summary>
+  [global::System.Diagnostics.DebuggerDisplayAttribute("{ToString(),nq}")]
+  public sealed partial class CurrentPose : pb::IMessage<CurrentPose>
+  #if !GOOGLE_PROTOBUF_REFSTRUCT_COMPATIBILITY_MODE
+      , pb::IBufferMessage
+  #endif
+  {
+    private static readonly pb::MessageParser<CurrentPose> _parser = new pb::MessageParser<CurrentPose>(() => new CurrentPose());
+    private pb::UnknownFieldSet _unknownFields;
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public static pb::MessageParser<CurrentPose> Parser { get { return _parser; } }
+
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public static pbr::MessageDescriptor Descriptor {
+      get { return global::Protores.V1.ProtoresReflection.Descriptor.MessageTypes[8]; }
+    }
+
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    pbr::MessageDescriptor pb::IMessage.Descriptor {
+      get { return Descriptor; }
+    }
+
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public CurrentPose() {
+      OnConstruction();
+    }
+
+    partial void OnConstruction();
+
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public CurrentPose(CurrentPose other) : this() {
+      rootPosition_ = other.rootPosition_.Clone();
+      localRotations_ = other.localRotations_.Clone();
+      _unknownFields = pb::UnknownFieldSet.Clone(other._unknownFields);
+    }
+
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public CurrentPose Clone() {
+      return new CurrentPose(this);
+    }
+
+    /// <summary>Field number for the "root_position" field.</summary>
+    public const int RootPositionFieldNumber = 1;
+    private static readonly pb::FieldCodec<float> _repeated_rootPosition_codec
+        = pb::FieldCodec.ForFloat(10);
+    private readonly pbc::RepeatedField<float> rootPosition_ = new pbc::RepeatedField<float>();
+    /// <summary>
+    /// The root's world position, 3 floats (metres).
+    /// </summary>
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public pbc::RepeatedField<float> RootPosition {
+      get { return rootPosition_; }
+    }
+
+    /// <summary>Field number for the "local_rotations" field.</summary>
+    public const int LocalRotationsFieldNumber = 2;
+    private static readonly pb::FieldCodec<float> _repeated_localRotations_codec
+        = pb::FieldCodec.ForFloat(18);
+    private readonly pbc::RepeatedField<float> localRotations_ = new pbc::RepeatedField<float>();
+    /// <summary>
+    /// Local rotation per joint, 4 floats (x, y, z, w) per joint, joint-major (the
+    /// root's is its world rotation); need not be normalised, must not be zero.
+    /// </summary>
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public pbc::RepeatedField<float> LocalRotations {
+      get { return localRotations_; }
+    }
+
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public override bool Equals(object other) {
+      return Equals(other as CurrentPose);
+    }
+
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public bool Equals(CurrentPose other) {
+      if (ReferenceEquals(other, null)) {
+        return false;
+      }
+      if (ReferenceEquals(other, this)) {
+        return true;
+      }
+      if(!rootPosition_.Equals(other.rootPosition_)) return false;
+      if(!localRotations_.Equals(other.localRotations_)) return false;
+      return Equals(_unknownFields, other._unknownFields);
+    }
+
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public override int GetHashCode() {
+      int hash = 1;
+      hash ^= rootPosition_.GetHashCode();
+      hash ^= localRotations_.GetHashCode();
+      if (_unknownFields != null) {
+        hash ^= _unknownFields.GetHashCode();
+      }
+      return hash;
+    }
+
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public override string ToString() {
+      return pb::JsonFormatter.ToDiagnosticString(this);
+    }
+
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public void WriteTo(pb::CodedOutputStream output) {
+    #if !GOOGLE_PROTOBUF_REFSTRUCT_COMPATIBILITY_MODE
+      output.WriteRawMessage(this);
+    #else
+      rootPosition_.WriteTo(output, _repeated_rootPosition_codec);
+      localRotations_.WriteTo(output, _repeated_localRotations_codec);
+      if (_unknownFields != null) {
+        _unknownFields.WriteTo(output);
+      }
+    #endif
+    }
+
+    #if !GOOGLE_PROTOBUF_REFSTRUCT_COMPATIBILITY_MODE
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    void pb::IBufferMessage.InternalWriteTo(ref pb::WriteContext output) {
+      rootPosition_.WriteTo(ref output, _repeated_rootPosition_codec);
+      localRotations_.WriteTo(ref output, _repeated_localRotations_codec);
+      if (_unknownFields != null) {
+        _unknownFields.WriteTo(ref output);
+      }
+    }
+    #endif
+
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public int CalculateSize() {
+      int size = 0;
+      size += rootPosition_.CalculateSize(_repeated_rootPosition_codec);
+      size += localRotations_.CalculateSize(_repeated_localRotations_codec);
+      if (_unknownFields != null) {
+        size += _unknownFields.CalculateSize();
+      }
+      return size;
+    }
+
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public void MergeFrom(CurrentPose other) {
+      if (other == null) {
+        return;
+      }
+      rootPosition_.Add(other.rootPosition_);
+      localRotations_.Add(other.localRotations_);
+      _unknownFields = pb::UnknownFieldSet.MergeFrom(_unknownFields, other._unknownFields);
+    }
+
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public void MergeFrom(pb::CodedInputStream input) {
+    #if !GOOGLE_PROTOBUF_REFSTRUCT_COMPATIBILITY_MODE
+      input.ReadRawMessage(this);
+    #else
+      uint tag;
+      while ((tag = input.ReadTag()) != 0) {
+      if ((tag & 7) == 4) {
+        // Abort on any end group tag.
+        return;
+      }
+      switch(tag) {
+          default:
+            _unknownFields = pb::UnknownFieldSet.MergeFieldFrom(_unknownFields, input);
+            break;
+          case 10:
+          case 13: {
+            rootPosition_.AddEntriesFrom(input, _repeated_rootPosition_codec);
+            break;
+          }
+          case 18:
+          case 21: {
+            localRotations_.AddEntriesFrom(input, _repeated_localRotations_codec);
+            break;
+          }
+        }
+      }
+    #endif
+    }
+
+    #if !GOOGLE_PROTOBUF_REFSTRUCT_COMPATIBILITY_MODE
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    void pb::IBufferMessage.InternalMergeFrom(ref pb::ParseContext input) {
+      uint tag;
+      while ((tag = input.ReadTag()) != 0) {
+      if ((tag & 7) == 4) {
+        // Abort on any end group tag.
+        return;
+      }
+      switch(tag) {
+          default:
+            _unknownFields = pb::UnknownFieldSet.MergeFieldFrom(_unknownFields, ref input);
+            break;
+          case 10:
+          case 13: {
+            rootPosition_.AddEntriesFrom(ref input, _repeated_rootPosition_codec);
+            break;
+          }
+          case 18:
+          case 21: {
+            localRotations_.AddEntriesFrom(ref input, _repeated_localRotations_codec);
+            break;
+          }
         }
       }
     }
@@ -2893,7 +3167,7 @@ namespace Protores.V1 {
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
     public static pbr::MessageDescriptor Descriptor {
-      get { return global::Protores.V1.ProtoresReflection.Descriptor.MessageTypes[8]; }
+      get { return global::Protores.V1.ProtoresReflection.Descriptor.MessageTypes[9]; }
     }
 
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
@@ -2916,6 +3190,7 @@ namespace Protores.V1 {
       sequence_ = other.sequence_;
       effectors_ = other.effectors_.Clone();
       options_ = other.options_ != null ? other.options_.Clone() : null;
+      currentPose_ = other.currentPose_ != null ? other.currentPose_.Clone() : null;
       _unknownFields = pb::UnknownFieldSet.Clone(other._unknownFields);
     }
 
@@ -2967,6 +3242,23 @@ namespace Protores.V1 {
       }
     }
 
+    /// <summary>Field number for the "current_pose" field.</summary>
+    public const int CurrentPoseFieldNumber = 4;
+    private global::Protores.V1.CurrentPose currentPose_;
+    /// <summary>
+    /// Optional. With refinement on, the answer is refined from this pose instead of
+    /// from the network's answer, so a drag moves the pose as little as its effectors
+    /// need; ignored when refinement is off.
+    /// </summary>
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public global::Protores.V1.CurrentPose CurrentPose {
+      get { return currentPose_; }
+      set {
+        currentPose_ = value;
+      }
+    }
+
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
     public override bool Equals(object other) {
@@ -2985,6 +3277,7 @@ namespace Protores.V1 {
       if (Sequence != other.Sequence) return false;
       if(!effectors_.Equals(other.effectors_)) return false;
       if (!object.Equals(Options, other.Options)) return false;
+      if (!object.Equals(CurrentPose, other.CurrentPose)) return false;
       return Equals(_unknownFields, other._unknownFields);
     }
 
@@ -2995,6 +3288,7 @@ namespace Protores.V1 {
       if (Sequence != 0UL) hash ^= Sequence.GetHashCode();
       hash ^= effectors_.GetHashCode();
       if (options_ != null) hash ^= Options.GetHashCode();
+      if (currentPose_ != null) hash ^= CurrentPose.GetHashCode();
       if (_unknownFields != null) {
         hash ^= _unknownFields.GetHashCode();
       }
@@ -3022,6 +3316,10 @@ namespace Protores.V1 {
         output.WriteRawTag(26);
         output.WriteMessage(Options);
       }
+      if (currentPose_ != null) {
+        output.WriteRawTag(34);
+        output.WriteMessage(CurrentPose);
+      }
       if (_unknownFields != null) {
         _unknownFields.WriteTo(output);
       }
@@ -3041,6 +3339,10 @@ namespace Protores.V1 {
         output.WriteRawTag(26);
         output.WriteMessage(Options);
       }
+      if (currentPose_ != null) {
+        output.WriteRawTag(34);
+        output.WriteMessage(CurrentPose);
+      }
       if (_unknownFields != null) {
         _unknownFields.WriteTo(ref output);
       }
@@ -3057,6 +3359,9 @@ namespace Protores.V1 {
       size += effectors_.CalculateSize(_repeated_effectors_codec);
       if (options_ != null) {
         size += 1 + pb::CodedOutputStream.ComputeMessageSize(Options);
+      }
+      if (currentPose_ != null) {
+        size += 1 + pb::CodedOutputStream.ComputeMessageSize(CurrentPose);
       }
       if (_unknownFields != null) {
         size += _unknownFields.CalculateSize();
@@ -3079,6 +3384,12 @@ namespace Protores.V1 {
           Options = new global::Protores.V1.SolveOptions();
         }
         Options.MergeFrom(other.Options);
+      }
+      if (other.currentPose_ != null) {
+        if (currentPose_ == null) {
+          CurrentPose = new global::Protores.V1.CurrentPose();
+        }
+        CurrentPose.MergeFrom(other.CurrentPose);
       }
       _unknownFields = pb::UnknownFieldSet.MergeFrom(_unknownFields, other._unknownFields);
     }
@@ -3112,6 +3423,13 @@ namespace Protores.V1 {
               Options = new global::Protores.V1.SolveOptions();
             }
             input.ReadMessage(Options);
+            break;
+          }
+          case 34: {
+            if (currentPose_ == null) {
+              CurrentPose = new global::Protores.V1.CurrentPose();
+            }
+            input.ReadMessage(CurrentPose);
             break;
           }
         }
@@ -3148,6 +3466,13 @@ namespace Protores.V1 {
             input.ReadMessage(Options);
             break;
           }
+          case 34: {
+            if (currentPose_ == null) {
+              CurrentPose = new global::Protores.V1.CurrentPose();
+            }
+            input.ReadMessage(CurrentPose);
+            break;
+          }
         }
       }
     }
@@ -3170,7 +3495,7 @@ namespace Protores.V1 {
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
     public static pbr::MessageDescriptor Descriptor {
-      get { return global::Protores.V1.ProtoresReflection.Descriptor.MessageTypes[9]; }
+      get { return global::Protores.V1.ProtoresReflection.Descriptor.MessageTypes[10]; }
     }
 
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
@@ -3200,6 +3525,7 @@ namespace Protores.V1 {
       solveSeconds_ = other.solveSeconds_;
       batchSize_ = other.batchSize_;
       refineIterations_ = other.refineIterations_;
+      unmetEffectors_ = other.unmetEffectors_.Clone();
       _unknownFields = pb::UnknownFieldSet.Clone(other._unknownFields);
     }
 
@@ -3359,6 +3685,22 @@ namespace Protores.V1 {
       }
     }
 
+    /// <summary>Field number for the "unmet_effectors" field.</summary>
+    public const int UnmetEffectorsFieldNumber = 11;
+    private static readonly pb::FieldCodec<uint> _repeated_unmetEffectors_codec
+        = pb::FieldCodec.ForUInt32(90);
+    private readonly pbc::RepeatedField<uint> unmetEffectors_ = new pbc::RepeatedField<uint>();
+    /// <summary>
+    /// Indices (into the request's effectors) of strict effectors that could not be
+    /// met together with the others — a target out of reach: refinement reached for
+    /// them as far as it could while it met the rest. Empty without refinement.
+    /// </summary>
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public pbc::RepeatedField<uint> UnmetEffectors {
+      get { return unmetEffectors_; }
+    }
+
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
     public override bool Equals(object other) {
@@ -3384,6 +3726,7 @@ namespace Protores.V1 {
       if (!pbc::ProtobufEqualityComparers.BitwiseSingleEqualityComparer.Equals(SolveSeconds, other.SolveSeconds)) return false;
       if (BatchSize != other.BatchSize) return false;
       if (RefineIterations != other.RefineIterations) return false;
+      if(!unmetEffectors_.Equals(other.unmetEffectors_)) return false;
       return Equals(_unknownFields, other._unknownFields);
     }
 
@@ -3401,6 +3744,7 @@ namespace Protores.V1 {
       if (SolveSeconds != 0F) hash ^= pbc::ProtobufEqualityComparers.BitwiseSingleEqualityComparer.GetHashCode(SolveSeconds);
       if (BatchSize != 0) hash ^= BatchSize.GetHashCode();
       if (RefineIterations != 0) hash ^= RefineIterations.GetHashCode();
+      hash ^= unmetEffectors_.GetHashCode();
       if (_unknownFields != null) {
         hash ^= _unknownFields.GetHashCode();
       }
@@ -3447,6 +3791,7 @@ namespace Protores.V1 {
         output.WriteRawTag(80);
         output.WriteInt32(RefineIterations);
       }
+      unmetEffectors_.WriteTo(output, _repeated_unmetEffectors_codec);
       if (_unknownFields != null) {
         _unknownFields.WriteTo(output);
       }
@@ -3485,6 +3830,7 @@ namespace Protores.V1 {
         output.WriteRawTag(80);
         output.WriteInt32(RefineIterations);
       }
+      unmetEffectors_.WriteTo(ref output, _repeated_unmetEffectors_codec);
       if (_unknownFields != null) {
         _unknownFields.WriteTo(ref output);
       }
@@ -3517,6 +3863,7 @@ namespace Protores.V1 {
       if (RefineIterations != 0) {
         size += 1 + pb::CodedOutputStream.ComputeInt32Size(RefineIterations);
       }
+      size += unmetEffectors_.CalculateSize(_repeated_unmetEffectors_codec);
       if (_unknownFields != null) {
         size += _unknownFields.CalculateSize();
       }
@@ -3551,6 +3898,7 @@ namespace Protores.V1 {
       if (other.RefineIterations != 0) {
         RefineIterations = other.RefineIterations;
       }
+      unmetEffectors_.Add(other.unmetEffectors_);
       _unknownFields = pb::UnknownFieldSet.MergeFrom(_unknownFields, other._unknownFields);
     }
 
@@ -3614,6 +3962,11 @@ namespace Protores.V1 {
             RefineIterations = input.ReadInt32();
             break;
           }
+          case 90:
+          case 88: {
+            unmetEffectors_.AddEntriesFrom(input, _repeated_unmetEffectors_codec);
+            break;
+          }
         }
       }
     #endif
@@ -3675,6 +4028,11 @@ namespace Protores.V1 {
           }
           case 80: {
             RefineIterations = input.ReadInt32();
+            break;
+          }
+          case 90:
+          case 88: {
+            unmetEffectors_.AddEntriesFrom(ref input, _repeated_unmetEffectors_codec);
             break;
           }
         }
