@@ -11,7 +11,10 @@ rename, so existing folders stay loadable.) The format is documented in
 ``tolerances``, ``weights``) plus the ground-truth pose (``local_rotations`` xyzw,
 ``root_positions``, ``global_positions``) and ``frame_indices`` into the split;
 ``NAME.json`` is its header, and ``benchmark.json`` (:data:`INDEX_FILE`) lists the files
-with the skeleton they belong to.
+with the skeleton they belong to. Editing-scenario files
+(:mod:`protores_training.scenario_maker`) may add the arrays of :data:`OPTIONAL_ARRAYS`
+(``sequence_ids``, ``step_indices``, ``focus_effector``); a file without them loads as
+before.
 
 Conventions: right-handed, Y up, metres, quaternions ``(x, y, z, w)``.
 """
@@ -35,6 +38,7 @@ __all__ = [
     "EVAL_SET_FORMAT",
     "INDEX_FILE",
     "ARRAY_ORDER",
+    "OPTIONAL_ARRAYS",
     "EvalFile",
     "load_eval_set",
     "load_eval_file",
@@ -58,6 +62,11 @@ ARRAY_ORDER = (
     "global_positions",
     "frame_indices",
 )
+# Additive arrays (each ``(P,)`` int64, written after :data:`ARRAY_ORDER` when present):
+# ``sequence_ids`` and ``step_indices`` put the rows of a sequence file (a drag, a sweep)
+# in order; ``focus_effector`` is the column of the effector a scenario is about (the
+# dragged one, the swept look-at, the out-of-reach hand), -1 where none.
+OPTIONAL_ARRAYS = ("sequence_ids", "step_indices", "focus_effector")
 
 
 def skeleton_sha256(skeleton: Skeleton) -> str:
@@ -72,7 +81,9 @@ class EvalFile:
 
     ``effectors`` is float32 on the CPU; ``local_rotations`` ``(P, J, 4)`` xyzw,
     ``root_positions`` ``(P, 3)``, ``global_positions`` ``(P, J, 3)`` are float32 numpy
-    arrays (metres); ``header`` is the file's JSON header.
+    arrays (metres); ``header`` is the file's JSON header. ``sequence_ids``,
+    ``step_indices`` and ``focus_effector`` (``(P,)`` int64) are ``None`` unless the file
+    stores them (:data:`OPTIONAL_ARRAYS`).
     """
 
     name: str
@@ -82,10 +93,18 @@ class EvalFile:
     root_positions: np.ndarray
     global_positions: np.ndarray
     frame_indices: np.ndarray
+    sequence_ids: Optional[np.ndarray] = None
+    step_indices: Optional[np.ndarray] = None
+    focus_effector: Optional[np.ndarray] = None
 
     @property
     def num_poses(self) -> int:
         return int(self.root_positions.shape[0])
+
+    @property
+    def is_sequence(self) -> bool:
+        """Whether the rows are steps of sequences (solved in order, each from the last)."""
+        return self.sequence_ids is not None and self.step_indices is not None
 
     def subset(self, count: int) -> "EvalFile":
         """The first ``count`` poses (for quick checks)."""
@@ -98,6 +117,7 @@ class EvalFile:
             self.root_positions[:count],
             self.global_positions[:count],
             self.frame_indices[:count],
+            *(None if a is None else a[:count] for a in (self.sequence_ids, self.step_indices, self.focus_effector)),
         )
 
 
@@ -123,6 +143,7 @@ def load_eval_file(npz_path: Union[str, Path], skeleton: Optional[Skeleton] = No
     p, n = arrays["joint_ids"].shape
     expected = {"types": (p, n), "data": (p, n, 6), "tolerances": (p, n), "weights": (p, n),
                 "root_positions": (p, 3), "frame_indices": (p,)}
+    expected.update({name: (p,) for name in OPTIONAL_ARRAYS if name in arrays})
     for name, shape in expected.items():
         if arrays[name].shape != shape:
             raise ProtoresError(f"{npz_path}: {name!r} has shape {arrays[name].shape}, expected {shape}")
@@ -147,6 +168,7 @@ def load_eval_file(npz_path: Union[str, Path], skeleton: Optional[Skeleton] = No
         root_positions=arrays["root_positions"].astype(np.float32),
         global_positions=arrays["global_positions"].astype(np.float32),
         frame_indices=arrays["frame_indices"],
+        **{name: arrays[name].astype(np.int64) for name in OPTIONAL_ARRAYS if name in arrays},
     )
 
 

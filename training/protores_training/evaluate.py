@@ -13,7 +13,14 @@ IK solver handles positional effectors only, so it is scored on the 5- and 6-poi
 
 Learned models run through :class:`protores.solver.Solver` (the deployed path); with
 ``--refine-iterations N`` each ProtoRes checkpoint gets a second row solved with up to
-``N`` refinement iterations.
+``N`` refinement iterations. ``--posing classic`` (``--classic-posing``) solves with
+:data:`protores.posing.CLASSIC_POSING` (the behaviour before issue 9) instead of the
+defaults, ``--posing both`` gives every learned row in both forms, side by side.
+
+Editing-scenario folders (``protores bench make --scenarios editing``) are scored by
+:mod:`protores_training.scenario_eval` — sequences step by step with the previous answer
+as the current pose — and get their own tables; with ``--data`` (the dataset the folder
+came from) their naturalness is measured against its training split.
 """
 from __future__ import annotations
 
@@ -36,6 +43,7 @@ from protores.skeleton import Skeleton
 
 from .eval_sets import EvalFile, load_eval_set, skeleton_sha256
 from .metrics import MetricAccumulator, pose_metric_samples, summarize
+from .scenario_eval import is_scenario_file, reference_summary, render_scenarios, score_scenario_file
 
 __all__ = ["SolvedPoses", "Method", "evaluate", "render_markdown", "configure_parser", "run", "GROUPS"]
 
@@ -48,6 +56,8 @@ GROUP_TITLES = {
     "look-at": "Look-at (hips, hands, feet positions + head look-at)",
 }
 CHUNK = 256  # poses per forward pass
+POSING_CHOICES = ("default", "classic", "both")
+CLASSIC_SUFFIX = " (classic posing)"
 
 
 def _group_of(file: EvalFile) -> str:
@@ -56,17 +66,24 @@ def _group_of(file: EvalFile) -> str:
 
 @dataclass
 class SolvedPoses:
-    """Solved poses as matrices (float64): the inputs :func:`pose_metric_samples` needs."""
+    """Solved poses as matrices (float64): the inputs :func:`pose_metric_samples` needs,
+    plus the local rotations as quaternions ``(x, y, z, w)`` where the method has them
+    (the current pose of a sequence's next step)."""
 
     root_positions: torch.Tensor
     local_rotations: torch.Tensor
     global_rotations: torch.Tensor
     global_positions: torch.Tensor
+    local_quaternions: Optional[torch.Tensor] = None
 
 
 @dataclass
 class Method:
-    """One row of the table: a name and a batched ``solve(EffectorBatch) -> SolvedPoses``."""
+    """One row of the table: a name and a batched ``solve(EffectorBatch) -> SolvedPoses``.
+
+    Learned methods' ``solve`` also takes ``current_pose`` (a
+    :class:`protores.posing.CurrentPose`, or ``None``), which scenario sequences pass.
+    """
 
     label: str
     solve: Callable[[EffectorBatch], SolvedPoses]
@@ -81,11 +98,14 @@ def _slice(batch: EffectorBatch, start: int, stop: int) -> EffectorBatch:
     return EffectorBatch(*(getattr(batch, n)[start:stop] for n in ("joint_ids", "types", "data", "tolerances", "weights")))
 
 
-def _learned_method(path: str, label: Optional[str], refine_iterations: int) -> Method:
+def _learned_method(path: str, label: Optional[str], refine_iterations: int, posing: str = "default",
+                    solver=None) -> Method:
     from protores.model import count_parameters
+    from protores.posing import CLASSIC_POSING, DEFAULT_POSING
     from protores.solver import Solver
 
-    solver = Solver.load(path)
+    solver = Solver.load(path) if solver is None else solver
+    options = CLASSIC_POSING if posing == "classic" else DEFAULT_POSING
     meta = solver.metadata
     arch = meta.get("architecture", "?")
     steps, batch = meta.get("steps"), meta.get("batch_size")
@@ -98,22 +118,26 @@ def _learned_method(path: str, label: Optional[str], refine_iterations: int) -> 
     else:
         budget = f"{steps} × {batch}"
 
-    def solve(effectors: EffectorBatch) -> SolvedPoses:
-        result = solver.solve(effectors, refine_iterations=refine_iterations)
+    def solve(effectors: EffectorBatch, current_pose=None) -> SolvedPoses:
+        result = solver.solve(effectors, refine_iterations=refine_iterations, posing=options,
+                              current_pose=current_pose)
         return SolvedPoses(
             result.root_positions.double(),
             quaternion_to_matrix(result.local_rotations.double()),
             quaternion_to_matrix(result.global_rotations.double()),
             result.global_positions.double(),
+            result.local_rotations,
         )
 
     name = label or ARCHITECTURE_LABELS.get(arch, arch)
     if refine_iterations > 0:
         name = f"{name} + refine {refine_iterations}"
+    if posing == "classic":
+        name += CLASSIC_SUFFIX
     return Method(name, solve, solver.skeleton, count_parameters(solver.model), budget,
                   details={"checkpoint": str(path), "architecture": arch, "model_id": solver.model_id,
                            "steps": steps, "batch_size": batch, "refine_iterations": refine_iterations,
-                           "training_command": meta.get("training_command")})
+                           "posing": posing, "training_command": meta.get("training_command")})
 
 
 def _classic_ik_method(data_dir: str, iterations: int) -> Method:
@@ -175,12 +199,17 @@ def _time_per_solve_ms(jobs: Sequence[Tuple[Method, EvalFile]], count: int) -> L
 
 
 def evaluate(methods: Sequence[Method], benches: Sequence[Tuple[str, Dict, Skeleton, List[EvalFile]]],
-             timing_solves: int = 30, progress: bool = True) -> Dict:
+             timing_solves: int = 30, progress: bool = True, references: Optional[Dict] = None) -> Dict:
     """Score every method on every eval set whose skeleton it shares.
 
     ``benches`` are ``(dataset name, index, skeleton, files)``. Returns the JSON-ready
-    results: ``{"datasets": {name: {"benchmark": ..., "methods": {label: ...}}}}``.
+    results: ``{"datasets": {name: {"benchmark": ..., "methods": {label: ...}}}}``; a
+    method's ``"scenarios"`` holds its editing-scenario summaries
+    (:func:`protores_training.scenario_eval.score_scenario_file`) by file name.
+    ``references`` maps a dataset name to ``(NaturalnessReference, description)`` for
+    the scenario files' naturalness.
     """
+    references = references or {}
     results: Dict = {"datasets": {}}
     jobs = []
     for dataset, index, skeleton, files in benches:
@@ -199,9 +228,17 @@ def evaluate(methods: Sequence[Method], benches: Sequence[Tuple[str, Dict, Skele
             "methods": {},
         })
         chosen = [f for f in files if method.groups is None or _group_of(f) in method.groups]
-        per_file, per_group = {}, {}
+        per_file, per_group, scenarios = {}, {}, {}
         accumulators: Dict[str, MetricAccumulator] = {}
+        reference, described = references.get(dataset, (None, None))
+        if any(is_scenario_file(f) for f in files) and "scenario_reference" not in entry:
+            entry["scenario_reference"] = reference_summary(files, skeleton, reference)
+            entry["naturalness_reference"] = described
         for file in chosen:
+            if is_scenario_file(file):
+                scenarios[file.name] = dict(score_scenario_file(method.solve, file, skeleton, reference),
+                                            kind=file.header["kind"])
+                continue
             samples = _score_file(method, file)
             per_file[file.name] = summarize(samples)
             accumulators.setdefault(_group_of(file), MetricAccumulator()).add(samples)
@@ -219,6 +256,8 @@ def evaluate(methods: Sequence[Method], benches: Sequence[Tuple[str, Dict, Skele
             "files": per_file,
             "details": method.details,
         }
+        if scenarios:
+            entry["methods"][method.label]["scenarios"] = scenarios
     if timing_jobs:
         timings = _time_per_solve_ms([(m, f) for _, m, f in timing_jobs], timing_solves)
         for (dataset, method, _), ms in zip(timing_jobs, timings):
@@ -271,11 +310,14 @@ def render_markdown(results: Dict, threads: int) -> str:
             if seen:
                 lines.append("| " + " | ".join(cells) + " |")
         lines.append("")
-    lines.append("### Effector errors (what an animator sees)")
-    lines.append("")
-    lines.append("| Dataset | Method | Benchmark | position mm (mean) | position mm (p95) | rotation ° (mean) | look-at ° (mean) |")
-    lines.append("|---|---|---|---|---|---|---|")
-    for d in datasets:
+    paper = [d for d in datasets if any(m["groups"] for m in results["datasets"][d]["methods"].values())]
+    if paper:
+        lines.append("### Effector errors (what an animator sees)")
+        lines.append("")
+        lines.append("| Dataset | Method | Benchmark | position mm (mean) | position mm (p95) | rotation ° (mean) | look-at ° (mean) "
+                     "| position mm (max) | rotation ° (p95) | rotation ° (max) | look-at ° (p95) | look-at ° (max) |")
+        lines.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for d in paper:
         for label, m in results["datasets"][d]["methods"].items():
             for group in GROUPS:
                 s = m["groups"].get(group)
@@ -283,8 +325,12 @@ def render_markdown(results: Dict, threads: int) -> str:
                     continue
                 lines.append(f"| {d} | {label} | {group} | {_fmt(s['position_effector_mm_mean'], 1, 1)} | "
                              f"{_fmt(s['position_effector_mm_p95'], 1, 1)} | {_fmt(s['rotation_effector_deg_mean'], 1, 1)} | "
-                             f"{_fmt(s['look_at_deg_mean'], 1, 1)} |")
-    lines.append("")
+                             f"{_fmt(s['look_at_deg_mean'], 1, 1)} | {_fmt(s.get('position_effector_mm_max'), 1, 2)} | "
+                             f"{_fmt(s.get('rotation_effector_deg_p95'), 1, 2)} | {_fmt(s.get('rotation_effector_deg_max'), 1, 2)} | "
+                             f"{_fmt(s.get('look_at_deg_p95'), 1, 2)} | {_fmt(s.get('look_at_deg_max'), 1, 2)} |")
+    if paper:
+        lines.append("")
+    lines.extend(render_scenarios(results))
     lines.append(f"### Cost (per-solve time at batch 1, this CPU, {threads} thread(s); methods timed in turns)")
     lines.append("")
     lines.append("| Dataset | Method | parameters | ms / solve | timed on | training budget (steps × batch) |")
@@ -345,7 +391,8 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
                         help="column names for the eval-set folders, in order (default: the folder's dataset name)")
     parser.add_argument("--classic-ik", action="store_true", help="also score the classic CCD IK (5-/6-point files)")
     parser.add_argument("--data", nargs="*", default=[], metavar="DIR",
-                        help="dataset folders the eval sets came from (classic IK starts from their mean train pose); "
+                        help="dataset folders the eval sets came from (classic IK starts from their mean train pose; "
+                             "editing scenarios measure naturalness against their train split); "
                              "matched to eval sets by manifest sha256")
     parser.add_argument("--ik-iterations", type=int, default=30, help="classic IK: CCD sweeps before polishing (default 30)")
     parser.add_argument("--refine-iterations", type=int, default=0, metavar="N",
@@ -353,11 +400,52 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
                              "(default 0 = no refined row)")
     parser.add_argument("--refine", dest="refine_iterations", type=int, default=argparse.SUPPRESS,
                         help=argparse.SUPPRESS)  # the old name
+    parser.add_argument("--posing", choices=POSING_CHOICES, default="default",
+                        help="how learned methods complete a request: the default posing options, the classic "
+                             "(pre-issue-9) behaviour, or both side by side (rows marked '(classic posing)')")
+    parser.add_argument("--classic-posing", dest="posing", action="store_const", const="classic",
+                        help="the same as --posing classic")
     parser.add_argument("--max-poses", type=int, default=None, help="score only the first N poses of each file")
     parser.add_argument("--timing-solves", type=int, default=30, help="batch-1 solves timed per method (default 30)")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
     parser.add_argument("--out", default=None, metavar="DIR", help="write results.md, results.json and results.png here")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _naturalness_references(benches, data_dirs: Sequence[str]) -> Dict:
+    """For each scenario eval set, the train split of the ``--data`` folder it came from
+    (by manifest sha256; else one with the same skeleton, said so), as
+    ``{dataset name: (NaturalnessReference, description)}``."""
+    from .dataset import load_split
+    from .posing_metrics import NaturalnessReference
+    from .scenario_maker import rest_forward
+
+    out: Dict = {}
+    candidates = []
+    for data_dir in data_dirs:
+        manifest = Path(data_dir) / "manifest.json"
+        if not manifest.is_file():
+            raise ProtoresError(f"{manifest}: missing (is {data_dir} a dataset folder?)")
+        skeleton = Skeleton.load(Path(data_dir) / "skeleton.json")
+        candidates.append((data_dir, file_sha256(manifest), skeleton_sha256(skeleton)))
+    loaded: Dict[str, object] = {}
+    for name, index, skeleton, files in benches:
+        if not any(is_scenario_file(f) for f in files):
+            continue
+        match = next((c for c in candidates if c[1] == index.get("source_manifest_sha256")), None)
+        note = ""
+        if match is None:
+            match = next((c for c in candidates if c[2] == index.get("skeleton_sha256")), None)
+            note = " (not the dataset build the eval set was made from: its manifest differs; same skeleton)"
+        if match is None:
+            continue
+        data_dir = match[0]
+        if data_dir not in loaded:
+            split = load_split(data_dir, "train")
+            loaded[data_dir] = NaturalnessReference.from_split(split, rest_forward(split.skeleton))
+        reference = loaded[data_dir]
+        out[name] = (reference, f"the train split of {data_dir}, {reference.num_poses} poses{note}")
+    return out
 
 
 def run(args: argparse.Namespace) -> int:
@@ -379,14 +467,22 @@ def run(args: argparse.Namespace) -> int:
         if args.max_poses is not None:
             files = [f.subset(args.max_poses) for f in files]
         name = args.dataset_name[k] if args.dataset_name else index.get("dataset") or Path(bench_dir).name
+        if not args.dataset_name and any(name == other for other, _, _, _ in benches):
+            name = f"{name} ({Path(bench_dir).name})"  # e.g. the paper files and the editing scenarios of one dataset
         benches.append((name, index, skeleton, files))
 
     methods: List[Method] = []
+    postures = {"default": ("default",), "classic": ("classic",), "both": ("default", "classic")}[args.posing]
     for k, path in enumerate(args.checkpoint):
+        from protores.solver import Solver
+
         label = args.label[k] if args.label else None
-        methods.append(_learned_method(path, label, 0))
+        solver = Solver.load(path)
+        for posing in postures:
+            methods.append(_learned_method(path, label, 0, posing, solver))
         if args.refine_iterations > 0 and methods[-1].details["architecture"] == "protores":
-            methods.append(_learned_method(path, label, args.refine_iterations))
+            for posing in postures:
+                methods.append(_learned_method(path, label, args.refine_iterations, posing, solver))
     if args.classic_ik:
         if not args.data:
             raise ProtoresError("--classic-ik needs --data DIR (the dataset the eval set was made from)")
@@ -405,7 +501,9 @@ def run(args: argparse.Namespace) -> int:
     if unmatched:
         raise ProtoresError(f"no eval-set folder has the skeleton of: {', '.join(unmatched)}")
 
-    results = evaluate(methods, benches, timing_solves=args.timing_solves, progress=not args.no_progress)
+    references = _naturalness_references(benches, args.data)
+    results = evaluate(methods, benches, timing_solves=args.timing_solves, progress=not args.no_progress,
+                       references=references)
     results["threads"] = args.threads
     results["max_poses"] = args.max_poses
     markdown = render_markdown(results, args.threads)

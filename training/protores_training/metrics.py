@@ -16,11 +16,15 @@ The paper's metrics (Table 1 of ProtoRes):
 Animator-facing metrics (only effectors with weight > 0 count):
 
 * ``position_effector_mm``: distance of each *strict* (tolerance 0) positional effector's
-  joint from its target, millimetres; reported as mean and 95th percentile.
+  joint from its target, millimetres; reported as mean, 95th percentile and max.
 * ``rotation_effector_deg``: geodesic angle between a rotation effector's target and the
-  joint's solved world rotation, degrees.
+  joint's solved world rotation, degrees; mean, p95 and max.
 * ``look_at_deg``: angle between the joint's solved aiming axis (world rotation times the
-  local direction) and the unit vector from the joint to the target, degrees.
+  local direction) and the unit vector from the joint to the target, degrees; mean, p95
+  and max.
+
+The posing metrics of the editing scenarios (grounding, drag coherence, naturalness) are
+:mod:`protores_training.posing_metrics`.
 
 The three effector errors are :func:`protores.effectors.effector_errors` (the measure
 refinement reports too), in millimetres and degrees.
@@ -59,6 +63,11 @@ METRIC_KEYS = (
     "position_effector_mm_p95",
     "rotation_effector_deg_mean",
     "look_at_deg_mean",
+    "position_effector_mm_max",
+    "rotation_effector_deg_p95",
+    "rotation_effector_deg_max",
+    "look_at_deg_p95",
+    "look_at_deg_max",
 )
 
 
@@ -167,6 +176,14 @@ def _mean_or_none(values: np.ndarray) -> Optional[float]:
     return float(np.mean(values)) if values.size else None
 
 
+def _p95_or_none(values: np.ndarray) -> Optional[float]:
+    return float(np.percentile(values, 95)) if values.size else None
+
+
+def _max_or_none(values: np.ndarray) -> Optional[float]:
+    return float(np.max(values)) if values.size else None
+
+
 def summarize(samples: PoseMetricSamples) -> Dict[str, Optional[float]]:
     """Reduce samples to the :data:`METRIC_KEYS` dict (``None`` where nothing to score).
 
@@ -177,11 +194,14 @@ def summarize(samples: PoseMetricSamples) -> Dict[str, Optional[float]]:
         "fk_mse": _mean_or_none(samples.fk_sq),
         "local_geodesic": _mean_or_none(samples.local_geo),
         "position_effector_mm_mean": _mean_or_none(samples.position_mm),
-        "position_effector_mm_p95": (
-            float(np.percentile(samples.position_mm, 95)) if samples.position_mm.size else None
-        ),
+        "position_effector_mm_p95": _p95_or_none(samples.position_mm),
         "rotation_effector_deg_mean": _mean_or_none(samples.rotation_deg),
         "look_at_deg_mean": _mean_or_none(samples.look_at_deg),
+        "position_effector_mm_max": _max_or_none(samples.position_mm),
+        "rotation_effector_deg_p95": _p95_or_none(samples.rotation_deg),
+        "rotation_effector_deg_max": _max_or_none(samples.rotation_deg),
+        "look_at_deg_p95": _p95_or_none(samples.look_at_deg),
+        "look_at_deg_max": _max_or_none(samples.look_at_deg),
         "num_poses": int(samples.root_sq.size),
     }
 
