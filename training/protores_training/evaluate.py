@@ -346,7 +346,8 @@ def render_markdown(results: Dict, threads: int) -> str:
 
 
 def render_chart(results: Dict, path: Path) -> None:
-    """Bar chart of L_ikd per eval-set group, one panel per dataset (PNG)."""
+    """Bar chart of L_ikd per eval-set group, one panel per dataset (PNG); a dataset of
+    editing scenarios gets a panel of the worst strict position error per scenario file."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -361,6 +362,9 @@ def render_chart(results: Dict, path: Path) -> None:
     for ax, d in zip(axes[0], datasets):
         methods = results["datasets"][d]["methods"]
         width = 0.8 / max(1, len(methods))
+        if not any(m["groups"] for m in methods.values()):
+            _scenario_panel(ax, d, methods, colours, width)
+            continue
         for k, (label, m) in enumerate(methods.items()):
             xs, ys = [], []
             for g, group in enumerate(GROUPS):
@@ -378,6 +382,24 @@ def render_chart(results: Dict, path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def _scenario_panel(ax, dataset: str, methods: Dict, colours: Dict, width: float) -> None:
+    files = list(dict.fromkeys(name for m in methods.values() for name in m.get("scenarios", {})))
+    for k, (label, m) in enumerate(methods.items()):
+        xs, ys = [], []
+        for g, name in enumerate(files):
+            value = m.get("scenarios", {}).get(name, {}).get("position_mm_max")
+            if value is not None:
+                xs.append(g + k * width)
+                ys.append(max(value, 1e-3))  # a log axis: met effectors show at 0.001 mm
+        ax.bar(xs, ys, width=width, label=label, color=colours[label])
+    ax.set_xticks([g + 0.4 - width / 2 for g in range(len(files))])
+    ax.set_xticklabels(files, rotation=30, ha="right", fontsize=8)
+    ax.set_yscale("log")
+    ax.set_ylabel("worst strict position error, mm (log)")
+    ax.set_title(dataset)
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.25), ncol=2, frameon=False)
 
 
 # ---------------------------------------------------------------- CLI

@@ -82,6 +82,7 @@ LOOK_AROUND_RADIUS = 2.0  # metres
 GROUNDED_RANGE = (-0.05, 0.10)  # lowest foot joint's height, metres, for a pose to be used
 MIN_TARGET_HEIGHT = 0.15  # metres: no target under (or at) the floor
 _MAX_TRIES = 200
+_PASSES = 5  # times the drag goes through the pose set looking for reachable paths
 
 
 # ---------------------------------------------------------------- skeleton geometry
@@ -208,7 +209,8 @@ def _drag(skeleton: Skeleton, feet: Sequence[int], movers: Sequence[int], positi
     scenario = _Scenario(sequences * steps)
     order = rng.permutation(positions.shape[0])
     row, used = 0, 0
-    for pose in order:
+    # Each pose once in a random order; a small pose set is gone through again (new draws).
+    for pose in np.tile(order, _PASSES):
         if used == sequences:
             break
         mover = int(movers[int(rng.integers(len(movers)))])
