@@ -35,6 +35,7 @@ from protores_training.posing_metrics import (
 from protores_training.scenario_maker import (
     DRAG_LENGTH_RANGE,
     EDITING_FILES,
+    FAR_MARGIN,
     LOOK_AROUND_RADIUS,
     REACH_MARGIN,
     UNREACHABLE_FACTOR,
@@ -231,9 +232,16 @@ def test_scenario_files_hold_what_they_promise(editing_set):
             tops = torch.tensor([limb_top(sk, int(h)) for h in mover])
             reach = torch.tensor([chain_length(sk, int(t), int(h)) for t, h in zip(tops, mover)], dtype=torch.float64)
             distance = (target - pos[rows, tops]).norm(dim=-1)
-            assert distance.tolist() == pytest.approx((UNREACHABLE_FACTOR * reach).tolist(), abs=1e-5)
             assert float(target[:, 1].min()) >= 0.15
             assert f.header["arm_reach_m"]["lHand"] == pytest.approx(0.2823 + 0.2367, abs=2e-3)
+            if f.name == "unreachable":
+                assert distance.tolist() == pytest.approx((UNREACHABLE_FACTOR * reach).tolist(), abs=1e-5)
+            else:  # beyond every pinned foot's chain to the hand: no pose with the feet pinned reaches it
+                assert torch.all(distance >= UNREACHABLE_FACTOR * reach - 1e-5)
+                for foot in feet:
+                    body = torch.tensor([chain_length(sk, 0, foot) + chain_length(sk, 0, int(h)) for h in mover],
+                                        dtype=torch.float64)
+                    assert torch.all((target - pos[:, foot]).norm(dim=-1) > body + FAR_MARGIN - 1e-5)
         elif kind == "look_around":
             assert f.is_sequence and torch.all(e.types[:, 4] == LOOK_AT) and torch.all(mover == head)
             centre = pos[rows, head]
@@ -265,7 +273,8 @@ def test_committed_editing_eval_set_is_intact():
     assert skeleton.num_joints == 19
     sizes = {f.name: f.num_poses for f in files}
     assert sizes == {"sparse-hand": 200, "sparse-head": 200, "sparse-hips": 200, "sparse-foot": 200,
-                     "sparse-two": 200, "drag": 600, "unreachable": 200, "look-around": 360}
+                     "sparse-two": 200, "drag": 600, "unreachable": 200, "look-around": 360,
+                     "unreachable-far": 200}
     assert sum(p.stat().st_size for p in COMMITTED.iterdir()) < 1_000_000
 
 
@@ -360,7 +369,8 @@ def test_end_to_end_scenario_eval_with_the_shipped_solver(tmp_path, capsys):
     expected = {
         "sparse": ("fk_mse", "grounding_mm_p95", "grounding_mm_max", "grounding_change_mm_p95", "position_mm_max"),
         "drag": ("jump_ratio_p95", "jump_ratio_max", "final_error_mm_max", "pins_mm_max", "step_mm_p95"),
-        "unreachable": ("pins_mm_p95", "pins_mm_max", "pins_deg_max", "target_mm_p50", "arm_extension_p50"),
+        "unreachable": ("pins_mm_p95", "pins_mm_max", "pins_deg_max", "target_mm_p50", "arm_extension_p50",
+                        "aim_deg_p95"),
         "look_around": ("focus_look_at_deg_p95", "focus_look_at_deg_max", "step_mm_max", "pins_mm_max"),
     }
     for label, method in entry["methods"].items():

@@ -24,7 +24,8 @@ chunks without a current pose. Summary keys per file (``None`` where nothing to 
   ``pins_mm_max``, ``pins_deg_max`` (the pinned feet over every step).
 * unreachable: ``pins_mm_{p95,max}``, ``pins_deg_{p95,max}`` (how far the other strict
   effectors — the pinned feet — moved off), ``target_mm_{p50,p95,max}`` (hand to its
-  target), ``arm_extension_{p50,min}`` (hand-to-shoulder distance ÷ the arm's reach).
+  target), ``arm_extension_{p50,min}`` (hand-to-shoulder distance ÷ the arm's reach),
+  ``aim_deg_{p50,p95}`` (angle at the shoulder between the hand and the target).
 * look-around: ``focus_look_at_deg_{p50,p95,max}`` (the swept look-at), ``step_mm_{p95,max}``,
   ``pins_mm_max``, ``pins_deg_max``.
 """
@@ -51,7 +52,8 @@ CHUNK = 256
 SCENARIO_TITLES = {
     "sparse": "Sparse requests (one or two positions): grounding and the paper's metrics",
     "drag": "Drag (feet pinned; a hand or the head moved in steps, each solved from the last answer)",
-    "unreachable": "Unreachable hand (feet pinned; the hand's target at 1.5 × the arm's reach)",
+    "unreachable": ("Unreachable hand (feet pinned; unreachable: the target at 1.5 × the arm's reach from the "
+                    "shoulder; unreachable-far: beyond the whole body's reach from the pinned feet)"),
     "look_around": "Look-around (feet pinned; a head look-at swept 360°, each step from the last answer)",
 }
 
@@ -232,8 +234,12 @@ def score_scenario_file(solve: Callable, file: EvalFile, skeleton: Skeleton,
         hands = e.joint_ids[rows, focus]
         tops = torch.tensor([limb_top(skeleton, int(h)) for h in hands])
         reach = torch.tensor([chain_length(skeleton, int(t), int(h)) for t, h in zip(tops, hands)], dtype=torch.float64)
-        extension = (positions[rows, hands] - positions[rows, tops]).norm(dim=-1) / reach
+        arm = positions[rows, hands] - positions[rows, tops]
+        extension = arm.norm(dim=-1) / reach
         out.update(percentiles(extension.numpy(), "arm_extension", 1.0, ("p50", "min")))
+        wanted = e.data[rows, focus, :3].double() - positions[rows, tops]
+        aim = torch.atan2(torch.cross(arm, wanted, dim=-1).norm(dim=-1), (arm * wanted).sum(dim=-1))
+        out.update(percentiles(np.degrees(aim.numpy()), "aim_deg", 1.0, ("p50", "p95")))
     out.update(_naturalness(reference, skeleton, solved["local"], positions, solved["root"]))
     return out
 
@@ -310,10 +316,11 @@ def render_scenarios(results: Dict) -> List[str]:
               ("drag",))
         table(SCENARIO_TITLES["unreachable"],
               ["pins mm (p95)", "(max)", "pins ° (p95)", "(max)", "hand to target mm (p50)", "(p95)", "(max)",
-               "arm extension (p50)", "(min)"],
+               "arm extension (p50)", "(min)", "aim ° (p50)", "(p95)"],
               lambda s: [_f(s["pins_mm_p95"], 2), _f(s["pins_mm_max"], 2), _f(s["pins_deg_p95"], 2),
                          _f(s["pins_deg_max"], 2), _f(s["target_mm_p50"]), _f(s["target_mm_p95"]),
-                         _f(s["target_mm_max"]), _f(s["arm_extension_p50"], 3), _f(s["arm_extension_min"], 3)],
+                         _f(s["target_mm_max"]), _f(s["arm_extension_p50"], 3), _f(s["arm_extension_min"], 3),
+                         _f(s["aim_deg_p50"]), _f(s["aim_deg_p95"])],
               ("unreachable",))
         table(SCENARIO_TITLES["look_around"],
               ["look-at ° (p50)", "(p95)", "(max)", "step mm (p95)", "(max)", "pins mm (max)", "pins ° (max)"],
@@ -358,7 +365,7 @@ def render_scenarios(results: Dict) -> List[str]:
                      "|that height − the test pose's|); jump ratio = "
                      "per step, the largest move of a joint no effector is on ÷ the dragged target's step; pins = "
                      "the pinned feet's position (mm) and rotation (°) errors; arm extension = hand-to-shoulder "
-                     "distance ÷ the arm's reach; naturalness = geodesic angle of each solved local rotation to the "
+                     "distance ÷ the arm's reach; aim = angle at the shoulder between hand and target; naturalness = geodesic angle of each solved local rotation to the "
                      "nearest of that joint in the training split, and the root-relative RMS joint distance to the "
                      "nearest training pose.")
     return lines

@@ -20,7 +20,11 @@ the world rotation of both foot joints, from the test pose):
   :data:`REACH_MARGIN` of the chain's length from them.
 * ``unreachable``: feet pinned and one hand's target at :data:`UNREACHABLE_FACTOR` × the
   arm's reach (the rest-pose chain length from the arm's top joint, CMU ``rShldr``, to
-  the hand) from that joint, in a random direction on the hand's side of the body.
+  the hand) from that joint, in a random direction on the hand's side of the body. Out
+  of the arm's reach, but often within the body's: leaning brings many of them in.
+* ``unreachable-far``: the same directions, the target pushed out until no pose with the
+  feet pinned can reach it — farther from each pinned foot than the chain from that foot
+  to the hand (through the hips) by :data:`FAR_MARGIN` — about 3 m from the shoulder.
 * ``look-around``: feet pinned and a head look-at whose target goes once round a
   horizontal circle of radius :data:`LOOK_AROUND_RADIUS` at the head's height, centred
   on the head, in :data:`LOOK_AROUND_STEPS` steps from where the head looks.
@@ -69,7 +73,7 @@ SCENARIO_SETS = ("editing",)
 # File kinds of scenario files (the paper's are random, five_point, six_point, look_at).
 SCENARIO_KINDS = ("sparse", "drag", "unreachable", "look_around")
 EDITING_FILES = ("sparse-hand", "sparse-head", "sparse-hips", "sparse-foot", "sparse-two",
-                 "drag", "unreachable", "look-around")
+                 "drag", "unreachable", "look-around", "unreachable-far")
 
 DEFAULT_SCENARIO_POSES = 200  # poses per sparse / unreachable file
 DRAG_SEQUENCES, DRAG_STEPS = 20, 30
@@ -78,6 +82,7 @@ DRAG_LENGTH_RANGE = (0.10, 0.40)  # metres from the start to the final target
 DRAG_BEND_MAX = 0.25  # Bézier control point offset from the chord's middle, × the chord
 REACH_MARGIN = 0.9  # drag targets within this fraction of the chain length from its top
 UNREACHABLE_FACTOR = 1.5
+FAR_MARGIN = 0.10  # metres beyond the whole chain from a pinned foot to the hand
 LOOK_AROUND_RADIUS = 2.0  # metres
 GROUNDED_RANGE = (-0.05, 0.10)  # lowest foot joint's height, metres, for a pose to be used
 MIN_TARGET_HEIGHT = 0.15  # metres: no target under (or at) the floor
@@ -232,7 +237,8 @@ def _drag(skeleton: Skeleton, feet: Sequence[int], movers: Sequence[int], positi
 
 
 def _unreachable(skeleton: Skeleton, feet: Sequence[int], hands: Sequence[int], positions: np.ndarray,
-                 rotations: np.ndarray, rotations_6d: np.ndarray, rng: np.random.Generator) -> _Scenario:
+                 rotations: np.ndarray, rotations_6d: np.ndarray, rng: np.random.Generator,
+                 far: bool = False) -> _Scenario:
     rest = rest_positions(skeleton)
     scenario = _Scenario(positions.shape[0])
     for i in range(positions.shape[0]):
@@ -246,9 +252,15 @@ def _unreachable(skeleton: Skeleton, feet: Sequence[int], hands: Sequence[int], 
         side[1] = 0.0
         side = rotations[i, max(parent, 0)] @ (side / np.linalg.norm(side))
         shoulder = positions[i, top]
+        distance = UNREACHABLE_FACTOR * reach
+        if far:
+            # |s + r d - f| >= r - |s - f| > chain(f -> hand) + margin for every pinned foot f.
+            distance = max(distance, max(
+                np.linalg.norm(shoulder - positions[i, f]) + chain_length(skeleton, 0, f)
+                + chain_length(skeleton, 0, hand) + FAR_MARGIN for f in feet))
         for _ in range(_MAX_TRIES):
             direction = _unit(rng)
-            target = shoulder + UNREACHABLE_FACTOR * reach * direction
+            target = shoulder + distance * direction
             if direction @ side >= 0.0 and target[1] >= MIN_TARGET_HEIGHT:
                 break
         else:
@@ -362,7 +374,8 @@ def make_editing_eval_set(
          {"joints": n(hands), "pinned": n(feet), "reach_factor": UNREACHABLE_FACTOR,
           "arm_reach_m": reach, "arm_top_joints": {skeleton.names[h]: skeleton.names[limb_top(skeleton, h)] for h in hands},
           "asks": "feet pinned (position + rotation); one hand's target at reach_factor x the arm's rest chain "
-                  "length from the arm's top joint, in a random direction on the hand's side"}),
+                  "length from the arm's top joint, in a random direction on the hand's side: out of the arm's "
+                  "reach, often within the body's (by leaning)"}),
         ("look-around", "look_around", 207,
          lambda r: _look_around(skeleton, feet, head, positions, rotations, rotations_6d, look_around_sequences,
                                 look_around_steps, r),
@@ -371,6 +384,14 @@ def make_editing_eval_set(
           "asks": "feet pinned (position + rotation); a head look-at (local direction = the rest facing) whose "
                   "target goes once round a horizontal circle of radius_m about the head at its height, step k "
                   "of n at (k + 1) / n of the turn from where the head looks, the turn's sense drawn per sequence"}),
+        ("unreachable-far", "unreachable", 208,
+         lambda r: _unreachable(skeleton, feet, hands, positions, rotations, rotations_6d, r, far=True),
+         {"joints": n(hands), "pinned": n(feet), "far_margin_m": FAR_MARGIN, "arm_reach_m": reach,
+          "arm_top_joints": {skeleton.names[h]: skeleton.names[limb_top(skeleton, h)] for h in hands},
+          "asks": "feet pinned (position + rotation); one hand's target in a random direction on the hand's side "
+                  "from the arm's top joint, at least reach_factor x the arm's reach away and far enough that it is "
+                  "farther from each pinned foot than the chain from that foot to the hand plus far_margin_m: no "
+                  "pose with the feet pinned reaches it", "reach_factor": UNREACHABLE_FACTOR}),
     ]
 
     out_dir.mkdir(parents=True, exist_ok=True)
