@@ -17,7 +17,7 @@ import torch
 from protores.cli import main as protores_main
 from protores.effectors import LOOK_AT, POSITION, ROTATION, effector_errors
 from protores.kinematics import forward_kinematics, rotate_pose_about_vertical
-from protores.rotations import axis_angle_to_matrix, matrix_to_quaternion, quaternion_to_matrix, rotation_6d_to_matrix
+from protores.rotations import axis_angle_to_matrix, matrix_to_quaternion, quaternion_to_matrix
 from protores_training.eval_set_maker import find_landmarks, make_eval_set
 from protores_training.eval_sets import load_eval_set
 from protores_training.metrics import summarize, pose_metric_samples

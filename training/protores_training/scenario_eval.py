@@ -37,7 +37,7 @@ import numpy as np
 import torch
 
 from protores.effectors import LOOK_AT, POSITION, ROTATION, EffectorBatch, effector_errors
-from protores.rotations import quaternion_to_matrix
+from protores.rotations import matrix_to_quaternion, quaternion_to_matrix
 from protores.skeleton import Skeleton
 
 from .eval_sets import EvalFile
@@ -111,8 +111,11 @@ def solve_scenario_file(solve: Callable, file: EvalFile) -> Dict[str, torch.Tens
                               torch.stack([current_root[s] for s in seq]).float())
         solved = solve(_slice(file.effectors, rows), current)
         store(rows, solved)
+        quaternions = solved.local_quaternions
+        if quaternions is None:
+            quaternions = matrix_to_quaternion(solved.local_rotations.double())
         for k, s in enumerate(seq):
-            current_q[s] = solved.local_quaternions[k].float()
+            current_q[s] = quaternions[k].float()
             current_root[s] = solved.root_positions[k].float()
     return out
 
