@@ -371,4 +371,5 @@ def render_scenarios(results: Dict) -> List[str]:
                      "distance ÷ the arm's reach; aim = angle at the shoulder between hand and target; naturalness = geodesic angle of each solved local rotation to the "
                      "nearest of that joint in the training split, and the root-relative RMS joint distance to the "
                      "nearest training pose.")
+        lines.append("")
     return lines
