@@ -211,14 +211,15 @@ def test_unreachable_target_straightens_the_arm_without_nan(clip):
     chest = skeleton.index("chest")
     closest = (target - positions[0, chest]).norm().item() - float(skeleton.bone_lengths()[shoulder]) - reach
     assert closest > 0.5  # really out of reach
-    assert (p[hand] - target).norm().item() == pytest.approx(closest, abs=2e-3)
+    assert (p[hand] - target).norm().item() == pytest.approx(closest, abs=5e-3)  # as far as it can
     arm, to_target = p[hand] - p[shoulder], target - p[shoulder]
     angle = torch.rad2deg(torch.acos((arm @ to_target) / (arm.norm() * to_target.norm()))).item()
     assert angle < 2.0  # the arm points straight at the target ...
     assert arm.norm().item() > 0.995 * reach  # ... fully extended
-    # the pinned effectors hold (the unreachable one's pull is bounded)
+    # the pinned effectors hold: the unreachable one is demoted to best effort
+    assert report.demoted[0].tolist() == [False, False, False, False, True]
     pinned = [skeleton.index(n) for n in ("hip", "lFoot", "rFoot", "chest")]
-    assert (p[pinned] - positions[0, pinned]).norm(dim=-1).max().item() < 5e-3
+    assert (p[pinned] - positions[0, pinned]).norm(dim=-1).max().item() < 1e-3
     # converged: more iterations barely change the answer
     more = refine_pose(local[frame:frame + 1], root[frame:frame + 1], batch, skeleton.offsets,
                        skeleton.parents, 80)

@@ -34,6 +34,8 @@ __all__ = ["Solver", "SolveResult", "MAX_EFFECTORS"]
 
 # The documented per-request limit (the network works for any N; this bounds cost).
 MAX_EFFECTORS = 64
+# Training's largest tolerance (sigma_max of Algorithm 1): "a hint, not a target".
+LOOSE_TOLERANCE = 0.1
 
 
 @dataclass
@@ -159,6 +161,21 @@ class Solver:
         global_rot, global_pos = forward_kinematics(local, root, self._offsets, self._parents)
         return PoseTensors(root, local, global_pos, global_rot, local_q, matrix_to_quaternion(global_rot))
 
+    def _reaching(self, batch: EffectorBatch, pose: PoseTensors, far: torch.Tensor) -> PoseTensors:
+        """The network's answer again where a strict target is out of reach for certain,
+        with that target loosened to the largest training tolerance: the first answer
+        compromised between it and the others (feet leaving their pins), this one keeps
+        the others and leans towards it — a far better start for refinement."""
+        rows = far.any(dim=1).nonzero().flatten()
+        if rows.numel() == 0:
+            return pose
+        pick = {name: getattr(batch, name)[rows] for name in ("joint_ids", "types", "data", "tolerances", "weights")}
+        pick["tolerances"] = torch.where(far[rows], torch.full_like(pick["tolerances"], LOOSE_TOLERANCE),
+                                         pick["tolerances"])
+        with torch.inference_mode():
+            again = self.forward(EffectorBatch(**pick, validated=batch.validated))
+            return type(pose)(*(whole.index_copy(0, rows, part) for whole, part in zip(pose, again)))
+
     def _grounded(self, batch: EffectorBatch, pose, posing: PosingOptions):
         """The network's answer again, with soft foot effectors on the floor, for the
         requests that leave the legs free (:func:`protores.posing.grounding_effectors`);
@@ -221,7 +238,10 @@ class Solver:
                                                    pose.global_positions, pose.global_quaternions)
             iterations = torch.zeros(root.shape[0], dtype=torch.int64)
         else:
-            from .refine import refine_pose  # imported only when used
+            from .refine import refine_pose, strict_out_of_reach  # imported only when used
+
+            if current_pose is None and posing.refine.demotion_rounds > 0:
+                pose = self._reaching(batch, pose, strict_out_of_reach(batch, self._offsets, self._parents))
 
             # Refinement hands back the FK of its answer too (it computed it): no second FK.
             refined = refine_pose(pose.local_matrices, pose.root_positions, batch, self._offsets, self._parents,

@@ -67,7 +67,8 @@ iterations), :mod:`.api` (checks, chunking, the result). How far each effector i
 being met is :func:`protores.effectors.effector_errors`, the measure evaluation uses too.
 """
 from ..effectors import effector_errors
-from .api import RefineResult, refine_pose
+from .api import RefineResult, refine_pose, strict_out_of_reach
 from .settings import RECOMMENDED_REFINE_ITERATIONS, RefineSettings
 
-__all__ = ["RECOMMENDED_REFINE_ITERATIONS", "RefineSettings", "refine_pose", "RefineResult", "effector_errors"]
+__all__ = ["RECOMMENDED_REFINE_ITERATIONS", "RefineSettings", "refine_pose", "RefineResult", "effector_errors",
+           "strict_out_of_reach"]

@@ -9,12 +9,12 @@ import torch
 
 from ..effectors import EffectorBatch
 from .geometry import _forward_kinematics_3x4
-from .levenberg_marquardt import _refine_chunk
+from .levenberg_marquardt import _refine_chunk, out_of_reach as _out_of_reach
 from .objective import _numpy
 from .settings import _DEFAULT_SETTINGS, RECOMMENDED_REFINE_ITERATIONS, RefineSettings
 from .tables import _constants, _skeleton_tables
 
-__all__ = ["refine_pose", "RefineResult"]
+__all__ = ["refine_pose", "RefineResult", "strict_out_of_reach"]
 
 
 @dataclass(frozen=True)
@@ -135,3 +135,13 @@ def refine_pose(local_rotations: torch.Tensor, root_positions: torch.Tensor, eff
         iterations=torch.from_numpy(np.asarray(ran, dtype=np.int64)),
         demoted=torch.from_numpy(np.asarray(demoted, dtype=bool)),
     )
+
+
+def strict_out_of_reach(effectors: EffectorBatch, offsets, parents: Sequence[int]) -> torch.Tensor:
+    """``(B, N)`` bool: strict position effectors that cannot be met with the request's
+    other strict positions for certain — further from one of them than the bones between
+    their joints (plus 1 mm) — chosen as refinement demotes them (the one in the most such
+    pairs first). Refinement reaches for these as far as it can instead."""
+    weights = _numpy(effectors.weights)
+    strict = (_numpy(effectors.tolerances) == 0) & (weights > 0)
+    return torch.from_numpy(_out_of_reach(effectors, strict, offsets, parents))

@@ -8,7 +8,8 @@ import numpy as np
 
 from ..effectors import EffectorBatch
 from .geometry import _exp
-from ..effectors import POSITION
+from ..effectors import POSITION, ROTATION
+from .tables import _path_lengths
 from .objective import _demoted, _evaluate, _make_problem, _numpy, _Problem, _State
 from .settings import RefineSettings
 
@@ -122,6 +123,52 @@ def _iterate(problem: _Problem, state: _State, iterations: int, settings: Refine
     return state, accepted_steps, iterations_run, safe, active
 
 
+def out_of_reach(effectors: EffectorBatch, strict: np.ndarray, offsets, parents) -> np.ndarray:
+    """``(B, N)`` strict position effectors to demote before iterating: two strict
+    positions further apart than the bones between their joints (plus 1 mm) cannot both
+    be met, so one is demoted — not a pin (see :func:`_pinned`) if it can be helped, then
+    the one in the most such pairs, then the furthest out — until no such pair is left
+    among the rest."""
+    b, n = strict.shape
+    types = _numpy(effectors.types, np.int64).reshape(b, n)
+    positions = strict & (types == POSITION)
+    demote = np.zeros_like(strict)
+    if positions.sum(axis=1).max(initial=0) < 2:
+        return demote
+    joints = _numpy(effectors.joint_ids, np.int64).reshape(b, n)
+    pins = _pinned(effectors, strict)
+    targets = _numpy(effectors.data).reshape(b, n, 6)[..., :3]
+    apart = np.sqrt(((targets[:, :, None] - targets[:, None]) ** 2).sum(axis=-1))  # (B, N, N)
+    reach = _path_lengths(tuple(int(p) for p in parents), offsets)[joints[:, :, None], joints[:, None, :]]
+    excess = np.where(positions[:, :, None] & positions[:, None, :], apart - reach - 1e-3, 0.0)
+    excess = np.maximum(excess, 0.0)
+    for _ in range(n):
+        conflicts = excess > 0
+        if not conflicts.any():
+            break
+        # not a pin (see _pinned) first, then most conflicts, then the largest excess
+        score = conflicts.sum(axis=2) * 1e6 + excess.sum(axis=2) + np.where(pins, 0.0, 1e12)
+        score = np.where(conflicts.any(axis=2), score, -1.0)
+        worst = score.argmax(axis=1)
+        rows = np.flatnonzero(conflicts.any(axis=(1, 2)))
+        demote[rows, worst[rows]] = True
+        excess[rows, worst[rows], :] = 0.0
+        excess[rows, :, worst[rows]] = 0.0
+    return demote
+
+
+def _pinned(effectors: EffectorBatch, strict: np.ndarray) -> np.ndarray:
+    """``(B, N)`` strict effectors on a joint that carries both a strict position and a
+    strict rotation (a pin, as an editor's pinned foot)."""
+    b, n = strict.shape
+    types = _numpy(effectors.types, np.int64).reshape(b, n)
+    joints = _numpy(effectors.joint_ids, np.int64).reshape(b, n)
+    same = joints[:, :, None] == joints[:, None, :]
+    has_position = (same & (strict & (types == POSITION))[:, None, :]).any(axis=2)
+    has_rotation = (same & (strict & (types == ROTATION))[:, None, :]).any(axis=2)
+    return strict & has_position & has_rotation
+
+
 def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effectors: EffectorBatch, offsets,
                   parents, iterations: int, settings: RefineSettings) -> Tuple[np.ndarray, ...]:
     """Refine one chunk; returns ``(local, root, initial cost, final cost, accepted steps,
@@ -131,6 +178,8 @@ def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effec
     ``iterations`` is each pose's budget over all stages; a stage runs at most
     ``stage_iterations`` of it, and only for the poses that need that stage:
 
+    0. two strict positions further apart than the bones between their joints cannot
+       both be met: the one in the most such pairs is demoted (see 3) before iterating;
     1. the objective as documented, until the pose is met or stops improving;
     2. **polish**: strict effectors still off by at most ``polish_limit`` (a short lever
        the prior resisted) iterate with the prior ``polish_prior_scale`` times weaker;
@@ -168,6 +217,7 @@ def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effec
     safe = _Pose(state.local_rotations, state.root_positions, state.world)
     accepted_steps = np.zeros(b, dtype=np.int64)
     iterations_run = np.zeros(b, dtype=np.int64)
+    no_effector = np.zeros_like(demoted)
     full_prior = problem.prior_precision
     weak_prior = full_prior * settings.polish_prior_scale
 
@@ -180,8 +230,9 @@ def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effec
             return
         if fresh:  # a changed objective: its cost and model at the current pose
             state = _evaluate(stage_problem, state.x, state.local_rotations, state.root_positions, with_model=True)
+        # A demoted effector keeps its pose iterating (it is met only if reached after all).
         state, steps, ran, safe, _ = _iterate(stage_problem, state, int(left[poses].max()), settings,
-                                              poses, demoted, bound, safe, limit=left)
+                                              poses, no_effector, bound, safe, limit=left)
         accepted_steps = accepted_steps + steps
         iterations_run = iterations_run + ran
 
@@ -195,15 +246,34 @@ def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effec
         if settings.polish_prior_scale < 1.0 and small.any():
             stage(problem._replace(prior_precision=weak_prior), small)
 
-    stage(problem, np.ones(b, dtype=bool), fresh=False)
-    polish()
     factor = settings.tolerance_floor / (settings.demoted_tolerance + settings.tolerance_floor)
     rounds = settings.demotion_rounds if math.isfinite(settings.unreachable_error) else 0
+    first_problem = problem
+    if rounds and iterations > 0:
+        # Out of reach for certain (two strict positions further apart than the bones
+        # between them): demoted before the first iteration, and reached for.
+        certain = out_of_reach(effectors, problem.strict, offsets, parents)
+        if certain.any():
+            demoted |= certain
+            problem = _demoted(problem, certain, factor)
+            if bound is not None:
+                bound = np.where(certain, np.inf, bound)
+            reach = certain.any(axis=1)[:, None]
+            first_problem = problem._replace(prior_precision=np.where(reach, weak_prior, full_prior))
+            state = _evaluate(first_problem, state.x, state.local_rotations, state.root_positions, with_model=True)
+    stage(first_problem, np.ones(b, dtype=bool), fresh=False)
+    polish()
+    pinned = _pinned(effectors, problem.strict)
     for _ in range(rounds):
         candidates = strict_squared()
-        worst_row = candidates.argmax(axis=1)
-        unreachable = candidates[np.arange(b), worst_row] > settings.unreachable_error ** 2
-        unreachable &= iterations_run < iterations
+        # A pinned joint (strict position and rotation) outranks a single target: the
+        # worst effector off that is not on one is demoted, a pin only when no other is off.
+        off = candidates > settings.unreachable_error ** 2
+        single = off & ~pinned
+        worst_row = np.where(single.any(axis=1)[:, None], np.where(single, candidates, 0.0), candidates).argmax(axis=1)
+        unreachable = off.any(axis=1)
+        # Judged once per pose: after a demotion what is left is slow, not out of reach.
+        unreachable &= (iterations_run < iterations) & ~demoted.any(axis=1)
         if not unreachable.any():
             break
         demote = np.zeros_like(demoted)
@@ -227,14 +297,23 @@ def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effec
         polish()
     if demoted.any():
         # The pull of a demoted effector still moves the others a little (a fraction of a
-        # millimetre): a last polish without it lands them while it stays where it got.
-        worst = strict_squared().max(axis=1)
-        settle = demoted.any(axis=1) & (worst > done)
-        if settle.any():
-            # The prior measured from here (x = 0): joints that only served the demoted
-            # effector stay where they got instead of relaxing back.
-            state = state._replace(x=np.where(settle[:, None], 0.0, state.x))
-            stage(_demoted(problem, demoted, 0.0)._replace(prior_precision=weak_prior), settle)
+        # millimetre), or they are still on their way: polishes without it land them while
+        # it stays where it got — as long as the budget lasts.
+        settling = _demoted(problem, demoted, 0.0)._replace(prior_precision=weak_prior)
+        fresh_start = True
+        while True:
+            settle = demoted.any(axis=1) & (strict_squared().max(axis=1) > done) & (iterations_run < iterations)
+            if not settle.any():
+                break
+            if fresh_start:
+                # The prior measured from here (x = 0): joints that only served the demoted
+                # effector stay where they got instead of relaxing back.
+                state = state._replace(x=np.where(settle[:, None], 0.0, state.x))
+                fresh_start = False
+            before = iterations_run.copy()
+            stage(settling, settle)
+            if (iterations_run == before).all():
+                break
     if bound is not None:
         # Where the final iterate broke the bound, answer the last one that kept it.
         final_ok = (np.where(demoted, 0.0, state.effector_squared) <= bound).all(axis=1)

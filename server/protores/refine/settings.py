@@ -60,7 +60,9 @@ class RefineSettings:
             ``iterations``, then a polish), so the other strict effectors are met
             exactly and it gets as close as it can. ``math.inf`` turns demotion off.
         demoted_tolerance: the tolerance (metres) a demoted effector is refined with.
-        demotion_rounds: at most this many effectors are demoted per pose.
+        demotion_rounds: how many times a pose's leftovers are judged (0: never; a pose
+            with an effector already demoted, for certain or by a round, is not judged
+            again: what is left then is slow, not out of reach).
         polish_prior_scale: a pose whose strict effectors are still not met after the
             iterations (and demotions) iterates once more with the prior this much
             weaker, so a strict effector is met even where the prior resisted it (short
@@ -87,7 +89,7 @@ class RefineSettings:
     never_worse: bool = True
     unreachable_error: float = 2.0
     demoted_tolerance: float = 0.01
-    demotion_rounds: int = 2
+    demotion_rounds: int = 1
     polish_prior_scale: float = 0.01
     stage_iterations: int = 10
     polish_limit: float = 10.0

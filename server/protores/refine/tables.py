@@ -97,3 +97,31 @@ def _batch_index(batch_size: int, num_effectors: int) -> np.ndarray:
     index = np.repeat(np.arange(batch_size), num_effectors)
     index.flags.writeable = False
     return index
+
+
+_PATH_CACHE: Dict[tuple, np.ndarray] = {}
+
+
+def _path_lengths(parents: Tuple[int, ...], offsets) -> np.ndarray:
+    """``(J, J)`` metres along the tree between every two joints (the sum of the bone
+    lengths on the path): no pose puts two joints further apart than this."""
+    raw = offsets.detach().cpu().numpy() if torch.is_tensor(offsets) else np.asarray(offsets)
+    key = (parents, raw.dtype.str, raw.tobytes())
+    found = _PATH_CACHE.get(key)
+    if found is None:
+        lengths = np.sqrt((np.asarray(raw, dtype=np.float64) ** 2).sum(axis=1))
+        num_joints = len(parents)
+        to_root = np.zeros(num_joints)
+        ancestors = []
+        for joint, parent in enumerate(parents):
+            to_root[joint] = lengths[joint] + (to_root[parent] if parent >= 0 else 0.0)
+            ancestors.append(({joint} | ancestors[parent]) if parent >= 0 else {joint})
+        found = np.zeros((num_joints, num_joints))
+        for a in range(num_joints):
+            for b in range(num_joints):
+                common = max(ancestors[a] & ancestors[b], key=lambda j: to_root[j])
+                found[a, b] = to_root[a] + to_root[b] - 2.0 * to_root[common]
+        if len(_PATH_CACHE) > 16:
+            _PATH_CACHE.clear()
+        _PATH_CACHE[key] = found
+    return found
