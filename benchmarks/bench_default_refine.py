@@ -109,7 +109,7 @@ def main() -> int:
     refine = RECOMMENDED_REFINE_ITERATIONS
     kinds = _requests(args.count)
     print(f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} · {cpu_model()} · load {load_average()}")
-    server = ServerProcess(serve_command("--threads", str(args.threads), "--default-refine-iterations", "-1"))
+    server = ServerProcess(serve_command("--threads", str(args.threads), "--default-refine-iterations", "0"))
     rows, plain_all, refined_all = [], [], []
     try:
         with PoseClient(server.address) as client:

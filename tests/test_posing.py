@@ -1,0 +1,146 @@
+"""Posing behaviour (issue 9), on the committed eval sets and the shipped model.
+
+Each test reads frozen requests made from the CMU test split (``eval_sets/``, plain npz:
+no training package needed) and checks one promise of the solver's default behaviour:
+sparse requests stand on the floor, drags are coherent, an unreachable target never
+pulls pins off, and refinement never leaves a strict effector worse than the network.
+The classic behaviour (``CLASSIC_POSING``) is run beside where it shows the test can fail.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from protores.effectors import LOOK_AT, POSITION, ROTATION, EffectorBatch, effector_errors
+from protores.posing import CLASSIC_POSING, CurrentPose, contact_joints, leg_joints
+from protores.refine import RECOMMENDED_REFINE_ITERATIONS
+from protores.rotations import quaternion_to_matrix
+
+REPO = Path(__file__).resolve().parents[1]
+EDITING = REPO / "eval_sets" / "cmu-editing"
+PAPER = next((p for p in (REPO / "eval_sets" / "cmu-test", REPO / "benchmarks" / "cmu-test") if p.is_dir()), None)
+FIELDS = ("joint_ids", "types", "data", "tolerances", "weights")
+
+
+def _load(folder: Path, name: str, rows=None):
+    """``(EffectorBatch, arrays)`` of one eval-set file (``rows``: a slice or index array)."""
+    with np.load(folder / f"{name}.npz", allow_pickle=False) as data:
+        arrays = {key: data[key] if rows is None else data[key][rows] for key in data.files}
+    batch = EffectorBatch(*(torch.from_numpy(np.ascontiguousarray(arrays[key])) for key in FIELDS))
+    return batch, arrays
+
+
+def _errors(result, batch: EffectorBatch) -> torch.Tensor:
+    return effector_errors(quaternion_to_matrix(result.global_rotations.double()), result.global_positions.double(),
+                           batch.with_relative_weights())
+
+
+def _feet(solver):
+    """Per foot (ankle and toe joints), its joint indices."""
+    contacts = contact_joints(solver.skeleton)
+    names = solver.skeleton.names
+    return [[j for j in contacts if names[j].startswith(side)] for side in ("r", "l")]
+
+
+def test_the_cmu_rig_stands_on_feet_and_toes(shipped_solver):
+    names = shipped_solver.skeleton.names
+    assert sorted(names[j] for j in contact_joints(shipped_solver.skeleton)) == ["lFoot", "lToe", "rFoot", "rToe"]
+    assert len(leg_joints(shipped_solver.skeleton)) == 8  # thighs, shins, feet, toes
+
+
+@pytest.mark.parametrize("name", ["sparse-hand", "sparse-head"])
+def test_a_sparse_request_keeps_both_feet_on_the_floor(shipped_solver, name):
+    batch, _ = _load(EDITING, name, slice(0, 48))
+    result = shipped_solver.solve(batch, refine_iterations=RECOMMENDED_REFINE_ITERATIONS)
+    heights = torch.stack([result.global_positions[:, foot, 1].min(dim=1).values for foot in _feet(shipped_solver)],
+                          dim=1)  # (B, 2): each foot's lowest joint above the floor (y = 0)
+    assert heights.abs().max().item() < 0.05  # both feet within 5 cm, every request
+    assert _errors(result, batch).nan_to_num(0).max().item() < 1e-3  # and the target is met
+    # the classic behaviour floats or sinks the character: this test can fail
+    classic = shipped_solver.solve(batch, refine_iterations=RECOMMENDED_REFINE_ITERATIONS, posing=CLASSIC_POSING)
+    classic_heights = torch.stack([classic.global_positions[:, foot, 1].min(dim=1).values
+                                   for foot in _feet(shipped_solver)], dim=1)
+    assert classic_heights.abs().max().item() > 0.05
+
+
+def test_free_feet_leaves_them_where_the_network_puts_them(shipped_solver):
+    from protores.posing import FREE_FEET_POSING
+
+    batch, _ = _load(EDITING, "sparse-hand", slice(0, 16))
+    free = shipped_solver.solve(batch, posing=FREE_FEET_POSING)
+    classic = shipped_solver.solve(batch, posing=CLASSIC_POSING)
+    assert torch.allclose(free.local_rotations, classic.local_rotations)  # the network's answer, untouched
+
+
+def test_a_30_step_drag_never_jumps_past_the_ratio_bound(shipped_solver):
+    batch, arrays = _load(EDITING, "drag")
+    sequences = np.unique(arrays["sequence_ids"])[:6]
+    num_joints = shipped_solver.skeleton.num_joints
+    worst_ratio, worst_final = 0.0, 0.0
+    for sequence in sequences:
+        rows = np.flatnonzero(arrays["sequence_ids"] == sequence)
+        rows = rows[np.argsort(arrays["step_indices"][rows])]
+        assert len(rows) == 30
+        focus = int(arrays["focus_effector"][rows[0]])
+        constrained = set(arrays["joint_ids"][rows[0]].tolist())
+        free = [j for j in range(num_joints) if j not in constrained]
+        current = CurrentPose(torch.from_numpy(arrays["local_rotations"][rows[:1]]),
+                              torch.from_numpy(arrays["root_positions"][rows[:1]]))
+        previous = torch.from_numpy(arrays["global_positions"][rows[0]])
+        previous_target = None
+        for step, row in enumerate(rows):
+            one = EffectorBatch(*(getattr(batch, key)[row:row + 1] for key in FIELDS))
+            result = shipped_solver.solve(one, refine_iterations=RECOMMENDED_REFINE_ITERATIONS, current_pose=current)
+            target = one.data[0, focus, :3]
+            if previous_target is not None:
+                moved = (result.global_positions[0, free] - previous[free]).norm(dim=-1).max().item()
+                worst_ratio = max(worst_ratio, moved / (target - previous_target).norm().item())
+            previous_target, previous = target, result.global_positions[0]
+            current = CurrentPose(result.local_rotations, result.root_positions)
+        worst_final = max(worst_final, _errors(result, one)[0, focus].item())
+    assert worst_ratio <= 3.0
+    assert worst_final < 1e-3  # the dragged effector reaches its target
+
+
+@pytest.mark.parametrize("name", ["unreachable", "unreachable-far"])
+def test_an_unreachable_hand_leaves_pinned_feet_within_1mm(shipped_solver, name):
+    batch, arrays = _load(EDITING, name, slice(0, 48))
+    result = shipped_solver.solve(batch, refine_iterations=RECOMMENDED_REFINE_ITERATIONS)
+    errors = _errors(result, batch)
+    focus = torch.from_numpy(arrays["focus_effector"]).long()
+    hand = torch.zeros_like(errors, dtype=torch.bool)
+    hand[torch.arange(len(focus)), focus] = True
+    pins = (batch.weights > 0) & ~hand
+    positions = pins & (batch.types == POSITION)
+    rotations = pins & (batch.types == ROTATION)
+    assert errors[positions].max().item() < 1e-3
+    assert math.degrees(errors[rotations].max().item()) < 0.1
+    if name == "unreachable-far":  # out of reach for certain: reported, and reached for
+        assert result.demoted[hand].all()
+        joints = shipped_solver.skeleton.names
+        shoulder, hand_joint = joints.index("rShldr"), joints.index("rHand")
+        reach = float(shipped_solver.skeleton.bone_lengths()[[joints.index("rForeArm"), hand_joint]].sum())
+        rows = batch.joint_ids[torch.arange(len(focus)), focus] == hand_joint
+        arm = (result.global_positions[rows, hand_joint] - result.global_positions[rows, shoulder]).norm(dim=-1)
+        assert arm.min().item() > 0.95 * reach  # the arm stretched towards the target
+
+
+@pytest.mark.skipif(PAPER is None, reason="no paper-protocol eval set")
+@pytest.mark.parametrize("name", ["random-06", "random-12", "look-at", "five-point"])
+def test_refinement_never_increases_a_strict_effectors_error(shipped_solver, name):
+    batch, _ = _load(PAPER, name, slice(0, 120))
+    plain = shipped_solver.solve(batch, refine_iterations=0)
+    refined = shipped_solver.solve(batch, refine_iterations=RECOMMENDED_REFINE_ITERATIONS)
+    before, after = _errors(plain, batch), _errors(refined, batch)
+    strict = (batch.tolerances == 0) & (batch.weights > 0)
+    positions = strict & (batch.types == POSITION)
+    angles = strict & (batch.types != POSITION)
+    # "met" is 0.1 mm for a position and about 1 mrad for an angle (refinement stops there)
+    assert (after[positions] <= torch.clamp(before[positions], min=1e-4) + 1e-6).all()
+    assert (after[angles] <= torch.clamp(before[angles], min=1.2e-3) + 1e-6).all()
+    assert after[positions].max().item() < 1e-3  # every strict position of a reachable request, max
+    assert (refined.demoted == False).all()  # noqa: E712 — all reachable: nothing demoted
