@@ -3,8 +3,12 @@
 * ``mocap_dir``, ``cmu_small_data``, ``bandai_small_data``, ``cmu_skeleton``: real motion
   capture and small datasets built once per session by the real builder
   (``build_dataset``) from a few short clips read in place from ``../shared/mocap`` —
-  never copied into the repository. Without that folder every test that needs it is
-  skipped with one reason (:data:`NO_MOCAP`), so a fresh clone runs the rest.
+  never copied into the repository. ``cmu_small_data`` is the one built CMU dataset
+  (:data:`CMU_SMALL_CLIPS`, ten clips) for every test that needs one. Without that folder
+  every test that needs it is skipped with one reason (:data:`NO_MOCAP`), so a fresh
+  clone runs the rest.
+* ``tests/data/*.npz``: small committed fixtures (``tests/data/make_fixtures.py``) for the
+  runtime's tests, which need neither the motion capture nor the training package.
 * ``shipped_solver``: the shipped model loaded once (one torch thread).
 * ``serve``: a factory, ``serve(*args)``, for real ``protores serve`` subprocesses on
   loopback (``--port 0 --threads 1`` and the shipped model, then ``args``); each is
@@ -12,8 +16,6 @@
 """
 from __future__ import annotations
 
-import functools
-import tempfile
 from pathlib import Path
 
 import pytest
@@ -23,13 +25,12 @@ MOCAP_DIR = REPO.parent / "shared" / "mocap"
 NO_MOCAP = "motion capture not found at ../shared/mocap (see README: Set up, motion capture)"
 CONFIGS = REPO / "training" / "protores_training" / "configs"
 
-# Short clips (seconds each) so a session pays a few seconds for both datasets.
-CMU_SMALL_CLIPS = ["09/09_02.bvh", "09/09_03.bvh", "09/09_04.bvh", "09/09_07.bvh", "09/09_08.bvh", "09/09_10.bvh"]
+# The one CMU dataset of the tests: ten short clips of subject 09 (seconds each, a few
+# seconds to build; 8 train, 1 val, 1 test clip).
+CMU_SMALL_CLIPS = [f"09/09_{i:02d}.bvh" for i in range(1, 11)]
 # One real clip of each rig for the BVH reader and folding tests.
 CMU_CLIP = "cmu-daz/09/09_03.bvh"
 BANDAI_CLIP = "bandai-1/data/dataset-1_dash_giant_001.bvh"
-# Ten short clips for the model, sampling and training tests (built once per process).
-CMU_TRAINING_CLIPS = [f"09/09_{i:02d}.bvh" for i in range(1, 11)]
 BANDAI_SMALL_CLIPS = [
     "dataset-1_byebye_angry_001.bvh",
     "dataset-1_dash_chimpira_001.bvh",
@@ -50,32 +51,6 @@ def _build_small(tmp_root: Path, name: str, bvh_dir: Path, clips, config: str, f
         )
     )
     return out
-
-
-@functools.lru_cache(maxsize=None)
-def _small_cmu_dataset() -> Path:
-    from protores_training.dataset_builder import BuildOptions, build_dataset
-
-    root = Path(tempfile.mkdtemp(prefix="protores-model-tests-"))
-    bvh_dir = root / "bvh"
-    bvh_dir.mkdir()
-    for clip in CMU_TRAINING_CLIPS:
-        (bvh_dir / Path(clip).name).symlink_to(MOCAP_DIR / "cmu-daz" / clip)
-    out = root / "cmu10"
-    build_dataset(
-        BuildOptions(bvh_dir=bvh_dir, out_dir=out, joints=CONFIGS / "cmu.json",
-                     fps=30.0, fraction=1.0, seed=0, scale=None, progress=False),
-        command="tests/conftest.py",
-    )
-    return out
-
-
-def small_cmu_dataset() -> Path:
-    """Folder of a dataset built from ten short real CMU clips (subject 09, symlinked into a
-    temporary folder; cached per process, so torchrun's ranks and the tests share it), or
-    skip the calling test where the motion capture is missing."""
-    require_mocap()
-    return _small_cmu_dataset()
 
 
 @pytest.fixture(scope="session")
@@ -109,7 +84,8 @@ def bandai_motion(mocap_dir):
 
 @pytest.fixture(scope="session")
 def cmu_small_data(tmp_path_factory, mocap_dir) -> Path:
-    """A dataset folder built from 6 short CMU clips at 30 fps with configs/cmu.json."""
+    """The tests' CMU dataset folder: :data:`CMU_SMALL_CLIPS` (ten short clips) at 30 fps
+    with configs/cmu.json, seed 0."""
     return _build_small(
         tmp_path_factory.mktemp("cmu_small"), "cmu", mocap_dir / "cmu-daz", CMU_SMALL_CLIPS, "cmu.json", 30
     )

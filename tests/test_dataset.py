@@ -135,7 +135,8 @@ def test_builder_matches_independent_bvh_path(request, mocap_dir, fixture, sub, 
                 expected = plain_world_positions(nodes, lines[int(frame)])[kept_nodes]
                 assert np.abs(data.global_positions[row] - expected).max() < 1e-4
             checked_clips += 1
-    assert checked_clips == 6
+    clips = {"cmu_small_data": CMU_SMALL_CLIPS, "bandai_small_data": BANDAI_SMALL_CLIPS}[fixture]
+    assert checked_clips == len(clips)
 
 
 @pytest.mark.parametrize("fixture", ["cmu_small_data", "bandai_small_data"])

@@ -8,14 +8,13 @@ import sys
 
 import torch
 
-from conftest import small_cmu_dataset
 from protores.model import ProtoRes, resolve_config
 from protores_training.train import step_seed
 
 TORCH_1 = int(torch.__version__.split(".")[0]) < 2
 
 
-def test_two_process_ddp_run_keeps_ranks_identical(tmp_path):
+def test_two_process_ddp_run_keeps_ranks_identical(tmp_path, cmu_small_data):
     out = tmp_path / "ddp"
     env = dict(os.environ, OMP_NUM_THREADS="1")
     launcher = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2"]
@@ -25,7 +24,7 @@ def test_two_process_ddp_run_keeps_ranks_identical(tmp_path):
         # no longer lists IntFlag's zero member); any non-zero value avoids that code path.
         launcher += ["--redirects", "1", "--tee", "1"]
     command = launcher + [
-        "-m", "protores.cli", "train", "--data", str(small_cmu_dataset()), "--out", str(out),
+        "-m", "protores.cli", "train", "--data", str(cmu_small_data), "--out", str(out),
         "--preset", "tiny", "--steps", "4", "--batch-size", "16", "--val-every", "4", "--val-size", "32",
         "--threads", "1", "--no-progress"]
     proc = subprocess.run(command, env=env, capture_output=True, text=True, timeout=180)

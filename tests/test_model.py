@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 import torch
 
-from conftest import small_cmu_dataset
 from protores.effectors import LOOK_AT, POSITION, ROTATION, EffectorBatch
 from protores.kinematics import forward_kinematics
 from protores.model import (ARCHITECTURES, PRESETS, ModelOutput, ProtoRes, count_parameters,
@@ -17,8 +16,8 @@ from protores_training.sampling import SamplingConfig, make_training_batch
 
 
 @pytest.fixture(scope="module")
-def split():
-    return load_split(small_cmu_dataset(), "test")
+def split(cmu_small_data):
+    return load_split(cmu_small_data, "test")
 
 
 @pytest.fixture(scope="module")

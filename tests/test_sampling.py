@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 import torch
 
-from conftest import small_cmu_dataset
 from protores.effectors import LOOK_AT, POSITION, ROTATION
 from protores.kinematics import forward_kinematics, mirror_pose
 from protores.rotations import geodesic_angle, quaternion_to_matrix, rotation_6d_to_matrix
@@ -18,8 +17,8 @@ from protores_training.sampling import (SamplingConfig, augment_poses, loss_weig
 
 
 @pytest.fixture(scope="module")
-def split():
-    return load_split(small_cmu_dataset(), "train")
+def split(cmu_small_data):
+    return load_split(cmu_small_data, "train")
 
 
 def poses(split, count=64):

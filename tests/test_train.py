@@ -6,15 +6,18 @@ import json
 import pytest
 import torch
 
-from conftest import small_cmu_dataset
 from protores.checkpoint import file_sha256, load_checkpoint
 from protores.cli import main
 
 TINY = ["--preset", "tiny", "--batch-size", "16", "--threads", "1", "--no-progress", "--val-size", "32"]
 
 
-def train(out, *extra):
-    return main(["train", "--data", str(small_cmu_dataset()), "--out", str(out), *TINY, *extra])
+@pytest.fixture(scope="module")
+def train(cmu_small_data):
+    """``train(out, *extra)``: ``protores train`` on the tests' CMU dataset, tiny and short."""
+    def run(out, *extra):
+        return main(["train", "--data", str(cmu_small_data), "--out", str(out), *TINY, *extra])
+    return run
 
 
 def weights(run_dir, name="checkpoint"):
@@ -25,7 +28,7 @@ def records(run_dir):
     return [json.loads(line) for line in (run_dir / "log.jsonl").read_text().splitlines()]
 
 
-def test_short_run_writes_checkpoints_and_log(tmp_path):
+def test_short_run_writes_checkpoints_and_log(tmp_path, train, cmu_small_data):
     out = tmp_path / "run"
     assert train(out, "--steps", "6", "--val-every", "3", "--log-every", "2") == 0
     for name in ("checkpoint.pt", "checkpoint.json", "last.pt", "last.json", "resume.pt", "log.jsonl", "run.json"):
@@ -40,14 +43,14 @@ def test_short_run_writes_checkpoints_and_log(tmp_path):
     model, meta = load_checkpoint(out / "checkpoint")
     assert meta["architecture"] == "protores" and meta["steps"] in (3, 6) and meta["batch_size"] == 16
     assert meta["training_command"].startswith("protores train --data ") and "--steps 6" in meta["training_command"]
-    assert meta["data_manifest_sha256"] == file_sha256(small_cmu_dataset() / "manifest.json")
+    assert meta["data_manifest_sha256"] == file_sha256(cmu_small_data / "manifest.json")
     assert meta["metrics"]["val"]["fk_mse"] == min(r["val"]["fk_mse"] for r in val_records)
     assert len(meta["mean_pose_root_relative"]) == model.skeleton.num_joints
     _, last = load_checkpoint(out / "last")
     assert last["steps"] == 6
 
 
-def test_same_seed_same_weights_other_seed_differs(tmp_path):
+def test_same_seed_same_weights_other_seed_differs(tmp_path, train):
     for name, seed in (("a", "3"), ("b", "3"), ("c", "4")):
         assert train(tmp_path / name, "--steps", "3", "--val-every", "3", "--seed", seed) == 0
     a, b, c = (weights(tmp_path / n, "last") for n in "abc")
@@ -55,7 +58,7 @@ def test_same_seed_same_weights_other_seed_differs(tmp_path):
     assert any(not torch.equal(a[k], c[k]) for k in a)
 
 
-def test_resume_continues_exactly(tmp_path):
+def test_resume_continues_exactly(tmp_path, train):
     assert train(tmp_path / "straight", "--steps", "4", "--val-every", "2") == 0
     assert train(tmp_path / "split", "--steps", "2", "--val-every", "2") == 0
     assert train(tmp_path / "split", "--steps", "4", "--val-every", "2", "--resume") == 0
@@ -68,7 +71,7 @@ def test_resume_continues_exactly(tmp_path):
     assert meta["training_command"] == meta["training_commands"][1]
 
 
-def test_user_errors_exit_cleanly(tmp_path, capsys):
+def test_user_errors_exit_cleanly(tmp_path, capsys, train):
     out = tmp_path / "run"
     assert train(out, "--steps", "1") == 0
     assert train(out, "--steps", "2") == 2
@@ -88,17 +91,17 @@ def test_user_errors_exit_cleanly(tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_training_learns(tmp_path):
+def test_training_learns(tmp_path, cmu_small_data):
     """200 steps on ten clips cut the validation FK error well below its starting value."""
     out = tmp_path / "run"
-    assert main(["train", "--data", str(small_cmu_dataset()), "--out", str(out), "--preset", "tiny",
+    assert main(["train", "--data", str(cmu_small_data), "--out", str(out), "--preset", "tiny",
                  "--batch-size", "64", "--threads", "1", "--no-progress", "--steps", "200",
                  "--val-every", "10", "--lr", "1e-3"]) == 0
     val = [r["val"]["fk_mse"] for r in records(out) if "val" in r]
     assert val[-1] < 0.5 * val[0], val
 
 
-def test_wall_clock_budget_stops_and_saves(tmp_path):
+def test_wall_clock_budget_stops_and_saves(tmp_path, train):
     out = tmp_path / "run"
     assert train(out, "--steps", "1000", "--max-wall-minutes", "0.0001") == 0
     log = records(out)
