@@ -200,6 +200,23 @@ def test_same_inputs_and_seed_give_identical_files(tmp_path, mocap_dir, bandai_s
     assert sha256_of_folder(other_seed)["train.npz"] != sha256_of_folder(out)["train.npz"]
 
 
+def test_deterministic_npz_writer_keeps_shapes_and_bytes(tmp_path):
+    from protores_training.npzfile import write_npz_deterministic
+
+    arrays = {"text": np.array('{"a": 1}'), "scalar": np.array(2.5), "grid": np.arange(12.0).reshape(3, 4).T}
+    for compress in (False, True):
+        a, b = tmp_path / f"a{compress}.npz", tmp_path / f"b{compress}.npz"
+        write_npz_deterministic(a, arrays, compress=compress)
+        write_npz_deterministic(b, arrays, compress=compress)
+        assert a.read_bytes() == b.read_bytes()
+        with np.load(a, allow_pickle=False) as back:
+            assert back.files == ["text", "scalar", "grid"]
+            # 0-d arrays stay 0-d (a string reads back as itself), the transposed grid as is
+            assert back["text"].shape == () and str(back["text"]) == '{"a": 1}'
+            assert back["scalar"].shape == () and float(back["scalar"]) == 2.5
+            assert np.array_equal(back["grid"], arrays["grid"])
+
+
 def test_fraction_keeps_a_seeded_subset(tmp_path, mocap_dir, cmu_small_data):
     out = tmp_path / "half"
     build_dataset(

@@ -26,7 +26,10 @@ def write_npz_deterministic(path: Union[str, Path], arrays: Dict[str, np.ndarray
     with zipfile.ZipFile(path, "w", compression=method, allowZip64=True) as archive:
         for name, array in arrays.items():
             buffer = io.BytesIO()
-            np.lib.format.write_array(buffer, np.ascontiguousarray(array), allow_pickle=False)
+            array = np.asarray(array)
+            # np.ascontiguousarray would make a 0-d array (a string, say) 1-d
+            array = array if array.flags.c_contiguous else np.ascontiguousarray(array)
+            np.lib.format.write_array(buffer, array, allow_pickle=False)
             info = zipfile.ZipInfo(f"{name}.npy", date_time=_ZIP_EPOCH)
             info.compress_type = method
             info.external_attr = 0o644 << 16
