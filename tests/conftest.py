@@ -7,8 +7,10 @@
   (:data:`CMU_SMALL_CLIPS`, ten clips) for every test that needs one. Without that folder
   every test that needs it is skipped with one reason (:data:`NO_MOCAP`), so a fresh
   clone runs the rest.
-* ``tests/data/*.npz``: small committed fixtures (``tests/data/make_fixtures.py``) for the
-  runtime's tests, which need neither the motion capture nor the training package.
+* ``cmu_clip``, ``bandai_clip``, ``cmu_skeleton``, ``bandai_skeleton``: one real clip of
+  each rig as the project's importer reads it, committed in ``tests/data``
+  (``tests/data/make_fixtures.py`` writes them), for the runtime's tests, which need
+  neither the motion capture nor the training package.
 * ``shipped_solver``: the shipped model loaded once (one torch thread).
 * ``serve``: a factory, ``serve(*args)``, for real ``protores serve`` subprocesses on
   loopback (``--port 0 --threads 1`` and the shipped model, then ``args``); each is
@@ -24,6 +26,10 @@ REPO = Path(__file__).resolve().parents[1]
 MOCAP_DIR = REPO.parent / "shared" / "mocap"
 NO_MOCAP = "motion capture not found at ../shared/mocap (see README: Set up, motion capture)"
 CONFIGS = REPO / "training" / "protores_training" / "configs"
+FIXTURE_DATA = REPO / "tests" / "data"
+# The committed clips (tests/data/make_fixtures.py says how each was made).
+CMU_CLIP_FIXTURE = FIXTURE_DATA / "cmu-09_02.npz"  # 33 frames at 30 fps, 19 joints
+BANDAI_CLIP_FIXTURE = FIXTURE_DATA / "bandai-dash_giant_001.npz"  # 34 frames, 21 joints
 
 # The one CMU dataset of the tests: ten short clips of subject 09 (seconds each, a few
 # seconds to build; 8 train, 1 val, 1 test clip).
@@ -100,12 +106,44 @@ def bandai_small_data(tmp_path_factory, mocap_dir) -> Path:
     )
 
 
-@pytest.fixture(scope="session")
-def cmu_skeleton(cmu_small_data):
-    """The :class:`protores.skeleton.Skeleton` of the CMU joint selection (19 joints)."""
+def read_clip_fixture(path: Path):
+    """``(skeleton, local_rotations (F, J, 3, 3), root_positions (F, 3))`` of a committed
+    clip, the rotations and roots as float64 tensors."""
+    import json
+
+    import numpy as np
+    import torch
+
     from protores.skeleton import Skeleton
 
-    return Skeleton.load(cmu_small_data / "skeleton.json")
+    with np.load(path, allow_pickle=False) as data:
+        skeleton = Skeleton.from_dict(json.loads(str(data["skeleton"])))
+        return skeleton, torch.from_numpy(data["local_rotations"]), torch.from_numpy(data["root_positions"])
+
+
+@pytest.fixture(scope="session")
+def cmu_clip():
+    """CMU clip 09/09_02 (:data:`CMU_CLIP_FIXTURE`): skeleton, local rotations, roots."""
+    return read_clip_fixture(CMU_CLIP_FIXTURE)
+
+
+@pytest.fixture(scope="session")
+def bandai_clip():
+    """Bandai clip dash_giant_001, every second frame (:data:`BANDAI_CLIP_FIXTURE`)."""
+    return read_clip_fixture(BANDAI_CLIP_FIXTURE)
+
+
+@pytest.fixture(scope="session")
+def cmu_skeleton(cmu_clip):
+    """The :class:`protores.skeleton.Skeleton` of the CMU joint selection (19 joints), as
+    imported from clip 09/09_02."""
+    return cmu_clip[0]
+
+
+@pytest.fixture(scope="session")
+def bandai_skeleton(bandai_clip):
+    """The Bandai joint selection's skeleton (21 joints), as imported from dash_giant_001."""
+    return bandai_clip[0]
 
 
 @pytest.fixture(scope="session")

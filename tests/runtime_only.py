@@ -8,7 +8,11 @@ under test caught and ignored.
 Two uses:
 
 * a pytest plugin: ``PYTHONPATH=tests python -m pytest -p runtime_only ...`` runs the suite
-  with the training package unimportable (``.ci/debian12.sh service`` does this);
+  with the training package unimportable (``.ci/debian12.sh service`` does this for the
+  service tests). The whole default suite passes this way too: the runtime's tests read
+  their real poses from the committed fixtures in ``tests/data`` (conftest's ``cmu_clip``,
+  ``bandai_clip``), the training package's tests import it at the top and are left out,
+  and the few tests about the training package's presence skip;
 * :func:`launcher` gives ``python`` arguments that block and then run ``protores``, for
   subprocesses (``tests/test_layering.py``).
 """

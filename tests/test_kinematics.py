@@ -1,4 +1,8 @@
-"""protores.kinematics: FK against a plain loop, and its symmetries on real poses."""
+"""protores.kinematics: FK against a plain loop, and its symmetries on real poses.
+
+The real poses and rigs are one committed clip of each (conftest's ``cmu_clip`` and
+``bandai_clip``, ``tests/data``): a runtime test, it needs neither the motion capture nor
+the training package."""
 from __future__ import annotations
 
 import math
@@ -16,7 +20,6 @@ from protores.kinematics import (
 )
 from protores.rotations import quaternion_to_matrix
 from protores.skeleton import Skeleton
-from protores_training.dataset import load_split
 
 
 def random_pose(skeleton: Skeleton, batch: int, seed: int = 0):
@@ -41,10 +44,9 @@ def fk_by_homogeneous_matrices(local_rotations, root, skeleton):
 
 
 @pytest.fixture(scope="module")
-def cmu_poses(cmu_small_data):
-    split = load_split(cmu_small_data, "train")
-    rotations = quaternion_to_matrix(torch.from_numpy(split.local_rotations[::5]).double())
-    return split.skeleton, rotations, torch.from_numpy(split.root_positions[::5]).double()
+def cmu_poses(cmu_clip):
+    """Skeleton, local rotations (F, J, 3, 3) and roots of CMU clip 09/09_02 (33 poses)."""
+    return cmu_clip
 
 
 def test_fk_matches_homogeneous_matrix_loop(cmu_skeleton):
@@ -95,10 +97,9 @@ def test_mirroring_twice_is_identity(request, poses_fixture):
 
 
 @pytest.fixture(scope="module")
-def bandai_poses(bandai_small_data):
-    split = load_split(bandai_small_data, "train")
-    rotations = quaternion_to_matrix(torch.from_numpy(split.local_rotations[::5]).double())
-    return split.skeleton, rotations, torch.from_numpy(split.root_positions[::5]).double()
+def bandai_poses(bandai_clip):
+    """The same of Bandai clip dash_giant_001 (34 poses)."""
+    return bandai_clip
 
 
 def symmetrised(skeleton: Skeleton) -> Skeleton:
@@ -112,10 +113,10 @@ def symmetrised(skeleton: Skeleton) -> Skeleton:
     return Skeleton(skeleton.names, skeleton.parents, offsets, skeleton.mirror_pairs)
 
 
-def test_joint_mirror_reflections_of_the_shared_rigs(cmu_skeleton, bandai_small_data):
+def test_joint_mirror_reflections_of_the_shared_rigs(cmu_skeleton, bandai_skeleton):
     s = np.diag([-1.0, 1.0, 1.0])
     assert np.array_equal(joint_mirror_reflections(cmu_skeleton), np.broadcast_to(s, (cmu_skeleton.num_joints, 3, 3)))
-    bandai = Skeleton.load(bandai_small_data / "skeleton.json")
+    bandai = bandai_skeleton
     axes = ["xyz"[int(np.argmin(np.diag(t)))] for t in joint_mirror_reflections(bandai)]
     # Bandai's bones run along local X: the spine's frames mirror by negating z, the
     # hips' by negating y, the limbs' (twins pointing along +X and -X) by negating x

@@ -140,8 +140,10 @@ def test_serves_and_solves_without_training_or_extras(tmp_path):
     assert _training_attempts(record) == []
 
 
-# Not a service test: it is about the training package being installed.
+# Not a service test: it is about the training package being installed (skipped where it
+# is not, as in runtime-only runs).
 def test_the_training_package_registers_its_commands_through_the_entry_point_group():
+    pytest.importorskip(TRAINING_PACKAGE, reason="the training package is not installed")
     commands = available_commands()
     assert list(commands) == ["data", "train", "bench", "eval", "serve", "solve", "render"], (
         "the protores.commands entry points are missing: re-run 'pip install -e .' for this checkout")

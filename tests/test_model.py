@@ -1,4 +1,10 @@
-"""Contract tests of the ProtoRes network (protores.model), on the real CMU skeleton."""
+"""Contract tests of the ProtoRes network (protores.model), on the real CMU skeleton.
+
+The poses the requests are taken from are a real CMU clip committed in ``tests/data``
+(conftest's ``cmu_clip``), and the requests are built here from their FK: a runtime test,
+it needs neither the motion capture nor the training package (whose effector sampler
+tests/test_sampling.py covers).
+"""
 from __future__ import annotations
 
 import numpy as np
@@ -10,28 +16,68 @@ from protores.kinematics import forward_kinematics
 from protores.model import (ARCHITECTURES, PRESETS, ModelOutput, ProtoRes, count_parameters,
                             register_architecture, resolve_config, weighted_mean_rows)
 from protores.errors import ProtoresError
+from protores.rotations import matrix_to_rotation_6d
 from protores.skeleton import Skeleton
-from protores_training.dataset import load_split
-from protores_training.sampling import SamplingConfig, make_training_batch
 
 
 @pytest.fixture(scope="module")
-def split(cmu_small_data):
-    return load_split(cmu_small_data, "test")
+def clip(cmu_clip):
+    """Skeleton, local rotations (F, 19, 3, 3) and roots (F, 3) of CMU clip 09/09_02."""
+    return cmu_clip
 
 
 @pytest.fixture(scope="module")
-def model(split):
+def skeleton(clip):
+    return clip[0]
+
+
+@pytest.fixture(scope="module")
+def model(skeleton):
     torch.manual_seed(0)
-    return ProtoRes(resolve_config({"width": 64, "layers": 2, "encoder_blocks": 3}), split.skeleton).eval()
+    return ProtoRes(resolve_config({"width": 64, "layers": 2, "encoder_blocks": 3}), skeleton).eval()
 
 
-def effectors_for(split, seed=0, n=8, batch=6, min_positions=3):
+def effectors_for(clip, seed=0, n=8, batch=6, min_positions=3):
+    """``batch`` requests of ``n`` effectors on every third frame of the clip: distinct
+    joints per request, the first ``min_positions`` positions and the rest a seeded mix of
+    positions, rotations and look-ats (aim 0.5-2 m along a random joint-frame direction),
+    each exactly the pose's FK, with seeded tolerances in [0, 0.1) and weight 1."""
+    skeleton, local, root = clip
     gen = torch.Generator().manual_seed(seed)
-    config = SamplingConfig(min_positions=min_positions)
-    idx = torch.arange(batch).numpy() * 3
-    return make_training_batch(split.local_rotations[idx], split.root_positions[idx], split.skeleton,
-                               gen, config, num_effectors=n).effectors
+    frames = torch.arange(batch) * 3
+    g_rot, g_pos = forward_kinematics(local[frames], root[frames], skeleton.offsets, skeleton.parents)
+    joint_ids = torch.rand(batch, skeleton.num_joints, generator=gen).argsort(dim=1)[:, :n]
+    types = torch.tensor([POSITION, ROTATION, LOOK_AT])[torch.randint(0, 3, (batch, n), generator=gen)]
+    types[:, :min_positions] = POSITION
+    rows = torch.arange(batch).unsqueeze(-1)
+    joint_pos, joint_rot = g_pos[rows, joint_ids], g_rot[rows, joint_ids]
+    direction = torch.nn.functional.normalize(torch.randn(batch, n, 3, generator=gen, dtype=torch.float64), dim=-1)
+    distance = 0.5 + 1.5 * torch.rand(batch, n, 1, generator=gen, dtype=torch.float64)
+    target = joint_pos + distance * (joint_rot @ direction.unsqueeze(-1)).squeeze(-1)
+    kind = types.unsqueeze(-1)
+    data = torch.where(kind == POSITION, torch.cat((joint_pos, torch.zeros_like(joint_pos)), dim=-1),
+                       torch.where(kind == ROTATION, matrix_to_rotation_6d(joint_rot),
+                                   torch.cat((target, direction), dim=-1)))
+    tolerances = 0.1 * torch.rand(batch, n, generator=gen)
+    return EffectorBatch(joint_ids, types, data.float(), tolerances, torch.ones(batch, n))
+
+
+def test_effectors_for_builds_what_it_says(clip):
+    """The helper's requests: exact FK targets, distinct joints, the kinds asked for."""
+    skeleton, local, root = clip
+    e = effectors_for(clip, seed=4, n=12, min_positions=3)
+    assert e.joint_ids.shape == (6, 12) and e.data.dtype == torch.float32
+    assert all(len(set(row.tolist())) == 12 for row in e.joint_ids)
+    assert bool((e.types[:, :3] == POSITION).all()) and bool((e.types == ROTATION).any()) and bool((e.types == LOOK_AT).any())
+    g_rot, g_pos = forward_kinematics(local[::3][:6], root[::3][:6], skeleton.offsets, skeleton.parents)
+    rows = torch.arange(6).unsqueeze(-1).expand(6, 12)
+    pos, rot, look = (e.types == k for k in (POSITION, ROTATION, LOOK_AT))
+    torch.testing.assert_close(e.positions[pos], g_pos[rows, e.joint_ids][pos].float())
+    torch.testing.assert_close(e.rotation_matrices[rot], g_rot[rows, e.joint_ids][rot].float(), atol=1e-6, rtol=0)
+    # a look-at target lies along the joint's world aim of its direction
+    aim = (g_rot[rows, e.joint_ids][look].float() @ e.look_at_directions[look].unsqueeze(-1)).squeeze(-1)
+    offset = e.look_at_targets[look] - g_pos[rows, e.joint_ids][look].float()
+    torch.testing.assert_close(torch.nn.functional.normalize(offset, dim=-1), aim, atol=1e-5, rtol=0)
 
 
 def close(a: ModelOutput, b: ModelOutput, atol=1e-5):
@@ -39,14 +85,14 @@ def close(a: ModelOutput, b: ModelOutput, atol=1e-5):
         torch.testing.assert_close(getattr(a, name), getattr(b, name), atol=atol, rtol=0)
 
 
-def test_output_shapes_and_fk(model, split):
-    e = effectors_for(split)
+def test_output_shapes_and_fk(model, clip, skeleton):
+    e = effectors_for(clip)
     out = model(e)
-    j = split.skeleton.num_joints
+    j = skeleton.num_joints
     assert out.gpd_positions.shape == (6, j, 3) and out.local_rotations.shape == (6, j, 3, 3)
     assert out.root_positions.shape == (6, 3) and out.global_rotations.shape == (6, j, 3, 3)
-    g_rot, g_pos = forward_kinematics(out.local_rotations, out.root_positions, split.skeleton.offsets,
-                                      split.skeleton.parents)
+    g_rot, g_pos = forward_kinematics(out.local_rotations, out.root_positions, skeleton.offsets,
+                                      skeleton.parents)
     torch.testing.assert_close(out.global_positions, g_pos)
     torch.testing.assert_close(out.global_rotations, g_rot)
     torch.testing.assert_close(out.root_positions, out.gpd_positions[:, 0])
@@ -54,8 +100,8 @@ def test_output_shapes_and_fk(model, split):
     torch.testing.assert_close(out.local_rotations @ out.local_rotations.transpose(-1, -2), eye, atol=1e-5, rtol=0)
 
 
-def test_effector_order_does_not_matter(model, split):
-    e = effectors_for(split, n=10)
+def test_effector_order_does_not_matter(model, clip):
+    e = effectors_for(clip, n=10)
     perm = torch.randperm(10, generator=torch.Generator().manual_seed(3))
     shuffled = EffectorBatch(e.joint_ids[:, perm], e.types[:, perm], e.data[:, perm],
                              e.tolerances[:, perm], e.weights[:, perm])
@@ -65,12 +111,12 @@ def test_effector_order_does_not_matter(model, split):
     assert (model(fewer).global_positions - model(e).global_positions).abs().max() > 1e-4
 
 
-def test_weight_zero_padding_changes_nothing(model, split):
-    e = effectors_for(split, n=5)
+def test_weight_zero_padding_changes_nothing(model, clip, skeleton):
+    e = effectors_for(clip, n=5)
     pad = 7
     garbage = torch.randn(6, pad, 6, generator=torch.Generator().manual_seed(1)) * 10
     padded = EffectorBatch(
-        torch.cat((e.joint_ids, torch.randint(0, split.skeleton.num_joints, (6, pad))), dim=1),
+        torch.cat((e.joint_ids, torch.randint(0, skeleton.num_joints, (6, pad))), dim=1),
         torch.cat((e.types, torch.randint(0, 3, (6, pad))), dim=1),
         torch.cat((e.data, garbage), dim=1),
         torch.cat((e.tolerances, torch.rand(6, pad)), dim=1),
@@ -82,16 +128,16 @@ def test_weight_zero_padding_changes_nothing(model, split):
     assert (model(padded).global_positions - model(e).global_positions).abs().max() > 1e-3
 
 
-def test_requests_of_different_sizes_batch_through_padding(model, split):
-    a, b = effectors_for(split, seed=1, n=4, batch=2), effectors_for(split, seed=2, n=9, batch=3)
+def test_requests_of_different_sizes_batch_through_padding(model, clip):
+    a, b = effectors_for(clip, seed=1, n=4, batch=2), effectors_for(clip, seed=2, n=9, batch=3)
     joint = model(EffectorBatch.concatenate([a, b]))
     close(ModelOutput(*(t[:2] for t in vars(joint).values())), model(a))
     close(ModelOutput(*(t[2:] for t in vars(joint).values())), model(b))
 
 
-def test_translation_moves_the_pose_and_keeps_local_rotations(model, split):
+def test_translation_moves_the_pose_and_keeps_local_rotations(model, clip):
     torch.manual_seed(5)
-    e = effectors_for(split, seed=4, n=12, min_positions=3)
+    e = effectors_for(clip, seed=4, n=12, min_positions=3)
     assert bool((e.types == LOOK_AT).any()) and bool((e.types == ROTATION).any())
     shift = torch.tensor([0.7, -0.3, 2.5])
     is_point = ((e.types == POSITION) | (e.types == LOOK_AT)).unsqueeze(-1).float()
@@ -106,8 +152,8 @@ def test_translation_moves_the_pose_and_keeps_local_rotations(model, split):
 
 
 @pytest.mark.parametrize("kind", [ROTATION, LOOK_AT])
-def test_no_positional_effector_gives_finite_output(model, split, kind):
-    e = effectors_for(split, seed=6, n=6, min_positions=0)
+def test_no_positional_effector_gives_finite_output(model, clip, kind):
+    e = effectors_for(clip, seed=6, n=6, min_positions=0)
     e.types[:] = kind
     if kind == LOOK_AT:
         e.data[..., 3:] = torch.nn.functional.normalize(torch.randn(6, 6, 3), dim=-1)
@@ -124,8 +170,8 @@ def test_no_positional_effector_gives_finite_output(model, split, kind):
     model.zero_grad()
 
 
-def test_all_weights_zero_is_finite(model, split):
-    e = effectors_for(split, n=4)
+def test_all_weights_zero_is_finite(model, clip):
+    e = effectors_for(clip, n=4)
     e.weights.zero_()
     assert all(bool(torch.isfinite(v).all()) for v in vars(model(e)).values())
 
@@ -137,8 +183,8 @@ def test_weighted_mean_rows_by_hand():
     torch.testing.assert_close(weighted_mean_rows(values, torch.zeros(1, 3)), torch.zeros(1, 2))
 
 
-def test_paper_preset_has_about_41m_parameters(split):
-    model = ProtoRes(resolve_config(preset="paper"), split.skeleton)
+def test_paper_preset_has_about_41m_parameters(skeleton):
+    model = ProtoRes(resolve_config(preset="paper"), skeleton)
     n = count_parameters(model)
     # The paper reports about 41 M; this reading of its blocks (no unused backcast on a
     # stack's last block) gives 36.5 M on the 19-joint CMU rig.
@@ -160,9 +206,9 @@ def test_paper_preset_on_the_papers_rig_with_unused_backcasts_is_41m():
     assert 40.5e6 < total < 42e6, total
 
 
-def test_presets_and_config_errors(split):
+def test_presets_and_config_errors(skeleton):
     assert set(PRESETS) >= {"paper", "small", "tiny"}
-    sizes = [count_parameters(ProtoRes(resolve_config(preset=p), split.skeleton)) for p in ("tiny", "small", "medium")]
+    sizes = [count_parameters(ProtoRes(resolve_config(preset=p), skeleton)) for p in ("tiny", "small", "medium")]
     assert sizes == sorted(sizes)
     with pytest.raises(ProtoresError, match="widht"):
         resolve_config({"widht": 3})
@@ -176,10 +222,10 @@ def test_registry():
         register_architecture("protores", torch.nn.Linear)
 
 
-def test_several_effectors_on_one_joint(model, split):
+def test_several_effectors_on_one_joint(model, clip, skeleton):
     """Position and rotation on the same joint are both taken into account."""
-    e = effectors_for(split, seed=8, n=4, min_positions=4)
-    hand = split.skeleton.index("rHand")
+    e = effectors_for(clip, seed=8, n=4, min_positions=4)
+    hand = skeleton.index("rHand")
     e.joint_ids[:, 0] = hand
     both = EffectorBatch(torch.cat((e.joint_ids, torch.full((6, 1), hand)), 1),
                          torch.cat((e.types, torch.full((6, 1), ROTATION)), 1),

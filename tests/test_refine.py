@@ -1,17 +1,15 @@
 """Refinement (protores.refine): exact effectors on real CMU poses.
 
 The skeleton and poses come from a real CMU clip (09/09_02, 19 joints) as the project's
-importer reads it, committed as ``tests/data/cmu-09_02.npz`` (``tests/data/make_fixtures.py``
-writes it), so these runtime tests need neither the motion capture nor the training
-package; targets are taken from the FK of real
+importer reads it, committed as ``tests/data/cmu-09_02.npz`` (conftest's ``cmu_clip``;
+``tests/data/make_fixtures.py`` writes it), so these runtime tests need neither the motion
+capture nor the training package; targets are taken from the FK of real
 frames, and refinement starts from a perturbed version of the pose (or from the exact
 pose, or from an unreachable request).
 """
 from __future__ import annotations
 
-import json
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,19 +21,15 @@ from protores.refine import RECOMMENDED_REFINE_ITERATIONS, RefineResult, RefineS
 from protores.refine.geometry import _forward_kinematics_3x4
 from protores.refine.objective import _evaluate, _make_problem
 from protores.rotations import axis_angle_to_matrix, matrix_to_quaternion
-from protores.skeleton import Skeleton
 
-REPO = Path(__file__).resolve().parents[1]
-CLIP = REPO / "tests" / "data" / "cmu-09_02.npz"
 FRAMES = [3, 11, 19, 27]
 
 
 @pytest.fixture(scope="module")
-def clip():
-    """Skeleton, local rotations (F, J, 3, 3) and roots (F, 3) of a real CMU clip, float64."""
-    with np.load(CLIP, allow_pickle=False) as data:
-        skeleton = Skeleton.from_dict(json.loads(str(data["skeleton"])))
-        return skeleton, torch.from_numpy(data["local_rotations"]), torch.from_numpy(data["root_positions"])
+def clip(cmu_clip):
+    """Skeleton, local rotations (F, J, 3, 3) and roots (F, 3) of a real CMU clip, float64
+    (conftest's ``cmu_clip``)."""
+    return cmu_clip
 
 
 def _fk(skeleton, local, root):

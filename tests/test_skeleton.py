@@ -39,13 +39,13 @@ def test_detect_mirror_pairs_needs_an_existing_twin():
     assert detect_mirror_pairs(["Leftovers", "lower", "lip", "rip", "Head"]) == []
 
 
-def test_detect_mirror_pairs_on_the_shared_rigs(cmu_skeleton, bandai_small_data):
+def test_detect_mirror_pairs_on_the_shared_rigs(cmu_skeleton, bandai_skeleton):
     cmu_pairs = {(cmu_skeleton.names[a], cmu_skeleton.names[b]) for a, b in cmu_skeleton.mirror_pairs}
     assert cmu_pairs == {
         ("lShldr", "rShldr"), ("lForeArm", "rForeArm"), ("lHand", "rHand"), ("lThigh", "rThigh"),
         ("lShin", "rShin"), ("lFoot", "rFoot"), ("lToe", "rToe"),
     }
-    bandai = Skeleton.load(bandai_small_data / "skeleton.json")
+    bandai = bandai_skeleton
     assert len(bandai.mirror_pairs) == 8
     assert all(bandai.names[a].endswith("_L") and bandai.names[b].endswith("_R") for a, b in bandai.mirror_pairs)
 

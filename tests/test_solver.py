@@ -1,12 +1,11 @@
-"""The shipped model through protores.solver: loading, requests, errors, accuracy.
+"""The shipped model through protores.solver: loading, requests, errors, plausible answers.
 
-The service-marked tests need only the runtime (they also run on Debian 12's packages).
+The runtime alone: no test here needs the training package (the service-marked ones also
+run on Debian 12's packages). Its accuracy on the frozen eval set, read by the training
+package's reader, is tests/test_shipped_model_accuracy.py.
 """
 from __future__ import annotations
 
-from pathlib import Path
-
-import numpy as np
 import pytest
 import torch
 
@@ -17,7 +16,6 @@ from protores.kinematics import forward_kinematics
 from protores.rotations import quaternion_to_matrix
 from protores.solver import MAX_EFFECTORS, SolveResult
 
-REPO = Path(__file__).resolve().parents[1]
 CMU_JOINTS = ["hip", "abdomen", "chest", "neck", "head", "rShldr", "rForeArm", "rHand", "lShldr",
               "lForeArm", "lHand", "rThigh", "rShin", "rFoot", "rToe", "lThigh", "lShin", "lFoot", "lToe"]
 
@@ -124,35 +122,3 @@ def test_refinement_is_used_only_when_asked(solver):
     after = (refined.global_positions[0, ids] - batch.positions[0]).norm(dim=-1).max()
     assert bool(torch.isfinite(refined.global_positions).all())
     assert float(after) < float(before)
-
-
-# ---------------------------------------------------------------- beats the trivial answer
-BENCHMARK = REPO / "benchmarks" / "cmu-test"  # the frozen CMU test-split eval set
-
-
-def mean_pose_at_centroid(mean_relative: torch.Tensor, effectors: EffectorBatch) -> torch.Tensor:
-    """The trivial answer: one mean pose ``(J, 3)`` moved so its position-effector joints'
-    centroid meets the position targets' centroid. Returns ``(B, J, 3)``."""
-    w = effectors.weights * (effectors.types == POSITION)
-    target_centroid = (effectors.positions * w.unsqueeze(-1)).sum(1) / w.sum(1, keepdim=True)
-    joint_centroid = (mean_relative[effectors.joint_ids] * w.unsqueeze(-1)).sum(1) / w.sum(1, keepdim=True)
-    return mean_relative + (target_centroid - joint_centroid).unsqueeze(1)
-
-
-@pytest.mark.parametrize("names", [["five-point"], [f"random-{n:02d}" for n in range(6, 13)]],
-                         ids=["five-point", "random-06-12"])
-def test_shipped_model_beats_the_mean_pose_by_far(solver, names):
-    from protores_training.eval_sets import load_eval_file
-
-    meta = read_metadata(DEFAULT_CHECKPOINT)
-    mean_relative = torch.tensor(meta["mean_pose_root_relative"], dtype=torch.float32)
-    model_sq, trivial_sq = [], []
-    for name in names:
-        bench = load_eval_file(BENCHMARK / f"{name}.npz", solver.skeleton)
-        truth = torch.as_tensor(bench.global_positions)
-        solved = solver.solve(bench.effectors).global_positions
-        model_sq.append(((solved - truth) ** 2).mean(dim=(1, 2)))
-        trivial_sq.append(((mean_pose_at_centroid(mean_relative, bench.effectors) - truth) ** 2).mean(dim=(1, 2)))
-    model_mse, trivial_mse = float(torch.cat(model_sq).mean()), float(torch.cat(trivial_sq).mean())
-    print(f"{names[0]}..: FK position MSE shipped model {model_mse:.3e} m^2, mean pose at centroid {trivial_mse:.3e} m^2")
-    assert model_mse < 0.25 * trivial_mse

@@ -1,4 +1,8 @@
-"""`protores train`: real short runs on real CMU clips (files, metadata, seeds, resume, errors)."""
+"""`protores train`: real short runs on real CMU clips (files, metadata, seeds, resume, errors).
+
+A test of the training package (through the ``protores train`` command it registers): it
+imports the package at the top, so runtime-only runs (``tests/runtime_only.py``) leave it out.
+"""
 from __future__ import annotations
 
 import json
@@ -6,6 +10,7 @@ import json
 import pytest
 import torch
 
+import protores_training.train  # noqa: F401  (the command under test; see the docstring)
 from protores.checkpoint import file_sha256, load_checkpoint
 from protores.cli import main
 
