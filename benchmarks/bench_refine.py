@@ -1,6 +1,6 @@
 """Refinement: added latency per solve and accuracy against the iteration count.
 
-Two tables, from one run, on the frozen CMU eval set (``benchmarks/cmu-test``)
+Two tables, from one run, on the frozen CMU eval set (``eval_sets/cmu-test``)
 and a checkpoint (the shipped model by default):
 
 1. **Latency** at batch 1 — :meth:`protores.solver.Solver.solve` (request check, network,
@@ -94,7 +94,7 @@ def accuracy(solver: Solver, file, counts: List[int], max_poses: int, chunk: int
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--checkpoint", default=None, help="checkpoint (default: the shipped model)")
-    parser.add_argument("--bench", default="benchmarks/cmu-test", help="eval-set folder")
+    parser.add_argument("--bench", default="eval_sets/cmu-test", help="eval-set folder")
     parser.add_argument("--files", default="five-point,random-06,random-12,look-at")
     parser.add_argument("--iterations", default="2,4,6,8", help="refinement counts to compare with 0")
     parser.add_argument("--repeats", type=int, default=300, help="timed requests per count")

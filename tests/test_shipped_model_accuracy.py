@@ -1,4 +1,4 @@
-"""The shipped model on the frozen CMU test eval set (``benchmarks/cmu-test``): it beats the
+"""The shipped model on the frozen CMU test eval set (``eval_sets/cmu-test``): it beats the
 trivial answer by far.
 
 A test of the shipped model (the runtime's :mod:`protores.solver`), but the eval set is
@@ -18,7 +18,7 @@ from protores.effectors import POSITION, EffectorBatch
 from protores_training.eval_sets import load_eval_file
 
 REPO = Path(__file__).resolve().parents[1]
-EVAL_SET = REPO / "benchmarks" / "cmu-test"  # the frozen CMU test-split eval set
+EVAL_SET = REPO / "eval_sets" / "cmu-test"  # the frozen CMU test-split eval set
 
 
 def mean_pose_at_centroid(mean_relative: torch.Tensor, effectors: EffectorBatch) -> torch.Tensor:

@@ -4,7 +4,7 @@ An eval set is a folder made once from a dataset split (normally ``test``) with 
 seed (``protores bench make``, :mod:`protores_training.eval_set_maker`) and then never
 changed, so every method is scored on exactly the same requests. (They are not the
 speed scripts ``benchmarks/bench_*.py``; the repository's CMU eval set lives in
-``benchmarks/cmu-test/`` and the on-disk names keep the word "benchmark" from before the
+``eval_sets/cmu-test/`` and the on-disk names keep the word "benchmark" from before the
 rename, so existing folders stay loadable.) The format is documented in
 ``docs/benchmark-format.md``; in short, each file ``NAME.npz`` holds an
 :class:`~protores.effectors.EffectorBatch` (``joint_ids``, ``types``, ``data``,
@@ -43,7 +43,7 @@ __all__ = [
 ]
 
 # On-disk names from before eval sets were called so: changing them would orphan every
-# folder already made (the committed ``benchmarks/cmu-test/`` included).
+# folder already made (the committed ``eval_sets/cmu-test/`` included).
 EVAL_SET_FORMAT = "protores.benchmark/1"
 INDEX_FILE = "benchmark.json"
 # The arrays of one file, in the order the maker writes them.
