@@ -121,26 +121,28 @@ def read_clip_fixture(path: Path):
         return skeleton, torch.from_numpy(data["local_rotations"]), torch.from_numpy(data["root_positions"])
 
 
-@pytest.fixture(scope="session")
+# The clips are read per module (40-50 KB each), so no test module sees tensors that
+# another one changed in place.
+@pytest.fixture(scope="module")
 def cmu_clip():
     """CMU clip 09/09_02 (:data:`CMU_CLIP_FIXTURE`): skeleton, local rotations, roots."""
     return read_clip_fixture(CMU_CLIP_FIXTURE)
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def bandai_clip():
     """Bandai clip dash_giant_001, every second frame (:data:`BANDAI_CLIP_FIXTURE`)."""
     return read_clip_fixture(BANDAI_CLIP_FIXTURE)
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def cmu_skeleton(cmu_clip):
     """The :class:`protores.skeleton.Skeleton` of the CMU joint selection (19 joints), as
     imported from clip 09/09_02."""
     return cmu_clip[0]
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def bandai_skeleton(bandai_clip):
     """The Bandai joint selection's skeleton (21 joints), as imported from dash_giant_001."""
     return bandai_clip[0]
