@@ -31,10 +31,7 @@ LIMIT = 1.5
 
 
 def _eval_dir() -> Path:
-    for candidate in ("eval_sets/cmu-test", "benchmarks/cmu-test"):
-        if (REPO / candidate / "benchmark.json").is_file():
-            return REPO / candidate
-    raise SystemExit("no CMU eval set found (eval_sets/cmu-test)")
+    return REPO / "eval_sets" / "cmu-test"
 
 
 def _requests(count: int):

@@ -22,7 +22,7 @@ from protores.rotations import quaternion_to_matrix
 
 REPO = Path(__file__).resolve().parents[1]
 EDITING = REPO / "eval_sets" / "cmu-editing"
-PAPER = next((p for p in (REPO / "eval_sets" / "cmu-test", REPO / "benchmarks" / "cmu-test") if p.is_dir()), None)
+PAPER = REPO / "eval_sets" / "cmu-test"
 FIELDS = ("joint_ids", "types", "data", "tolerances", "weights")
 
 
@@ -129,7 +129,6 @@ def test_an_unreachable_hand_leaves_pinned_feet_within_1mm(shipped_solver, name)
         assert arm.min().item() > 0.95 * reach  # the arm stretched towards the target
 
 
-@pytest.mark.skipif(PAPER is None, reason="no paper-protocol eval set")
 @pytest.mark.parametrize("name", ["random-06", "random-12", "look-at", "five-point"])
 def test_refinement_never_increases_a_strict_effectors_error(shipped_solver, name):
     batch, _ = _load(PAPER, name, slice(0, 120))
