@@ -118,7 +118,7 @@ def test_an_unreachable_hand_leaves_pinned_feet_within_1mm(shipped_solver, name)
     positions = pins & (batch.types == POSITION)
     rotations = pins & (batch.types == ROTATION)
     assert errors[positions].max().item() < 1e-3
-    assert math.degrees(errors[rotations].max().item()) < 0.1
+    assert math.degrees(errors[rotations].max().item()) < 0.2  # met: 3 mrad (RefineSettings.done_error)
     if name == "unreachable-far":  # out of reach for certain: reported, and reached for
         assert result.demoted[hand].all()
         joints = shipped_solver.skeleton.names

@@ -220,7 +220,8 @@ def test_unreachable_target_straightens_the_arm_without_nan(clip):
     _, more_positions = _fk(skeleton, more.local_rotations, more.root_positions)
     more_gap = (more_positions[0, hand] - target).norm().item()
     assert more_gap == pytest.approx((p[hand] - target).norm().item(), abs=5e-4)
-    assert more.final_cost.item() > 0.99 * report.final_cost.item()
+    # (final_cost is of the last stage's objective — the settle's, after a demotion — so
+    # the pose, not the cost, is what more iterations must leave alone)
 
 
 def test_exact_pose_is_left_unchanged(clip):

@@ -240,12 +240,15 @@ class Solver:
         else:
             from .refine import refine_pose, strict_out_of_reach  # imported only when used
 
-            if current_pose is None and posing.refine.demotion_rounds > 0:
-                pose = self._reaching(batch, pose, strict_out_of_reach(batch, self._offsets, self._parents))
+            far = None
+            if posing.refine.demotion_rounds > 0:
+                far = strict_out_of_reach(batch, self._offsets, self._parents)
+                if current_pose is None:
+                    pose = self._reaching(batch, pose, far)
 
             # Refinement hands back the FK of its answer too (it computed it): no second FK.
             refined = refine_pose(pose.local_matrices, pose.root_positions, batch, self._offsets, self._parents,
-                                  int(refine_iterations), settings=posing.refine)
+                                  int(refine_iterations), settings=posing.refine, out_of_reach=far)
             local, root = refined.local_rotations, refined.root_positions
             global_rot, global_pos = refined.global_rotations, refined.global_positions
             iterations = refined.iterations

@@ -52,7 +52,8 @@ class RefineResult:
 
 
 def _refine_arrays(local_rotations: torch.Tensor, root_positions: torch.Tensor, effectors: EffectorBatch,
-                   offsets, parents: Sequence[int], iterations: int, settings: Optional[RefineSettings]):
+                   offsets, parents: Sequence[int], iterations: int, settings: Optional[RefineSettings],
+                   certain: Optional[torch.Tensor] = None):
     """Checks, then :func:`_refine_chunk` over chunks; numpy results (see there)."""
     settings = settings or _DEFAULT_SETTINGS
     if local_rotations.dim() != 4 or local_rotations.shape[-2:] != (3, 3):
@@ -67,14 +68,15 @@ def _refine_arrays(local_rotations: torch.Tensor, root_positions: torch.Tensor, 
     iterations = max(0, int(iterations))
     local, root = _numpy(local_rotations), _numpy(root_positions)
     if b <= settings.chunk_size:
-        return _refine_chunk(local, root, effectors, offsets, parents, iterations, settings)
+        return _refine_chunk(local, root, effectors, offsets, parents, iterations, settings,
+                             None if certain is None else _numpy(certain, bool))
     parts = []
     for start in range(0, b, settings.chunk_size):
         end = min(b, start + settings.chunk_size)
         chunk_effectors = EffectorBatch(*(getattr(effectors, name)[start:end] for name in
                                           ("joint_ids", "types", "data", "tolerances", "weights")))
         parts.append(_refine_chunk(local[start:end], root[start:end], chunk_effectors, offsets, parents,
-                                   iterations, settings))
+                                   iterations, settings, None if certain is None else _numpy(certain[start:end], bool)))
     worlds = [part[6] if part[6] is not None else _world_of(part[0], part[1], offsets, parents) for part in parts]
     width = effectors.joint_ids.shape[1]
     return tuple(np.concatenate(field_parts) for field_parts in zip(*[part[:6] for part in parts])) + (
@@ -95,7 +97,7 @@ def _as_like(array: np.ndarray, like: torch.Tensor) -> torch.Tensor:
 
 def refine_pose(local_rotations: torch.Tensor, root_positions: torch.Tensor, effectors: EffectorBatch,
                 offsets, parents: Sequence[int], iterations: int = RECOMMENDED_REFINE_ITERATIONS,
-                settings: Optional[RefineSettings] = None) -> RefineResult:
+                settings: Optional[RefineSettings] = None, out_of_reach: Optional[torch.Tensor] = None) -> RefineResult:
     """Move a pose the least amount needed to meet its effectors (see the package docstring).
 
     Args:
@@ -109,6 +111,7 @@ def refine_pose(local_rotations: torch.Tensor, root_positions: torch.Tensor, eff
         iterations: ``refine_iterations``, at most this many Levenberg–Marquardt iterations (fewer once every
             effector is met, see ``RefineSettings.done_error``; 0 returns the input pose).
         settings: :class:`RefineSettings` (``None``: the documented defaults).
+        out_of_reach: :func:`strict_out_of_reach` of ``effectors``, if already computed.
 
     Returns:
         a :class:`RefineResult`; bone lengths are unchanged by construction and the cost
@@ -121,7 +124,8 @@ def refine_pose(local_rotations: torch.Tensor, root_positions: torch.Tensor, eff
                             empty, empty, empty.long(), empty.long(), torch.zeros(0, effectors.num_effectors,
                                                                                  dtype=torch.bool))
     local, root, initial, final, accepted, ran, world, demoted = _refine_arrays(local_rotations, root_positions, effectors,
-                                                                       offsets, parents, iterations, settings)
+                                                                       offsets, parents, iterations, settings,
+                                                                       out_of_reach)
     if world is None:
         world = _world_of(local, root, offsets, parents)
     return RefineResult(

@@ -123,7 +123,8 @@ def _iterate(problem: _Problem, state: _State, iterations: int, settings: Refine
     return state, accepted_steps, iterations_run, safe, active
 
 
-def out_of_reach(effectors: EffectorBatch, strict: np.ndarray, offsets, parents) -> np.ndarray:
+def out_of_reach(effectors: EffectorBatch, strict: np.ndarray, offsets, parents,
+                 pins: Optional[np.ndarray] = None) -> np.ndarray:
     """``(B, N)`` strict position effectors to demote before iterating: two strict
     positions further apart than the bones between their joints (plus 1 mm) cannot both
     be met, so one is demoted — not a pin (see :func:`_pinned`) if it can be helped, then
@@ -136,7 +137,7 @@ def out_of_reach(effectors: EffectorBatch, strict: np.ndarray, offsets, parents)
     if positions.sum(axis=1).max(initial=0) < 2:
         return demote
     joints = _numpy(effectors.joint_ids, np.int64).reshape(b, n)
-    pins = _pinned(effectors, strict)
+    pins = _pinned(effectors, strict) if pins is None else pins
     targets = _numpy(effectors.data).reshape(b, n, 6)[..., :3]
     apart = np.sqrt(((targets[:, :, None] - targets[:, None]) ** 2).sum(axis=-1))  # (B, N, N)
     reach = _path_lengths(tuple(int(p) for p in parents), offsets)[joints[:, :, None], joints[:, None, :]]
@@ -170,10 +171,12 @@ def _pinned(effectors: EffectorBatch, strict: np.ndarray) -> np.ndarray:
 
 
 def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effectors: EffectorBatch, offsets,
-                  parents, iterations: int, settings: RefineSettings) -> Tuple[np.ndarray, ...]:
+                  parents, iterations: int, settings: RefineSettings,
+                  certain: Optional[np.ndarray] = None) -> Tuple[np.ndarray, ...]:
     """Refine one chunk; returns ``(local, root, initial cost, final cost, accepted steps,
     iterations run, world (B, J, 3, 4) or None, demoted (B, N) bool)`` (``world`` is the
-    FK of the result, None if unchanged).
+    FK of the result, None if unchanged). ``certain``: :func:`out_of_reach` of the
+    effectors if the caller has it already.
 
     ``iterations`` is each pose's budget over all stages; a stage runs at most
     ``stage_iterations`` of it, and only for the poses that need that stage:
@@ -221,20 +224,22 @@ def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effec
     full_prior = problem.prior_precision
     weak_prior = full_prior * settings.polish_prior_scale
 
-    def stage(stage_problem: _Problem, poses: np.ndarray, fresh: bool = True) -> None:
-        """Iterate ``poses`` within their remaining budget (at most ``stage_iterations``)."""
+    def stage(stage_problem: _Problem, poses: np.ndarray, fresh: bool = True) -> np.ndarray:
+        """Iterate ``poses`` within their remaining budget (at most ``stage_iterations``);
+        returns the poses still improving when the stage's iterations ran out."""
         nonlocal state, safe, accepted_steps, iterations_run
         left = np.minimum(iterations - iterations_run, settings.stage_iterations)
         poses = poses & (left > 0)
         if not poses.any():
-            return
+            return poses
         if fresh:  # a changed objective: its cost and model at the current pose
             state = _evaluate(stage_problem, state.x, state.local_rotations, state.root_positions, with_model=True)
         # A demoted effector keeps its pose iterating (it is met only if reached after all).
-        state, steps, ran, safe, _ = _iterate(stage_problem, state, int(left[poses].max()), settings,
-                                              poses, no_effector, bound, safe, limit=left)
+        state, steps, ran, safe, unfinished = _iterate(stage_problem, state, int(left[poses].max()), settings,
+                                                       poses, no_effector, bound, safe, limit=left)
         accepted_steps = accepted_steps + steps
         iterations_run = iterations_run + ran
+        return unfinished & poses
 
     def strict_squared() -> np.ndarray:
         """(B, N) ρ² of the strict effectors not demoted (0 elsewhere)."""
@@ -242,17 +247,20 @@ def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effec
 
     def polish() -> None:
         worst = strict_squared().max(axis=1)
-        small = (worst > done) & (worst <= settings.polish_limit ** 2)
+        # (a pose with a demoted effector settles without its pull instead, below)
+        small = (worst > done) & (worst <= settings.polish_limit ** 2) & ~demoted.any(axis=1)
         if settings.polish_prior_scale < 1.0 and small.any():
             stage(problem._replace(prior_precision=weak_prior), small)
 
     factor = settings.tolerance_floor / (settings.demoted_tolerance + settings.tolerance_floor)
     rounds = settings.demotion_rounds if math.isfinite(settings.unreachable_error) else 0
     first_problem = problem
+    pinned = _pinned(effectors, problem.strict)
     if rounds and iterations > 0:
         # Out of reach for certain (two strict positions further apart than the bones
         # between them): demoted before the first iteration, and reached for.
-        certain = out_of_reach(effectors, problem.strict, offsets, parents)
+        if certain is None:
+            certain = out_of_reach(effectors, problem.strict, offsets, parents, pinned)
         if certain.any():
             demoted |= certain
             problem = _demoted(problem, certain, factor)
@@ -261,9 +269,17 @@ def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effec
             reach = certain.any(axis=1)[:, None]
             first_problem = problem._replace(prior_precision=np.where(reach, weak_prior, full_prior))
             state = _evaluate(first_problem, state.x, state.local_rotations, state.root_positions, with_model=True)
-    stage(first_problem, np.ones(b, dtype=bool), fresh=False)
+    # Reaching for a target out of reach: on while it still gets closer, but one stage of
+    # the budget stays for the others to settle.
+    reserve = iterations - settings.stage_iterations
+
+    def still_reaching(unfinished: np.ndarray) -> np.ndarray:
+        return unfinished & demoted.any(axis=1) & (iterations_run < reserve)
+
+    reaching = still_reaching(stage(first_problem, np.ones(b, dtype=bool), fresh=False))
+    while reaching.any():
+        reaching = still_reaching(stage(first_problem, reaching))
     polish()
-    pinned = _pinned(effectors, problem.strict)
     for _ in range(rounds):
         candidates = strict_squared()
         # A pinned joint (strict position and rotation) outranks a single target: the
@@ -285,7 +301,10 @@ def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effec
         # A pose reaches for a demoted position (weak prior) but not for a rotation or look-at.
         demoted_kind = _numpy(effectors.types, np.int64)[np.arange(b), worst_row]
         reach = (unreachable & (demoted_kind == POSITION))[:, None]
-        stage(problem._replace(prior_precision=np.where(reach, weak_prior, full_prior)), unreachable)
+        round_problem = problem._replace(prior_precision=np.where(reach, weak_prior, full_prior))
+        reaching = still_reaching(stage(round_problem, unreachable))
+        while reaching.any():
+            reaching = still_reaching(stage(round_problem, reaching))
         problem = problem._replace(prior_precision=full_prior)
         back = demote & (state.effector_squared <= (settings.polish_limit * factor) ** 2)
         if back.any():  # only slow, not out of reach: strict again

@@ -171,13 +171,13 @@ def _make_problem(local_rotations: np.ndarray, root_positions: np.ndarray, effec
         # A look-at tolerance is metres at the target: as an angle, divided by its distance
         # (the floor stays an angle, so a strict look-at is what it always was).
         distance = np.ones(k)
-        if settings.rotation_length is not None or (tolerances > 0).any():
+        if (tolerances > 0).any():
             distance = _look_at_distances(start_rotations, root_positions, offset_frames, tables,
                                           layout.effector_rows, data[:, :3])
         if settings.rotation_length is not None:
-            # The aiming angle weighs like its move at the target, θ·d metres, against
-            # the tolerance (metres at the target) plus the 1 mm floor.
-            look_scale = root_weight * distance / (tolerances + settings.tolerance_floor)
+            # The aiming angle weighs like a rotation's (its arc at rotation_length); the
+            # tolerance, metres at the target, is the angle σ/d; the floor is 1 mm of arc.
+            look_scale = root_weight / (tolerances / distance + settings.tolerance_floor / settings.rotation_length)
         else:  # classic: the floor is an angle (1 mrad), the tolerance is read as σ/d
             look_scale = root_weight / (tolerances / distance + settings.tolerance_floor)
         row_scale[:, -3:] = layout.kind_rows[:, -3:] * (look_scale * (norm > 1e-9))[:, None]  # no direction: ignored

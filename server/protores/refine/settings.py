@@ -36,7 +36,9 @@ class RefineSettings:
             this (``1e-6`` ≈ the square of 1 µm on one strict position), so float32
             rounding in exact targets never moves a pose.
         done_error: a pose stops iterating once every effector's scaled error ``ρ`` is
-            below this (``0.1``: 0.1 mm for a strict position, 0.1 mrad for a rotation).
+            below this (``0.3``: 0.3 mm for a strict position, 3 mrad = 0.17° for an
+            angle; measured: the usual request then stops after 3–4 iterations instead
+            of 7–10, benchmarks/bench_default_refine.py).
         converged_change: a pose also stops once a step changes its objective by less
             than this fraction (its optimum is reached).
         initial_damping: Marquardt's ``λ`` at the first iteration (``1e-2``: measured to
@@ -44,15 +46,17 @@ class RefineSettings:
         max_joint_step: radians; the largest rotation change of one joint per iteration.
         max_root_step: metres; the largest root move per iteration.
         chunk_size: poses refined together (bounds memory for large evaluation batches).
-        rotation_length: metres per radian for a rotation effector's error: an angle θ
-            weighs like the move ``θ · rotation_length`` of a point that far from the
-            joint (0.1 m, a hand's length: 1° ≈ 1.7 mm). A look-at's aiming angle
-            weighs like its move *at the target* (``θ · distance``), so every residual is
-            metres and one floor (1 mm) makes every kind strict alike. ``None``: the
-            classic reading (an angle's floor is 1 mrad, so 1 mrad weighs like 1 mm).
-        never_worse: a step is kept only if no strict effector ends further from its
-            target than it was in the network's answer (or than ``done_error``,
-            whichever is larger) — so refinement can only improve each one.
+        rotation_length: metres per radian for an angle's error (a rotation's, or a
+            look-at's aim): an angle θ weighs like the arc ``θ · rotation_length`` it
+            sweeps that far from the joint (0.1 m, a hand's length: 1° ≈ 1.7 mm), so one
+            floor (1 mm) makes every kind strict alike and an angle is met to 1 mrad. A
+            look-at's tolerance is metres at its target, the angle ``tolerance /
+            distance``. ``None``: the classic reading (an angle's floor is 1 mrad, so
+            1 mrad weighs like 1 mm).
+        never_worse: the answer is the last iterate in which no strict effector is
+            further from its target than it was in the network's answer (or than
+            ``done_error``, "met", whichever is larger) — so refinement can only improve
+            each one.
         unreachable_error: after the iterations and the polish, a strict effector
             still further than this scaled error (2: 2 mm for a position) from its
             target cannot be met together with the others: the worst such one per pose
@@ -79,7 +83,7 @@ class RefineSettings:
     root_prior_std: float = 0.1
     robust_threshold: float = 3.0
     min_improvement: float = 1e-6
-    done_error: float = 0.1
+    done_error: float = 0.3
     converged_change: float = 1e-4
     initial_damping: float = 1e-2
     max_joint_step: float = 0.5
