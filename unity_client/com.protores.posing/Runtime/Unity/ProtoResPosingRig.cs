@@ -33,13 +33,13 @@ namespace ProtoRes.Posing.Unity
         private List<PosingPinData> pins = new List<PosingPinData>();
 
         [SerializeField]
-        [Tooltip("Refine the network's answer so strict pins are met exactly (slower).")]
-        private bool exact;
+        [Tooltip("Refine the network's answer so strict pins are met exactly, and each drag step from the pose on screen (on by default: a few ms more per answer).")]
+        private bool exact = true;
 
         [SerializeField]
-        [Range(1, 50)]
-        [Tooltip("Refinement iterations when Exact is on.")]
-        private int exactIterations = 5;
+        [Range(1, 100)]
+        [Tooltip("Refinement budget (iterations) when Exact is on; most answers need 3-4.")]
+        private int exactIterations = 30;
 
         [SerializeField]
         [Tooltip("Play mode: connect on start and stream whenever a pin's target Transform moves.")]

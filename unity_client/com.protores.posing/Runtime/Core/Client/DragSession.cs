@@ -61,6 +61,8 @@ namespace ProtoRes.Posing.Client
         private ulong _writtenOnStream, _accountedOnStream;
         private int _reconnects, _attempt;
         private SolvedPose? _latest;
+        // The newest answer on the current stream: sent back as current_pose (see DragSessionOptions).
+        private SolvedPose? _onStream;
         private bool _completing, _disposed;
         private Exception? _failure;
         private Exception? _lastBreak;
@@ -163,6 +165,8 @@ namespace ProtoRes.Posing.Client
                     throw new InvalidOperationException("Send after CompleteAsync");
                 sequence = ++_nextSequence;
                 request.Sequence = sequence;
+                if (_options.SendCurrentPose && _onStream != null)
+                    request.CurrentPose = ToCurrentPose(_onStream);
                 _sent++;
                 if (_unsent != null)
                     _dropped++;
@@ -336,6 +340,22 @@ namespace ProtoRes.Posing.Client
             }
         }
 
+        private static CurrentPose ToCurrentPose(SolvedPose pose)
+        {
+            var message = new CurrentPose();
+            message.RootPosition.Add(pose.RootPosition.X);
+            message.RootPosition.Add(pose.RootPosition.Y);
+            message.RootPosition.Add(pose.RootPosition.Z);
+            foreach (var q in pose.LocalRotations)
+            {
+                message.LocalRotations.Add(q.X);
+                message.LocalRotations.Add(q.Y);
+                message.LocalRotations.Add(q.Z);
+                message.LocalRotations.Add(q.W);
+            }
+            return message;
+        }
+
         /// <summary>One stream's life: null when it ended after our half-close, else why it broke.</summary>
         private async Task<PoseServiceException?> RunOneStreamAsync(CancellationToken token)
         {
@@ -348,6 +368,7 @@ namespace ProtoRes.Posing.Client
                 _writtenOnStream = 0;
                 _accountedOnStream = 0;
                 _lastWritten = null;
+                _onStream = null;
             }
             _ = call.ResponseHeadersAsync.ContinueWith(t =>
             {
@@ -490,6 +511,8 @@ namespace ProtoRes.Posing.Client
                 _attempt = 0;
                 if (_latest == null || pose.Sequence >= _latest.Sequence)
                     _latest = pose;
+                if (_onStream == null || pose.Sequence >= _onStream.Sequence)
+                    _onStream = pose;
                 foreach (var waiter in _waiters)
                 {
                     if (waiter.Sequence <= pose.Sequence)
