@@ -26,14 +26,14 @@ handled in depth order so FK is one batched product per tree level):
   Effector ``i`` enters the cost as ``w_i · |r_i|² / (σ_i + σ_floor)²`` with ``w_i`` its
   blend weight and ``σ_i`` its tolerance — the Gaussian reading of the tolerance the
   network was trained with (the noise std: metres for positions, radians for
-  rotations). A look-at's tolerance is metres *at the target*, as in training (which
-  moves the target by that much): it is read as the angle ``σ_i / d_i + σ_floor``,
-  ``d_i`` the target's distance from its joint in the network's answer (fixed for the
-  whole refinement, so the objective stays one function; the floor stays 1 mrad, so a
-  strict look-at is unchanged). ``σ_floor`` =
-  :data:`~protores.effectors.TOLERANCE_FLOOR` (1 mm / 1 mrad) is the training loss's own
-  weight cap (``W = min(1/σ_floor, 1/σ)``): tolerance 0 is *strict* (weight 10⁶), a
-  tolerance of 5 cm pulls about 2600 times less, and weight 0 (padding) is ignored.
+  rotations). **Angles weigh as their arc** ``θ · L`` at ``L`` =
+  ``RefineSettings.rotation_length`` (0.1 m, 1° ≈ 1.7 mm) for rotations and look-at aims
+  alike, so one floor ``σ_floor`` = :data:`~protores.effectors.TOLERANCE_FLOOR` (1 mm,
+  training's loss-weight cap) makes every kind strict alike. A look-at's tolerance is
+  metres *at the target*, as in training, read as the angle ``σ_i / d_i`` (``d_i`` the
+  target's distance from its joint in the start pose). Tolerance 0 is *strict* (weight
+  10⁶), a tolerance of 5 cm pulls about 2600 times less, and weight 0 (padding) is
+  ignored.
 * **Staying natural**: a Gaussian prior ``|x_j|² / σ_rot² + |x_root|² / σ_root²`` on the
   accumulated steps ``x = ΣΔ`` (the root's total move exactly, each joint's rotation
   ``log(R⁰_jᵀ R_j)`` to first order) keeps the pose near the network's answer (``σ_rot``
@@ -50,15 +50,20 @@ reweighted, IRLS) with the **analytic** geometric Jacobian — for joint ``j`` a
 effector joint ``e`` and world axis ``a`` (a column of ``G_j``): ``∂p_e = a × (p_e − p_j)``,
 ``∂(G_e column k) = a × column k``, ``∂(aim) = a × (G_e d)``; the root translation moves
 every position by the identity — then takes a Levenberg–Marquardt step (Marquardt's
-diagonal scaling, a per-joint step clamp) and keeps it only if the cost went down (the
-damping adapts per pose). The cost therefore never increases: unreachable targets
-converge to the closest reachable pose (the chain straight towards the target) without
-NaN. Only the chain of joints above each effector enters its Jacobian, so the work per
-effector is small and the whole batch is a handful of array operations per iteration.
-Each pose stops early once all its effectors are met (to 10 % of ``σ + σ_floor``,
-0.1 mm when strict) or no step changes its objective any more; stopping per pose keeps a
-batched answer identical to the same request solved alone, and each pose reports the
-iterations it ran (``RefineResult.iterations``).
+diagonal scaling, a per-joint step clamp) and keeps it only if the cost went down.
+
+**Strict effectors are constraints**: ``iterations`` is a pose's budget over stages (see
+:func:`.levenberg_marquardt._refine_chunk`): strict positions out of reach for certain
+are demoted first; then the objective; a polish with a weaker prior for small leftovers;
+one demotion of a strict effector that still cannot be met (pins — strict position and
+rotation on one joint — kept over single targets), reached for while the others settle.
+**Never worse**: the answer is the last iterate in which no strict effector (demoted
+ones aside) is further off than in the start pose or than "met". Each pose stops early
+once its effectors are met (``done_error``: 0.3 mm, 3 mrad) or no step changes its
+objective any more; stopping per pose keeps a batched answer identical to the same
+request solved alone, and each pose reports the iterations it ran
+(``RefineResult.iterations``) and what was demoted (``RefineResult.demoted``).
+:meth:`RefineSettings.classic` is the refinement before these rules.
 
 Modules, in the order a call runs through them: :mod:`.settings` (the knobs),
 :mod:`.tables` (per-skeleton index tables), :mod:`.geometry` (small numpy pieces),
