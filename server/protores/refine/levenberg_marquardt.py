@@ -245,10 +245,17 @@ def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effec
         """(B, N) ρ² of the strict effectors not demoted (0 elsewhere)."""
         return np.where(problem.strict & ~demoted, state.effector_squared, 0.0)
 
+    kinds = _numpy(effectors.types, np.int64).reshape(b, -1)
+
     def polish() -> None:
-        worst = strict_squared().max(axis=1)
-        # (a pose with a demoted effector settles without its pull instead, below)
-        small = (worst > done) & (worst <= settings.polish_limit ** 2) & ~demoted.any(axis=1)
+        squared = strict_squared()
+        worst = squared.max(axis=1)
+        # Polished: small leftovers, and positions however far (a strict position the
+        # prior resisted — many strict joints on short levers); an angle far off is left
+        # to demotion, so the body does not contort for it. (A pose with a demoted
+        # effector settles without its pull instead, below.)
+        position_worst = kinds[np.arange(b), squared.argmax(axis=1)] == POSITION
+        small = (worst > done) & ((worst <= settings.polish_limit ** 2) | position_worst) & ~demoted.any(axis=1)
         if settings.polish_prior_scale < 1.0 and small.any():
             stage(problem._replace(prior_precision=weak_prior), small)
 
