@@ -31,6 +31,44 @@ namespace ProtoRes.Posing.Tests.Client
         }
 
         [Fact]
+        public async Task ARefinedDragSendsItsNewestAnswerAsTheCurrentPose()
+        {
+            // Refined, each step starts from the pose on screen: a 1.5 cm step of the hand
+            // moves no other joint by more than 3 cm, and the answer differs from a solve
+            // of the same step from scratch (so the current pose reached the server).
+            using var client = await _fixture.ConnectAsync();
+            var refined = new SolveOptions { ReturnGlobal = true, RefineIterations = 30 };
+            async Task<(SolvedPose First, SolvedPose Second)> DragAsync(bool sendCurrentPose)
+            {
+                using var session = client.StartDrag(new DragSessionOptions
+                {
+                    DefaultOptions = refined,
+                    SendCurrentPose = sendCurrentPose,
+                });
+                var first = await session.WaitForAnswerAsync(session.Send(Poses.Reach(0.0)), Generous);
+                var second = await session.WaitForAnswerAsync(session.Send(Poses.Reach(0.05)), Generous);
+                await session.CompleteAsync();
+                return (first, second);
+            }
+
+            var (start, step) = await DragAsync(sendCurrentPose: true);
+            var (_, fresh) = await DragAsync(sendCurrentPose: false);
+            var hand = 7; // rHand in the CMU rig
+            var target = Poses.Reach(0.05)[2].TargetPosition;
+            var reached = step.GlobalPositions![hand] - new System.Numerics.Vector3(target.X, target.Y, target.Z);
+            Assert.True(reached.Length() < 1e-3f, $"hand {reached.Length() * 1000:F2} mm off");
+            var largest = 0f;
+            for (var j = 0; j < step.GlobalPositions.Count; j++)
+                if (j != hand)
+                    largest = Math.Max(largest, (step.GlobalPositions[j] - start.GlobalPositions![j]).Length());
+            _output.WriteLine($"largest move of another joint: {largest * 1000:F1} mm");
+            Assert.True(largest < 0.03f, $"another joint moved {largest * 1000:F1} mm");
+            var differs = step.LocalRotations.Zip(fresh.LocalRotations)
+                .Any(p => System.Numerics.Quaternion.Dot(p.First, p.Second) < 0.99999f);
+            Assert.True(differs, "the answer from the current pose equals the one from scratch");
+        }
+
+        [Fact]
         public async Task A120HzDragOfFiveSecondsKeepsTheCountersBalancedAndAnswersTheLastRequest()
         {
             using var client = await _fixture.ConnectAsync();
