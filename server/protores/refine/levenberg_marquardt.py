@@ -158,6 +158,13 @@ def out_of_reach(effectors: EffectorBatch, strict: np.ndarray, offsets, parents,
     return demote
 
 
+def _soft_weakened(problem: _Problem, scale: float) -> _Problem:
+    """``problem`` with every effector that is not strict weighing ``scale`` times less
+    (a polish: what is left to win over the strict ones is the prior and the soft
+    effectors — grounding's feet, a loose hand —, weakened alike)."""
+    return _demoted(problem, ~problem.strict, math.sqrt(scale))
+
+
 def _pinned(effectors: EffectorBatch, strict: np.ndarray) -> np.ndarray:
     """``(B, N)`` strict effectors on a joint that carries both a strict position and a
     strict rotation (a pin, as an editor's pinned foot)."""
@@ -257,7 +264,7 @@ def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effec
         position_worst = kinds[np.arange(b), squared.argmax(axis=1)] == POSITION
         small = (worst > done) & ((worst <= settings.polish_limit ** 2) | position_worst) & ~demoted.any(axis=1)
         if settings.polish_prior_scale < 1.0 and small.any():
-            stage(problem._replace(prior_precision=weak_prior), small)
+            stage(_soft_weakened(problem, settings.polish_prior_scale)._replace(prior_precision=weak_prior), small)
 
     factor = settings.tolerance_floor / (settings.demoted_tolerance + settings.tolerance_floor)
     rounds = settings.demotion_rounds if math.isfinite(settings.unreachable_error) else 0
@@ -325,7 +332,8 @@ def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effec
         # The pull of a demoted effector still moves the others a little (a fraction of a
         # millimetre), or they are still on their way: polishes without it land them while
         # it stays where it got — as long as the budget lasts.
-        settling = _demoted(problem, demoted, 0.0)._replace(prior_precision=weak_prior)
+        settling = _soft_weakened(_demoted(problem, demoted, 0.0), settings.polish_prior_scale)._replace(
+            prior_precision=weak_prior)
         fresh_start = True
         while True:
             settle = demoted.any(axis=1) & (strict_squared().max(axis=1) > done) & (iterations_run < iterations)
