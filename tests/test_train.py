@@ -113,3 +113,33 @@ def test_wall_clock_budget_stops_and_saves(tmp_path, train):
     assert log[-1] == {"step": 1, "stopped": "--max-wall-minutes 0.0001 reached"}
     _, meta = load_checkpoint(out / "last")
     assert meta["steps"] == 1 and "--max-wall-minutes 0.0001" in meta["training_command"]
+
+
+def test_init_from_starts_at_those_weights_and_fewer_effectors_are_sampled(tmp_path, train):
+    base = tmp_path / "base"
+    assert train(base, "--steps", "2", "--val-every", "2") == 0
+    tuned = tmp_path / "tuned"
+    # a vanishing learning rate: the weights stay where --init-from put them
+    assert train(tuned, "--steps", "4", "--val-every", "2", "--log-every", "1", "--lr", "1e-30", "--seed", "9",
+                 "--init-from", str(base / "checkpoint.pt"), "--min-effectors", "1", "--min-positions", "1") == 0
+    start, after = weights(base), weights(tuned)
+    assert all(torch.allclose(start[k], after[k]) for k in start)
+    fresh = tmp_path / "fresh"  # the same seed without --init-from: other weights
+    assert train(fresh, "--steps", "1", "--val-every", "1", "--lr", "1e-30", "--seed", "9") == 0
+    assert not all(torch.allclose(start[k], weights(fresh)[k]) for k in start)
+    counts = [r["effectors"] for r in records(tuned) if "total" in r]
+    assert min(counts) >= 1 and max(counts) <= 16
+    sampling = json.loads((tuned / "run.json").read_text())["sampling"]
+    assert (sampling["min_effectors"], sampling["min_positions"]) == (1, 1)
+    meta = json.loads((tuned / "checkpoint.json").read_text())
+    assert "--init-from" in meta["training_command"] and "--min-effectors 1 --min-positions 1" in meta["training_command"]
+
+
+def test_init_from_refuses_another_config_and_bad_counts_are_clear(tmp_path, train, capsys):
+    base = tmp_path / "base"
+    assert train(base, "--steps", "1", "--val-every", "1") == 0
+    assert train(tmp_path / "other", "--steps", "1", "--val-every", "1", "--config", '{"width": 24}',
+                 "--init-from", str(base / "checkpoint.pt")) != 0
+    assert "--init-from" in capsys.readouterr().err
+    assert train(tmp_path / "bad", "--steps", "1", "--min-effectors", "2", "--min-positions", "3") != 0
+    assert "--min-positions" in capsys.readouterr().err

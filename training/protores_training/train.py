@@ -74,6 +74,13 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--threads", type=int, default=None, help="torch CPU threads per process (default: torch's choice)")
     parser.add_argument("--device", default="cpu", choices=("cpu", "cuda"), help="where training runs (default cpu)")
     parser.add_argument("--resume", action="store_true", help="continue the run saved in --out")
+    parser.add_argument("--init-from", default=None, metavar="CHECKPOINT",
+                        help="start a new run from these weights (a checkpoint .pt of the same architecture and "
+                             "config, e.g. the shipped model) instead of random ones (default: random)")
+    parser.add_argument("--min-effectors", type=int, default=3,
+                        help="fewest effectors of a training request (Algorithm 1: 3; default 3)")
+    parser.add_argument("--min-positions", type=int, default=3,
+                        help="how many of a request's effectors are positions at least (Algorithm 1: 3; default 3)")
     parser.add_argument("--seed", type=int, default=0, help="seed of initialisation and sampling (default 0)")
     parser.add_argument("--lr", type=float, default=2e-4, help="Adam learning rate (default 2e-4)")
     parser.add_argument("--val-every", type=int, default=1000,
@@ -96,11 +103,31 @@ def _check_args(args: argparse.Namespace) -> None:
         raise ProtoresError(f"--max-wall-minutes must be > 0, got {args.max_wall_minutes}")
     if not args.lr > 0:
         raise ProtoresError(f"--lr must be > 0, got {args.lr}")
+    if args.min_effectors < 1 or args.min_effectors > 16:
+        raise ProtoresError(f"--min-effectors must be 1..16, got {args.min_effectors}")
+    if args.min_positions < 0 or args.min_positions > args.min_effectors:
+        raise ProtoresError(f"--min-positions must be 0..--min-effectors ({args.min_effectors}), got {args.min_positions}")
     if args.device == "cuda" and not torch.cuda.is_available():
         raise ProtoresError("--device cuda: no CUDA device is available")
 
 
 # ---------------------------------------------------------------- models
+def _initialise_from(model: torch.nn.Module, arch: str, config: Dict, path: Path) -> None:
+    """Load a checkpoint's weights into ``model`` (same architecture and config, checked
+    against its JSON metadata; tensors only: ``weights_only=True``)."""
+    from protores.checkpoint import checkpoint_paths
+    from protores.jsonfile import read_json
+
+    weights, metadata_path = checkpoint_paths(path)
+    if not weights.is_file():
+        raise ProtoresError(f"--init-from {path}: no such checkpoint")
+    metadata = read_json(metadata_path)
+    if metadata.get("architecture") != arch or metadata.get("config") != config:
+        raise ProtoresError(f"--init-from {path}: it is {metadata.get('architecture')} with config "
+                            f"{metadata.get('config')}; --arch/--preset/--config must match")
+    model.load_state_dict(torch.load(str(weights), map_location="cpu", weights_only=True))
+
+
 def _architecture_class(name: str):
     cls = find_architecture(name)
     if cls is None:
@@ -247,6 +274,10 @@ def _command_line(args: argparse.Namespace, world: int) -> str:
         parts += ["--max-wall-minutes", f"{args.max_wall_minutes:g}"]
     if args.resume:
         parts += ["--resume"]
+    if args.init_from:
+        parts += ["--init-from", str(args.init_from)]
+    if (args.min_effectors, args.min_positions) != (3, 3):
+        parts += ["--min-effectors", str(args.min_effectors), "--min-positions", str(args.min_positions)]
     command = " ".join(shlex.quote(p) for p in parts)
     if world > 1:
         command = f"torchrun --nproc_per_node {world} -m protores.cli " + command[len("protores "):]
@@ -345,6 +376,8 @@ def _train(args: argparse.Namespace, rank: int, world: int, local_rank: int) -> 
 
     torch.manual_seed(step_seed(args.seed, -1, -1))  # identical initial weights on every rank
     model = build_model(args.arch, config, skeleton).to(device)
+    if args.init_from and not args.resume:
+        _initialise_from(model, args.arch, config, Path(args.init_from))
     optimizer = torch.optim.Adam(model.parameters(), lr=args.lr)
     start_step, best_metric, elapsed_before, best_metrics = 0, math.inf, 0.0, {}
     if args.resume:
@@ -365,7 +398,7 @@ def _train(args: argparse.Namespace, rank: int, world: int, local_rank: int) -> 
 
         train_model = DistributedDataParallel(model, device_ids=[device.index] if device.type == "cuda" else None)
 
-    sampling = SamplingConfig()
+    sampling = SamplingConfig(min_effectors=args.min_effectors, min_positions=args.min_positions)
     scales = LossScales()
     per_rank = args.batch_size // world
     val_batches = validation_batches(val_split, args.val_size, sampling) if rank == 0 else []
