@@ -264,7 +264,16 @@ def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effec
         position_worst = kinds[np.arange(b), squared.argmax(axis=1)] == POSITION
         small = (worst > done) & ((worst <= settings.polish_limit ** 2) | position_worst) & ~demoted.any(axis=1)
         if settings.polish_prior_scale < 1.0 and small.any():
-            stage(_soft_weakened(problem, settings.polish_prior_scale)._replace(prior_precision=weak_prior), small)
+            polished = _soft_weakened(problem, settings.polish_prior_scale)._replace(prior_precision=weak_prior)
+            # Again (fresh damping) while the budget lasts and it still gets closer: a
+            # stage can stall with its damping run up, one step short of the target.
+            for _ in range(3):
+                before = worst
+                stage(polished, small)
+                worst = strict_squared().max(axis=1)
+                small &= (worst > done) & (worst < 0.5 * before) & (iterations_run < iterations)
+                if not small.any():
+                    break
 
     factor = settings.tolerance_floor / (settings.demoted_tolerance + settings.tolerance_floor)
     rounds = settings.demotion_rounds if math.isfinite(settings.unreachable_error) else 0
