@@ -142,3 +142,31 @@ def test_render_rejects_a_file_that_is_not_a_pose(capsys, tmp_path):
     path.write_text('{"format": "something else"}')
     assert main(["render", str(path), "-o", str(tmp_path / "x.png")]) == 2
     assert "not a protores pose" in capsys.readouterr().err
+
+
+@pytest.mark.service
+def test_solve_grounds_a_lone_hand_names_an_unreachable_target_and_free_feet_turns_grounding_off(server, capsys,
+                                                                                                    tmp_path):
+    def lowest_foot(path):
+        pose = json.loads(path.read_text())
+        names = pose["skeleton"]["names"]
+        return min(pose["global_positions"][names.index(n)][1] for n in ("rFoot", "rToe", "lFoot", "lToe"))
+
+    hand = tmp_path / "hand.json"
+    hand.write_text(json.dumps({"effectors": [{"joint": "rHand", "type": "position", "position": [-0.3, 1.2, 0.3]}]}))
+    grounded, free = tmp_path / "grounded.json", tmp_path / "free.json"
+    code, _, err = _solve(capsys, server, "--effectors", str(hand), "--out", str(grounded), "--refine-iterations", "30")
+    assert code == 0, err
+    assert 0.0 < lowest_foot(grounded) < 0.05
+    code, _, err = _solve(capsys, server, "--effectors", str(hand), "--out", str(free), "--free-feet")
+    assert code == 0, err
+    assert abs(lowest_foot(free) - lowest_foot(grounded)) > 0.01  # the network alone puts the feet elsewhere
+    far = tmp_path / "far.json"
+    far.write_text(json.dumps({"effectors": [
+        {"joint": "lFoot", "type": "position", "position": [0.10, 0.09, -0.05]},
+        {"joint": "rFoot", "type": "position", "position": [-0.10, 0.09, -0.05]},
+        {"joint": "rHand", "type": "position", "position": [-0.3, 1.2, 4.0]}]}))
+    code, stdout, err = _solve(capsys, server, "--effectors", str(far), "--out", str(tmp_path / "far-pose.json"),
+                               "--refine-iterations", "30")
+    assert code == 0, err
+    assert "effector 2 (rHand) is out of reach" in stdout

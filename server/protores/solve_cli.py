@@ -55,6 +55,9 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
                              "(5 lands strict effectors; default 0)")
     parser.add_argument("--refine", dest="refine_iterations", type=int, default=argparse.SUPPRESS,
                         help=argparse.SUPPRESS)  # the old name
+    parser.add_argument("--free-feet", action="store_true",
+                        help="no grounding: leave the feet where the network puts them when no effector is on a leg "
+                             "(default: kept on the floor)")
     parser.add_argument("--token", default=os.environ.get("PROTORES_TOKEN") or None,
                         help="token of a server started with --token (default: $PROTORES_TOKEN)")
     parser.add_argument("--tls-cert", default=None, help="CA/server certificate (PEM) of a TLS server")
@@ -114,7 +117,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         with PoseClient(args.server, token=args.token, tls_root_cert=args.tls_cert, timeout=args.timeout) as client:
             skeleton = client.skeleton
-            pose = client.solve(effectors, return_global=True, refine_iterations=args.refine_iterations)
+            pose = client.solve(effectors, return_global=True, refine_iterations=args.refine_iterations,
+                                free_feet=args.free_feet)
     except ServiceError as exc:
         raise ProtoresError(f"{effector_path}: {exc}") from None
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -124,4 +128,7 @@ def run(args: argparse.Namespace) -> int:
         out.write_text(json.dumps(pose_document(skeleton, pose, document["effectors"], pose.model_id), indent=1) + "\n")
     print(f"protores solve: {len(effectors)} effectors -> {out} (model {pose.model_id}, "
           f"{pose.solve_seconds * 1000:.1f} ms solve, {pose.refine_iterations} refinement iterations)")
+    for index in pose.unmet_effectors:
+        print(f"protores solve: effector {index} ({document['effectors'][index].get('joint', '?')}) is out of reach "
+              "with the others; reached for as far as possible")
     return 0
