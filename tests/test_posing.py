@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 import torch
 
-from protores.effectors import LOOK_AT, POSITION, ROTATION, EffectorBatch, effector_errors
-from protores.posing import CLASSIC_POSING, CurrentPose, contact_joints, leg_joints
+from protores.effectors import POSITION, ROTATION, EffectorBatch, effector_errors
+from protores.posing import CLASSIC_POSING, CurrentPose, foot_joints, leg_joints
 from protores.refine import RECOMMENDED_REFINE_ITERATIONS
 from protores.rotations import quaternion_to_matrix
 
@@ -41,15 +41,23 @@ def _errors(result, batch: EffectorBatch) -> torch.Tensor:
 
 def _feet(solver):
     """Per foot (ankle and toe joints), its joint indices."""
-    contacts = contact_joints(solver.skeleton)
+    contacts = foot_joints(solver.skeleton)
     names = solver.skeleton.names
     return [[j for j in contacts if names[j].startswith(side)] for side in ("r", "l")]
 
 
 def test_the_cmu_rig_stands_on_feet_and_toes(shipped_solver):
     names = shipped_solver.skeleton.names
-    assert sorted(names[j] for j in contact_joints(shipped_solver.skeleton)) == ["lFoot", "lToe", "rFoot", "rToe"]
+    assert sorted(names[j] for j in foot_joints(shipped_solver.skeleton)) == ["lFoot", "lToe", "rFoot", "rToe"]
     assert len(leg_joints(shipped_solver.skeleton)) == 8  # thighs, shins, feet, toes
+
+
+def test_feet_are_found_by_name_on_a_rig_whose_rest_pose_does_not_stand(bandai_skeleton):
+    # Bandai's rest offsets all point along X: the rest pose says nothing about height
+    names = bandai_skeleton.names
+    assert [names[j] for j in foot_joints(bandai_skeleton)] == ["Foot_L", "Toes_L", "Foot_R", "Toes_R"]
+    assert sorted(names[j] for j in leg_joints(bandai_skeleton)) == sorted(
+        ["UpperLeg_L", "LowerLeg_L", "Foot_L", "Toes_L", "UpperLeg_R", "LowerLeg_R", "Foot_R", "Toes_R"])
 
 
 @pytest.mark.parametrize("name", ["sparse-hand", "sparse-head"])

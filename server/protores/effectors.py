@@ -110,6 +110,12 @@ class EffectorBatch:
             self.validated,
         )
 
+    def rows(self, index) -> "EffectorBatch":
+        """The requests at ``index`` (a slice, or an index tensor or array), ``validated``
+        as this batch is."""
+        return EffectorBatch(self.joint_ids[index], self.types[index], self.data[index], self.tolerances[index],
+                             self.weights[index], self.validated)
+
     def with_relative_weights(self) -> "EffectorBatch":
         """The same batch with each request's weights divided by its largest weight.
 

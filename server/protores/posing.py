@@ -25,9 +25,9 @@ import torch
 
 from .effectors import POSITION, EffectorBatch
 from .refine.settings import RefineSettings
-from .skeleton import Skeleton
+from .skeleton import Skeleton, find_joint
 
-__all__ = ["PosingOptions", "CurrentPose", "DEFAULT_POSING", "CLASSIC_POSING", "FREE_FEET_POSING", "contact_joints", "leg_joints",
+__all__ = ["PosingOptions", "CurrentPose", "DEFAULT_POSING", "CLASSIC_POSING", "FREE_FEET_POSING", "foot_joints", "leg_joints",
            "grounding_effectors"]
 
 
@@ -77,34 +77,35 @@ FREE_FEET_POSING = PosingOptions(ground_free_feet=False)
 CLASSIC_POSING = PosingOptions(ground_free_feet=False, refine=RefineSettings.classic())
 
 
-def contact_joints(skeleton: Skeleton) -> List[int]:
-    """Joints that touch the floor when the character stands: those within 15 cm of the
-    lowest joint of the rest pose (CMU: both feet and toes)."""
-    heights = rest_heights(skeleton)
-    lowest = min(heights)
-    return [j for j, h in enumerate(heights) if h <= lowest + 0.15]
+def foot_joints(skeleton: Skeleton) -> List[int]:
+    """Both foot joints and everything below them (CMU: rFoot, rToe, lFoot, lToe), in
+    joint order. The feet are the joints named "foot" on the left and on the right
+    (:func:`protores.skeleton.find_joint`: CMU ``lFoot``, Bandai ``Foot_L``); names, not the
+    rest pose, because a rig's rest pose need not stand (Bandai's bones all point along
+    X). Raises :class:`~protores.skeleton.SkeletonError` when a side has no foot."""
+    roots = {find_joint(skeleton, r"foot", "left"), find_joint(skeleton, r"foot", "right")}
+    out = []
+    for joint in range(skeleton.num_joints):
+        up = joint
+        while up >= 0 and up not in roots:
+            up = skeleton.parents[up]
+        if up >= 0:
+            out.append(joint)
+    return out
 
 
 def leg_joints(skeleton: Skeleton) -> List[int]:
-    """The contact joints and their ancestors below the root (thighs, shins, feet, toes)."""
+    """The foot joints and their ancestors below the root (thighs, shins, feet, toes)."""
     legs = set()
-    for joint in contact_joints(skeleton):
+    for joint in foot_joints(skeleton):
         while joint > 0 and joint not in legs:
             legs.add(joint)
             joint = skeleton.parents[joint]
     return sorted(legs)
 
 
-def rest_heights(skeleton: Skeleton) -> List[float]:
-    """Each joint's height (Y, metres) in the rest pose, the root at 0."""
-    heights: List[float] = []
-    for joint, parent in enumerate(skeleton.parents):
-        heights.append(float(skeleton.offsets[joint][1]) + (heights[parent] if parent >= 0 else 0.0))
-    return heights
-
-
-def _feet_of(contacts: List[int], legs: List[int], num_joints: int, parents) -> List[List[int]]:
-    """The contact joints grouped by foot: positions in ``contacts`` of the joints that
+def _feet_of(contacts: List[int], legs: List[int], parents) -> List[List[int]]:
+    """The foot joints grouped by foot: positions in ``contacts`` of the joints that
     share their topmost leg joint (the thigh)."""
     leg_set = set(legs)
     groups: dict = {}
@@ -124,7 +125,8 @@ def grounding_effectors(batch: EffectorBatch, global_positions: torch.Tensor, co
     Args:
         batch: ``B`` requests (relative weights).
         global_positions: ``(B, J, 3)`` the network's answer to them.
-        contacts, legs: :func:`contact_joints` and :func:`leg_joints` of the skeleton.
+        contacts, legs: :func:`foot_joints` and :func:`leg_joints` of the skeleton
+            (no contacts: nothing to ground, ``None``).
         options: the grounding settings.
         parents: the skeleton's parent indices.
 
@@ -138,6 +140,8 @@ def grounding_effectors(batch: EffectorBatch, global_positions: torch.Tensor, co
         i.e. padding, for the others). Refinement keeps them even where the network had
         the feet right, so reaching a hand does not lift the body.
     """
+    if not contacts:
+        return None
     real = batch.weights > 0
     on_legs = torch.zeros_like(real)
     for joint in legs:
@@ -148,7 +152,7 @@ def grounding_effectors(batch: EffectorBatch, global_positions: torch.Tensor, co
     feet = global_positions[:, contacts]  # (B, C, 3)
     # Each foot (its contact joints: ankle and toe) onto the floor on its own, so a
     # sparse request stands on both feet.
-    groups = _feet_of(contacts, legs, global_positions.shape[1], parents)
+    groups = _feet_of(contacts, legs, parents)
     lift = torch.zeros(feet.shape[:2], dtype=feet.dtype, device=feet.device)  # (B, C)
     for members in groups:
         lowest = feet[:, members, 1].min(dim=1).values

@@ -19,7 +19,7 @@ import numpy as np
 from .errors import ProtoresError
 from .jsonfile import read_json
 
-__all__ = ["Skeleton", "detect_mirror_pairs", "joint_side", "SkeletonError"]
+__all__ = ["Skeleton", "detect_mirror_pairs", "joint_side", "find_joint", "SkeletonError"]
 
 SKELETON_FORMAT = "protores.skeleton/1"
 
@@ -60,6 +60,19 @@ def joint_side(name: str) -> Optional[str]:
     if any(re.search(pattern, name) for pattern in _RIGHT_PATTERNS):
         return "right"
     return None
+
+
+def find_joint(skeleton: "Skeleton", pattern: str, side: Optional[str] = None) -> int:
+    """First joint whose name matches ``pattern`` (a regular expression, case-insensitive)
+    on ``side`` (``"left"``, ``"right"`` or ``None``, as :func:`joint_side` reads names).
+
+    Raises :class:`SkeletonError` naming the pattern and the joints when none matches.
+    """
+    for i, name in enumerate(skeleton.names):
+        if re.search(pattern, name, re.IGNORECASE) and joint_side(name) == side:
+            return i
+    where = f" on the {side} side" if side else ""
+    raise SkeletonError(f"the skeleton has no joint matching /{pattern}/{where}; joints are {skeleton.names}")
 
 
 def _right_twin_candidates(name: str) -> List[str]:

@@ -14,7 +14,7 @@ is its world rotation).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Dict, Optional, Union
 
@@ -25,10 +25,10 @@ from .effectors import EffectorBatch
 from .errors import ProtoresError
 from .fast_forward import FastForward, PoseTensors, jit_disabled_by_env
 from .files import file_sha256
-from .posing import DEFAULT_POSING, CurrentPose, PosingOptions, contact_joints, grounding_effectors, leg_joints
+from .posing import DEFAULT_POSING, CurrentPose, PosingOptions, foot_joints, grounding_effectors, leg_joints
 from .kinematics import forward_kinematics
 from .rotations import matrix_to_quaternion, quaternion_to_matrix
-from .skeleton import Skeleton
+from .skeleton import Skeleton, SkeletonError
 
 __all__ = ["Solver", "SolveResult", "MAX_EFFECTORS"]
 
@@ -90,8 +90,10 @@ class Solver:
         self.skeleton: Skeleton = model.skeleton
         self._offsets = torch.as_tensor(self.skeleton.offsets, dtype=torch.float32, device=self.device)
         self._parents = list(self.skeleton.parents)
-        self._contacts = contact_joints(self.skeleton)
-        self._legs = leg_joints(self.skeleton)
+        try:
+            self._contacts, self._legs = foot_joints(self.skeleton), leg_joints(self.skeleton)
+        except SkeletonError:  # no joints named feet: nothing to keep on the floor
+            self._contacts, self._legs = [], []
 
     @classmethod
     def load(cls, path=None, device: Union[str, torch.device] = "cpu", threads: Optional[int] = None,
@@ -161,40 +163,40 @@ class Solver:
         global_rot, global_pos = forward_kinematics(local, root, self._offsets, self._parents)
         return PoseTensors(root, local, global_pos, global_rot, local_q, matrix_to_quaternion(global_rot))
 
+    def _answer_again(self, pose: PoseTensors, batch: EffectorBatch, rows: torch.Tensor) -> PoseTensors:
+        """``pose`` with the requests at ``rows`` answered again by the network from
+        ``batch`` (the whole batch when every request is asked again)."""
+        if rows.numel() == 0:
+            return pose
+        with torch.inference_mode():
+            if rows.numel() == batch.batch_size:
+                return self.forward(batch)
+            again = self.forward(batch.rows(rows))
+            return type(pose)(*(whole.index_copy(0, rows, part) for whole, part in zip(pose, again)))
+
     def _reaching(self, batch: EffectorBatch, pose: PoseTensors, far: torch.Tensor) -> PoseTensors:
         """The network's answer again where a strict target is out of reach for certain,
         with that target loosened to the largest training tolerance: the first answer
         compromised between it and the others (feet leaving their pins), this one keeps
         the others and leans towards it — a far better start for refinement."""
-        rows = far.any(dim=1).nonzero().flatten()
-        if rows.numel() == 0:
+        if not bool(far.any()):
             return pose
-        pick = {name: getattr(batch, name)[rows] for name in ("joint_ids", "types", "data", "tolerances", "weights")}
-        pick["tolerances"] = torch.where(far[rows], torch.full_like(pick["tolerances"], LOOSE_TOLERANCE),
-                                         pick["tolerances"])
-        with torch.inference_mode():
-            again = self.forward(EffectorBatch(**pick, validated=batch.validated))
-            return type(pose)(*(whole.index_copy(0, rows, part) for whole, part in zip(pose, again)))
+        loosened = replace(batch, tolerances=torch.where(far, torch.full_like(batch.tolerances, LOOSE_TOLERANCE),
+                                                         batch.tolerances))
+        return self._answer_again(pose, loosened, far.any(dim=1).nonzero().flatten())
 
-    def _grounded(self, batch: EffectorBatch, pose, posing: PosingOptions):
-        """The network's answer again, with soft foot effectors on the floor, for the
-        requests that leave the legs free (:func:`protores.posing.grounding_effectors`);
-        returns ``(pose, batch)``, the batch with the implicit rows for refinement."""
-        found = grounding_effectors(batch, pose.global_positions, self._contacts, self._legs, posing,
-                                               self._parents)
+    def _grounded(self, batch: EffectorBatch, pose: PoseTensors, posing: PosingOptions, answer_again: bool = True):
+        """Soft foot effectors on the floor for the requests that leave the legs free
+        (:func:`protores.posing.grounding_effectors`), and — with ``answer_again`` — the
+        network's answer again where they moved a foot; returns ``(pose, batch)``, the
+        batch with the implicit rows for refinement."""
+        found = grounding_effectors(batch, pose.global_positions, self._contacts, self._legs, posing, self._parents)
         if found is None:
             return pose, batch
         moved, extended = found
-        rows = moved.nonzero().flatten()
-        if rows.numel() == 0:  # the feet were on the floor: the same answer, the rows for refinement
-            return pose, extended
-        if rows.numel() == batch.batch_size:
-            return self.forward(extended), extended
-        again = self.forward(EffectorBatch(*(getattr(extended, name)[rows] for name in
-                                             ("joint_ids", "types", "data", "tolerances", "weights")),
-                                           validated=extended.validated))
-        merged = type(pose)(*(whole.index_copy(0, rows, part) for whole, part in zip(pose, again)))
-        return merged, extended
+        if answer_again:
+            pose = self._answer_again(pose, extended, moved.nonzero().flatten())
+        return pose, extended
 
     def solve(self, batch: EffectorBatch, refine_iterations: int = 0, posing: Optional[PosingOptions] = None,
               current_pose: Optional[CurrentPose] = None) -> SolveResult:
@@ -225,9 +227,7 @@ class Solver:
                 # effectors need (the network's answer to each step alone may jump).
                 pose = self._pose_of(current_pose, batch.batch_size)
                 if posing.ground_free_feet:
-                    found = grounding_effectors(batch, pose.global_positions, self._contacts, self._legs, posing,
-                                               self._parents)
-                    batch = batch if found is None else found[1]
+                    pose, batch = self._grounded(batch, pose, posing, answer_again=False)
             else:
                 pose = self.forward(batch)
                 if posing.ground_free_feet:

@@ -19,9 +19,8 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
 from pathlib import Path
-from typing import Dict, List, Optional, Sequence, Union
+from typing import Dict, List, Sequence, Union
 
 import numpy as np
 import torch
@@ -31,7 +30,7 @@ from protores.errors import ProtoresError
 from protores.files import file_sha256
 from protores.kinematics import forward_kinematics
 from protores.rotations import matrix_to_rotation_6d, quaternion_to_matrix
-from protores.skeleton import Skeleton, joint_side
+from protores.skeleton import Skeleton, find_joint
 
 from .eval_sets import ARRAY_ORDER, EVAL_SET_FORMAT, INDEX_FILE, read_eval_json, skeleton_sha256
 from .npzfile import write_npz_deterministic
@@ -51,17 +50,6 @@ DEFAULT_MAX_POSES = 1000
 LOOK_AT_DISTANCE_RANGE = (0.5, 5.0)
 
 
-def _find(skeleton: Skeleton, pattern: str, side: Optional[str] = None) -> int:
-    """First joint whose name matches ``pattern`` (case-insensitive) on ``side``."""
-    for i, name in enumerate(skeleton.names):
-        if re.search(pattern, name, re.IGNORECASE) and joint_side(name) == side:
-            return i
-    where = f" on the {side} side" if side else ""
-    raise ProtoresError(
-        f"the skeleton has no joint matching /{pattern}/{where}; joints are {skeleton.names}"
-    )
-
-
 def find_landmarks(skeleton: Skeleton) -> Dict[str, int]:
     """Joint indices of the eval sets' landmarks, found by name patterns.
 
@@ -70,13 +58,13 @@ def find_landmarks(skeleton: Skeleton) -> Dict[str, int]:
     """
     return {
         "hips": 0,
-        "chest": _find(skeleton, r"chest|spine2|upperchest"),
-        "neck": _find(skeleton, r"neck"),
-        "head": _find(skeleton, r"^head$|head$"),
-        "left_hand": _find(skeleton, r"hand", "left"),
-        "right_hand": _find(skeleton, r"hand", "right"),
-        "left_foot": _find(skeleton, r"foot", "left"),
-        "right_foot": _find(skeleton, r"foot", "right"),
+        "chest": find_joint(skeleton, r"chest|spine2|upperchest"),
+        "neck": find_joint(skeleton, r"neck"),
+        "head": find_joint(skeleton, r"^head$|head$"),
+        "left_hand": find_joint(skeleton, r"hand", "left"),
+        "right_hand": find_joint(skeleton, r"hand", "right"),
+        "left_foot": find_joint(skeleton, r"foot", "left"),
+        "right_foot": find_joint(skeleton, r"foot", "right"),
     }
 
 

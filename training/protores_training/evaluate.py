@@ -94,10 +94,6 @@ class Method:
     details: Dict = field(default_factory=dict)
 
 
-def _slice(batch: EffectorBatch, start: int, stop: int) -> EffectorBatch:
-    return EffectorBatch(*(getattr(batch, n)[start:stop] for n in ("joint_ids", "types", "data", "tolerances", "weights")))
-
-
 def _learned_method(path: str, label: Optional[str], refine_iterations: int, posing: str = "default",
                     solver=None) -> Method:
     from protores.model import count_parameters
@@ -160,7 +156,7 @@ def _score_file(method: Method, file: EvalFile):
     parts = []
     for start in range(0, file.num_poses, CHUNK):
         stop = min(start + CHUNK, file.num_poses)
-        batch = _slice(file.effectors, start, stop)
+        batch = file.effectors.rows(slice(start, stop))
         solved = method.solve(batch)
         parts.append(
             pose_metric_samples(
@@ -187,11 +183,11 @@ def _time_per_solve_ms(jobs: Sequence[Tuple[Method, EvalFile]], count: int) -> L
     count = max(1, min([count] + [f.num_poses for _, f in jobs]))
     for method, file in jobs:
         for i in range(min(2, file.num_poses)):
-            method.solve(_slice(file.effectors, i, i + 1))
+            method.solve(file.effectors.rows(slice(i, i + 1)))
     times: List[List[float]] = [[] for _ in jobs]
     for i in range(count):
         for k, (method, file) in enumerate(jobs):
-            batch = _slice(file.effectors, i, i + 1)
+            batch = file.effectors.rows(slice(i, i + 1))
             start = time.perf_counter()
             method.solve(batch)
             times[k].append(time.perf_counter() - start)

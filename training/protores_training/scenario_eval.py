@@ -36,7 +36,7 @@ from typing import Callable, Dict, List, Optional, Sequence
 import numpy as np
 import torch
 
-from protores.effectors import LOOK_AT, POSITION, ROTATION, EffectorBatch, effector_errors
+from protores.effectors import LOOK_AT, POSITION, ROTATION, effector_errors
 from protores.rotations import matrix_to_quaternion, quaternion_to_matrix
 from protores.skeleton import Skeleton
 
@@ -60,10 +60,6 @@ SCENARIO_TITLES = {
 
 def is_scenario_file(file: EvalFile) -> bool:
     return file.header.get("kind") in SCENARIO_KINDS
-
-
-def _slice(batch: EffectorBatch, rows) -> EffectorBatch:
-    return EffectorBatch(*(getattr(batch, n)[rows] for n in ("joint_ids", "types", "data", "tolerances", "weights")))
 
 
 def solve_scenario_file(solve: Callable, file: EvalFile) -> Dict[str, torch.Tensor]:
@@ -91,7 +87,7 @@ def solve_scenario_file(solve: Callable, file: EvalFile) -> Dict[str, torch.Tens
     if not file.is_sequence:
         for start in range(0, p, CHUNK):
             rows = torch.arange(start, min(start + CHUNK, p))
-            store(rows, solve(_slice(file.effectors, rows), None))
+            store(rows, solve(file.effectors.rows(rows), None))
         return out
     sequences = torch.from_numpy(file.sequence_ids)
     steps = torch.from_numpy(file.step_indices)
@@ -109,7 +105,7 @@ def solve_scenario_file(solve: Callable, file: EvalFile) -> Dict[str, torch.Tens
         seq = sequences[rows].tolist()
         current = CurrentPose(torch.stack([current_q[s] for s in seq]).float(),
                               torch.stack([current_root[s] for s in seq]).float())
-        solved = solve(_slice(file.effectors, rows), current)
+        solved = solve(file.effectors.rows(rows), current)
         store(rows, solved)
         quaternions = solved.local_quaternions
         if quaternions is None:

@@ -49,6 +49,7 @@ from protores.effectors import LOOK_AT, POSITION, ROTATION
 from protores.errors import ProtoresError
 from protores.files import file_sha256
 from protores.kinematics import forward_kinematics
+from protores.posing import foot_joints
 from protores.rotations import matrix_to_rotation_6d, quaternion_to_matrix
 from protores.skeleton import Skeleton
 
@@ -98,20 +99,6 @@ def rest_positions(skeleton: Skeleton) -> np.ndarray:
         if p >= 0:
             positions[j] = positions[p] + skeleton.offsets[j]
     return positions
-
-
-def foot_joints(skeleton: Skeleton) -> List[int]:
-    """Both foot joints and everything below them (CMU: lFoot, lToe, rFoot, rToe)."""
-    lm = find_landmarks(skeleton)
-    roots = {lm["left_foot"], lm["right_foot"]}
-    out = []
-    for j in range(skeleton.num_joints):
-        k = j
-        while k >= 0 and k not in roots:
-            k = skeleton.parents[k]
-        if k >= 0:
-            out.append(j)
-    return out
 
 
 def rest_forward(skeleton: Skeleton) -> np.ndarray:

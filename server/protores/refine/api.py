@@ -73,10 +73,8 @@ def _refine_arrays(local_rotations: torch.Tensor, root_positions: torch.Tensor, 
     parts = []
     for start in range(0, b, settings.chunk_size):
         end = min(b, start + settings.chunk_size)
-        chunk_effectors = EffectorBatch(*(getattr(effectors, name)[start:end] for name in
-                                          ("joint_ids", "types", "data", "tolerances", "weights")))
-        parts.append(_refine_chunk(local[start:end], root[start:end], chunk_effectors, offsets, parents,
-                                   iterations, settings, None if certain is None else _numpy(certain[start:end], bool)))
+        parts.append(_refine_chunk(local[start:end], root[start:end], effectors.rows(slice(start, end)), offsets,
+                                   parents, iterations, settings, None if certain is None else _numpy(certain[start:end], bool)))
     worlds = [part[6] if part[6] is not None else _world_of(part[0], part[1], offsets, parents) for part in parts]
     width = effectors.joint_ids.shape[1]
     return tuple(np.concatenate(field_parts) for field_parts in zip(*[part[:6] for part in parts])) + (

@@ -10,7 +10,7 @@ from ..effectors import EffectorBatch
 from .geometry import _exp
 from ..effectors import POSITION, ROTATION
 from .tables import _path_lengths
-from .objective import _demoted, _evaluate, _make_problem, _numpy, _Problem, _State
+from .objective import _evaluate, _make_problem, _numpy, _Problem, _scaled_rows, _State
 from .settings import RefineSettings
 
 
@@ -41,6 +41,11 @@ def _lm_step(problem: _Problem, state: _State, damping: np.ndarray) -> np.ndarra
     return step * (-limits / np.maximum(np.sqrt((step * step).sum(axis=-1, keepdims=True)), limits))
 
 
+def _per_pose(take: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a`` for the poses where ``take`` ``(B,)``, else ``b`` (arrays with B first)."""
+    return np.where(take.reshape((-1,) + (1,) * (a.ndim - 1)), a, b)
+
+
 def _select(accept: np.ndarray, new: _State, old: _State) -> _State:
     """Per pose, ``new`` where ``accept`` else ``old`` (a missing model keeps ``old``'s)."""
     if accept.all():
@@ -51,7 +56,7 @@ def _select(accept: np.ndarray, new: _State, old: _State) -> _State:
     def pick(a, o):
         if a is None or o is None:
             return o if a is None else a
-        return np.where(accept.reshape((-1,) + (1,) * (a.ndim - 1)), a, o)
+        return _per_pose(accept, a, o)
 
     return _State(*(pick(a, o) for a, o in zip(new, old)))
 
@@ -68,12 +73,8 @@ def _keep(take: np.ndarray, state: _State, pose: _Pose) -> _Pose:
     """Per item, ``state``'s pose where ``take`` else ``pose``'s."""
     if not take.any():
         return pose
-
-    def pick(a, o):
-        return np.where(take.reshape((-1,) + (1,) * (a.ndim - 1)), a, o)
-
-    return _Pose(pick(state.local_rotations, pose.local_rotations), pick(state.root_positions, pose.root_positions),
-                 pick(state.world, pose.world))
+    return _Pose(*(_per_pose(take, a, o) for a, o in zip((state.local_rotations, state.root_positions, state.world),
+                                                         pose)))
 
 
 def _iterate(problem: _Problem, state: _State, iterations: int, settings: RefineSettings, active: np.ndarray,
@@ -162,7 +163,7 @@ def _soft_weakened(problem: _Problem, scale: float) -> _Problem:
     """``problem`` with every effector that is not strict weighing ``scale`` times less
     (a polish: what is left to win over the strict ones is the prior and the soft
     effectors — grounding's feet, a loose hand —, weakened alike)."""
-    return _demoted(problem, ~problem.strict, math.sqrt(scale))
+    return _scaled_rows(problem, ~problem.strict, math.sqrt(scale))
 
 
 def _pinned(effectors: EffectorBatch, strict: np.ndarray) -> np.ndarray:
@@ -286,7 +287,7 @@ def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effec
             certain = out_of_reach(effectors, problem.strict, offsets, parents, pinned)
         if certain.any():
             demoted |= certain
-            problem = _demoted(problem, certain, factor)
+            problem = _scaled_rows(problem, certain, factor)
             if bound is not None:
                 bound = np.where(certain, np.inf, bound)
             reach = certain.any(axis=1)[:, None]
@@ -318,7 +319,7 @@ def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effec
         demote = np.zeros_like(demoted)
         demote[np.flatnonzero(unreachable), worst_row[unreachable]] = True
         demoted |= demote
-        problem = _demoted(problem, demote, factor)
+        problem = _scaled_rows(problem, demote, factor)
         if bound is not None:
             bound = np.where(demote, np.inf, bound)
         # A pose reaches for a demoted position (weak prior) but not for a rotation or look-at.
@@ -332,7 +333,7 @@ def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effec
         back = demote & (state.effector_squared <= (settings.polish_limit * factor) ** 2)
         if back.any():  # only slow, not out of reach: strict again
             demoted &= ~back
-            problem = _demoted(problem, back, 1.0 / factor)
+            problem = _scaled_rows(problem, back, 1.0 / factor)
             if bound is not None:
                 bound = np.where(back, start_bound, bound)
             state = _evaluate(problem, state.x, state.local_rotations, state.root_positions, with_model=True)
@@ -341,7 +342,7 @@ def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effec
         # The pull of a demoted effector still moves the others a little (a fraction of a
         # millimetre), or they are still on their way: polishes without it land them while
         # it stays where it got — as long as the budget lasts.
-        settling = _soft_weakened(_demoted(problem, demoted, 0.0), settings.polish_prior_scale)._replace(
+        settling = _soft_weakened(_scaled_rows(problem, demoted, 0.0), settings.polish_prior_scale)._replace(
             prior_precision=weak_prior)
         fresh_start = True
         while True:

@@ -204,10 +204,11 @@ def _make_problem(local_rotations: np.ndarray, root_positions: np.ndarray, effec
     )
 
 
-def _demoted(problem: _Problem, demote: np.ndarray, factor: float) -> _Problem:
-    """``problem`` with the effectors marked in ``demote`` ``(B, N)`` weighed ``factor``
-    times less in residual (their ρ scales by ``factor``)."""
-    row_scale = problem.row_scale * np.where(demote.reshape(-1), factor, 1.0)[:, None]
+def _scaled_rows(problem: _Problem, which: np.ndarray, factor: float) -> _Problem:
+    """``problem`` with the residuals of the effectors marked in ``which`` ``(B, N)``
+    multiplied by ``factor`` (their ρ scales by it, their cost by its square): demoting,
+    restoring, weakening or silencing them."""
+    row_scale = problem.row_scale * np.where(which.reshape(-1), factor, 1.0)[:, None]
     return problem._replace(row_scale=row_scale)
 
 
