@@ -116,16 +116,26 @@ def solve_scenario_file(solve: Callable, file: EvalFile) -> Dict[str, torch.Tens
     return out
 
 
-def _previous_positions(file: EvalFile, positions: torch.Tensor) -> torch.Tensor:
-    """``(P, J, 3)``: for each row of a sequence file, the pose before its step (the
-    previous step's answer; the ground truth before a sequence's first step)."""
-    previous = torch.from_numpy(file.global_positions).double().clone()
+def _previous_rows(file: EvalFile) -> torch.Tensor:
+    """``(P,)`` long: the row of each row's previous step in its sequence, −1 for a
+    sequence's first step."""
+    previous = torch.full((file.num_poses,), -1, dtype=torch.long)
     last: Dict[int, int] = {}
     for row in np.lexsort((file.step_indices, file.sequence_ids)):
         s = int(file.sequence_ids[row])
         if s in last:
-            previous[row] = positions[last[s]]
+            previous[row] = last[s]
         last[s] = int(row)
+    return previous
+
+
+def _previous_positions(file: EvalFile, positions: torch.Tensor) -> torch.Tensor:
+    """``(P, J, 3)``: for each row of a sequence file, the pose before its step (the
+    previous step's answer; the ground truth before a sequence's first step)."""
+    previous = torch.from_numpy(file.global_positions).double().clone()
+    rows = _previous_rows(file)
+    later = rows >= 0
+    previous[later] = positions[rows[later]]
     return previous
 
 
@@ -133,16 +143,13 @@ def _previous_targets(file: EvalFile) -> torch.Tensor:
     """``(P, 3)``: the focus effector's target before each step (its joint in the ground
     truth before a sequence's first step)."""
     e = file.effectors
-    rows = torch.arange(file.num_poses)
+    all_rows = torch.arange(file.num_poses)
     focus = torch.from_numpy(file.focus_effector)
-    targets = e.data[rows, focus, :3].double()
-    previous = torch.from_numpy(file.global_positions).double()[rows, e.joint_ids[rows, focus]].clone()
-    last: Dict[int, int] = {}
-    for row in np.lexsort((file.step_indices, file.sequence_ids)):
-        s = int(file.sequence_ids[row])
-        if s in last:
-            previous[row] = targets[last[s]]
-        last[s] = int(row)
+    targets = e.data[all_rows, focus, :3].double()
+    previous = torch.from_numpy(file.global_positions).double()[all_rows, e.joint_ids[all_rows, focus]].clone()
+    rows = _previous_rows(file)
+    later = rows >= 0
+    previous[later] = targets[rows[later]]
     return previous
 
 
