@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 import torch
 
-from protores.effectors import POSITION, ROTATION, EffectorBatch, effector_errors
+from protores.effectors import POSITION, ROTATION, Effector, EffectorBatch, effector_errors
 from protores.posing import CLASSIC_POSING, CurrentPose, foot_joints, leg_joints
 from protores.refine import RECOMMENDED_REFINE_ITERATIONS
 from protores.rotations import quaternion_to_matrix
@@ -151,3 +151,18 @@ def test_refinement_never_increases_a_strict_effectors_error(shipped_solver, nam
     assert (after[angles] <= torch.clamp(before[angles], min=1.2e-3) + 1e-6).all()
     assert after[positions].max().item() < 1e-3  # every strict position of a reachable request, max
     assert (refined.demoted == False).all()  # noqa: E712 — all reachable: nothing demoted
+
+
+def test_a_rig_without_feet_is_served_without_grounding():
+    from protores.model import PRESETS, ProtoRes
+    from protores.skeleton import Skeleton
+    from protores.solver import Solver
+
+    # a chain of three joints, none named "foot": nothing to keep on the floor
+    skeleton = Skeleton(["root", "mid", "tip"], [-1, 0, 1], np.array([[0, 0, 0], [0, 0.5, 0], [0, 0.5, 0.0]]))
+    torch.manual_seed(0)
+    solver = Solver(ProtoRes(dict(PRESETS["tiny"]), skeleton), {}, "no-feet", jit=False)
+    batch = EffectorBatch.from_effectors([[Effector(2, POSITION, position=[0.2, 0.8, 0.1])]])
+    result = solver.solve(batch, refine_iterations=5)
+    assert torch.isfinite(result.global_positions).all()
+    assert _errors(result, batch)[0, 0].item() < 1e-3  # refined onto its target, no foot effectors added

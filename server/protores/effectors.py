@@ -30,8 +30,8 @@ import torch
 
 from .rotations import geodesic_angle, matrix_to_rotation_6d, quaternion_to_matrix, rotation_6d_to_matrix
 
-__all__ = ["POSITION", "ROTATION", "LOOK_AT", "EFFECTOR_TYPES", "TOLERANCE_FLOOR", "Effector", "EffectorBatch",
-           "effector_errors"]
+__all__ = ["POSITION", "ROTATION", "LOOK_AT", "EFFECTOR_TYPES", "TOLERANCE_FLOOR", "TOLERANCE_MAX", "Effector",
+           "EffectorBatch", "effector_errors"]
 
 POSITION, ROTATION, LOOK_AT = 0, 1, 2
 
@@ -39,6 +39,9 @@ POSITION, ROTATION, LOOK_AT = 0, 1, 2
 # loss weight at 1 / TOLERANCE_FLOOR (``loss_weight_from_tolerance``) and refinement adds
 # it to every tolerance, so "strict" (tolerance 0) means the same to both.
 TOLERANCE_FLOOR = 1e-3
+# The largest tolerance training draws (Algorithm 1's sigma_max): the loosest "hint" the
+# network has seen; the solver loosens a strict target out of reach to it.
+TOLERANCE_MAX = 0.1
 EFFECTOR_TYPES = {"position": POSITION, "rotation": ROTATION, "look_at": LOOK_AT}
 
 

@@ -21,7 +21,7 @@ from typing import Dict, Optional, Union
 import torch
 
 from .checkpoint import DEFAULT_CHECKPOINT, checkpoint_paths, load_checkpoint
-from .effectors import EffectorBatch
+from .effectors import TOLERANCE_MAX, EffectorBatch
 from .errors import ProtoresError
 from .fast_forward import FastForward, PoseTensors, jit_disabled_by_env
 from .files import file_sha256
@@ -34,8 +34,6 @@ __all__ = ["Solver", "SolveResult", "MAX_EFFECTORS"]
 
 # The documented per-request limit (the network works for any N; this bounds cost).
 MAX_EFFECTORS = 64
-# Training's largest tolerance (sigma_max of Algorithm 1): "a hint, not a target".
-LOOSE_TOLERANCE = 0.1
 
 
 @dataclass
@@ -181,7 +179,7 @@ class Solver:
         the others and leans towards it — a far better start for refinement."""
         if not bool(far.any()):
             return pose
-        loosened = replace(batch, tolerances=torch.where(far, torch.full_like(batch.tolerances, LOOSE_TOLERANCE),
+        loosened = replace(batch, tolerances=torch.where(far, torch.full_like(batch.tolerances, TOLERANCE_MAX),
                                                          batch.tolerances))
         return self._answer_again(pose, loosened, far.any(dim=1).nonzero().flatten())
 

@@ -33,7 +33,7 @@ from typing import Dict, Optional, Tuple
 import numpy as np
 import torch
 
-from protores.effectors import POSITION, ROTATION, TOLERANCE_FLOOR, EffectorBatch
+from protores.effectors import POSITION, ROTATION, TOLERANCE_FLOOR, TOLERANCE_MAX, EffectorBatch
 from protores.kinematics import forward_kinematics, mirror_pose, rotate_pose_about_vertical
 from protores.rotations import euler_to_matrix, matrix_to_rotation_6d, quaternion_to_matrix
 from protores.skeleton import Skeleton
@@ -58,7 +58,7 @@ class SamplingConfig:
     min_effectors: int = 3
     max_effectors: int = 16
     min_positions: int = 3
-    sigma_max: float = 0.1
+    sigma_max: float = TOLERANCE_MAX
     eta: float = 13.0
     max_weight: float = 1.0 / TOLERANCE_FLOOR  # 1000: refinement's floor is the same constant
     lookat_distance_std: float = 5.0
@@ -92,7 +92,7 @@ class TrainingBatch:
     loss_weights: torch.Tensor
 
 
-def tolerance_from_lambda(lam: torch.Tensor, sigma_max: float = 0.1, eta: float = 13.0) -> torch.Tensor:
+def tolerance_from_lambda(lam: torch.Tensor, sigma_max: float = TOLERANCE_MAX, eta: float = 13.0) -> torch.Tensor:
     """``sigma = sigma_max · lam^eta``: most effectors nearly strict, a few loose."""
     return sigma_max * lam.pow(eta)
 
