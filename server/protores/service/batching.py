@@ -8,19 +8,19 @@ waits for company that is not coming) — up to ``max_batch``; it pads them to o
 ``Solver.solve`` once per distinct refinement setting. ``max_batch = 1`` solves one
 request at a time.
 
-A lone unary call takes a shortcut: when no pass is running, nothing is queued and the
-last pass was not shared, the calling thread solves its own job (one lock keeps passes
-one at a time), saving two thread hand-offs — which on a busy machine cost more than
-the bookkeeping of a pass.
+A lone unary call takes a shortcut (:meth:`Batcher.try_solve_alone`): when no pass is
+running, nothing is queued and the last pass was not shared, the calling thread — the
+server's event loop — solves its own job (one lock keeps passes one at a time), saving
+two thread hand-offs, which on a busy machine cost more than the bookkeeping of a pass.
 
 A stream's job may come without its request: ``prepare`` fills it in when the job is
 gathered into a pass, so the stream answers the newest request it has at that moment,
 not the one it had when it joined the queue (latest wins up to the last instant; see
 :mod:`.servicer`). A ``prepare`` that raises finishes that job with the error.
 
-The queue needs no bound of its own: every unary call holds a server thread while it
-waits (the thread pool bounds those) and every stream has at most one job queued or in
-flight (see :mod:`.servicer`).
+The queue needs no bound of its own: every unary call waiting on it counts against the
+server's concurrent-call limit (``--workers``) and every stream has at most one job
+queued or in flight (see :mod:`.servicer`).
 """
 from __future__ import annotations
 
@@ -131,16 +131,22 @@ class Batcher:
         self._queue.put(job)
         return job
 
-    def solve_now(self, job: SolveJob, timeout: Optional[float] = None) -> SolveJob:
-        """Solve ``job`` and wait for it (what a unary call does); see the shortcut above."""
+    def try_solve_alone(self, job: SolveJob) -> bool:
+        """Solve ``job`` on the calling thread if the worker is idle and was last solving
+        alone (the shortcut above); False, with nothing done, otherwise."""
         if self._last_batch_size == 1 and self._queue.empty() and self._solving.acquire(blocking=False):
             try:
                 self._solve_group([job], job.refine_iterations)
             finally:
                 self._solving.release()
-            return job
-        self.submit(job)
-        job.done.wait(timeout)
+            return True
+        return False
+
+    def solve_now(self, job: SolveJob, timeout: Optional[float] = None) -> SolveJob:
+        """Solve ``job`` and wait for it, blocking (the warm-up, tests); see the shortcut above."""
+        if not self.try_solve_alone(job):
+            self.submit(job)
+            job.done.wait(timeout)
         return job
 
     # ------------------------------------------------------------ worker

@@ -1,8 +1,8 @@
 """``protores serve``: the gRPC server around one :class:`~protores.solver.Solver`.
 
-Assembles the thread-pool server, the batching worker, the servicer, the optional token
-check, TLS, message-size limits, and — when their packages are installed — the standard
-health service and server reflection. When ready it prints exactly one line to stdout,
+Assembles the gRPC server (grpc.aio, on one event-loop thread), the batching worker,
+the servicer, the optional token check, TLS, message-size limits, and — when their
+packages are installed — the standard health service and server reflection. When ready it prints exactly one line to stdout,
 ``protores: listening on HOST:PORT``. SIGINT/SIGTERM stop it gracefully: health turns
 NOT_SERVING, new calls are refused, calls in progress get ``--grace`` seconds, exit 0.
 With ``--processes N`` (N > 1, Linux) :mod:`.processes` runs N such servers on one port.
@@ -10,6 +10,7 @@ With ``--processes N`` (N > 1, Linux) :mod:`.processes` runs N such servers on o
 from __future__ import annotations
 
 import argparse
+import asyncio
 import ipaddress
 import logging
 import math
@@ -20,12 +21,12 @@ import ssl
 import sys
 import threading
 import time
-from concurrent import futures
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
 
 import grpc
+import grpc.aio
 
 from ..errors import ProtoresError
 from ..v1 import protores_pb2 as pb
@@ -47,7 +48,7 @@ DEFAULT_MAX_BATCH = 64
 # clients ask per request (protores.refine.RECOMMENDED_REFINE_ITERATIONS for exact effectors).
 SERVE_DEFAULT_REFINE_ITERATIONS = 0
 DEFAULT_MAX_REQUEST_BYTES = 1 << 20  # 64 effectors take about 4 KiB
-DEFAULT_WORKERS = 128  # unary calls waiting on the batcher + open streams
+DEFAULT_WORKERS = 128  # most calls in progress at once: unary calls waiting on the batcher + open streams
 # Streams may take at most this share of the workers by default, so unary calls and
 # health checks always find a thread (see --max-streams).
 DEFAULT_STREAM_SHARE = 0.75
@@ -252,18 +253,18 @@ def probe_port(host: str, port: int):
         return family, (sockaddr[0], probe.getsockname()[1], *sockaddr[2:])
 
 
-def _add_optional_services(server, servicer_names) -> Optional[object]:
-    """Health and reflection when installed; returns the health servicer (or None)."""
+async def _add_optional_services(server, servicer_names) -> Optional[object]:
+    """Health and reflection when installed (their asyncio servicers); returns the health servicer (or None)."""
     health = None
     missing = []
     try:
         from grpc_health.v1 import health as health_module
         from grpc_health.v1 import health_pb2, health_pb2_grpc
 
-        health = health_module.HealthServicer()
+        health = health_module.aio.HealthServicer()
         health_pb2_grpc.add_HealthServicer_to_server(health, server)
         for name in ("", SERVICE_NAME):
-            health.set(name, health_pb2.HealthCheckResponse.SERVING)
+            await health.set(name, health_pb2.HealthCheckResponse.SERVING)
         servicer_names.append(health_pb2.DESCRIPTOR.services_by_name["Health"].full_name)
     except ImportError:
         missing.append("health checking (grpcio-health-checking)")
@@ -271,7 +272,7 @@ def _add_optional_services(server, servicer_names) -> Optional[object]:
         from grpc_reflection.v1alpha import reflection
 
         servicer_names.append(reflection.SERVICE_NAME)
-        reflection.enable_server_reflection(servicer_names, server)
+        reflection.enable_server_reflection(servicer_names, server)  # picks the asyncio servicer
     except ImportError:
         missing.append("reflection (grpcio-reflection)")
     if missing:
@@ -280,47 +281,95 @@ def _add_optional_services(server, servicer_names) -> Optional[object]:
 
 
 class RunningServer:
-    """A started server: ``port``, ``address``, ``stop(grace)``; built by :func:`start_server`."""
+    """A started server: ``port``, ``address``, ``stop(grace)``; built by :func:`start_server`.
 
-    def __init__(self, server, executor, batcher: Batcher, servicer: PoseServicer, health,
-                 host: str, port: int, library_threads=()):
-        self.server, self.executor = server, executor
+    The gRPC server lives on its own event-loop thread (``loop``); ``stop`` may be called
+    from any other thread.
+    """
+
+    def __init__(self, server, loop: asyncio.AbstractEventLoop, loop_thread: threading.Thread,
+                 batcher: Batcher, servicer: PoseServicer, health, host: str, port: int):
+        self.server, self.loop, self._loop_thread = server, loop, loop_thread
         self.batcher, self.servicer, self.health = batcher, servicer, health
         self.host, self.port = host, port
-        # Threads grpcio started with the server (its polling thread is a daemon).
-        self._library_threads = list(library_threads)
 
     @property
     def address(self) -> str:
         return _format_address(self.host, self.port)
 
+    async def _shutdown(self, grace: float) -> None:
+        if self.health is not None:
+            await self.health.enter_graceful_shutdown()
+        await self.server.stop(grace)
+
     def stop(self, grace: float = 5.0) -> bool:
         """Refuse new calls, give those in progress ``grace`` seconds, stop the worker.
 
-        Returns False if RPC threads were still busy 5 s after the grace period (a bug:
-        cancelled calls end promptly); the caller should then exit without waiting.
+        Returns False if the server had not stopped 5 s after the grace period (a bug:
+        grpc cancels what is left at the end of the grace period); the caller should
+        then exit without waiting.
         """
-        if self.health is not None:
-            self.health.enter_graceful_shutdown()
-        self.server.stop(grace).wait()
-        self.batcher.stop()
-        # grpc cancels what is left at the end of the grace period, so the RPC threads
-        # end promptly; bounded all the same, so a stuck handler cannot hang the exit.
-        drain = threading.Thread(target=self.executor.shutdown, name="protores-drain", daemon=True)
-        drain.start()
-        drain.join(5.0)
-        if drain.is_alive():
-            log.warning("protores serve: RPC threads still busy 5 s after the grace period")
+        done = asyncio.run_coroutine_threadsafe(self._shutdown(grace), self.loop)
+        try:
+            done.result(grace + 5.0)
+        except Exception:  # timed out, or the loop is gone
+            log.warning("protores serve: calls still in progress 5 s after the grace period")
             return False
-        # grpcio's polling thread signals "stopped" a moment before it ends, and as it
-        # ends it drops the last references to the handlers and so to the model. If the
-        # interpreter is already finalising then, freeing a tensor from that daemon
-        # thread aborts the process ("terminate called without an active exception").
-        # Waiting for it here makes shutdown deterministic.
-        deadline = time.monotonic() + 5.0
-        for thread in self._library_threads:
-            thread.join(max(0.0, deadline - time.monotonic()))
+        self.batcher.stop()
+        self.loop.call_soon_threadsafe(self.loop.stop)
+        self._loop_thread.join(5.0)
+        if self._loop_thread.is_alive():
+            return False
+        self.loop.close()
         return True
+
+
+def _start_loop() -> (asyncio.AbstractEventLoop, threading.Thread):
+    """A new event loop running on its own (daemon) thread."""
+    loop = asyncio.new_event_loop()
+    ready = threading.Event()
+
+    def run_loop():
+        asyncio.set_event_loop(loop)
+        loop.call_soon(ready.set)
+        loop.run_forever()
+
+    thread = threading.Thread(target=run_loop, name="protores-grpc", daemon=True)
+    thread.start()
+    ready.wait()
+    return loop, thread
+
+
+async def _build_server(config: ServiceConfig, servicer: PoseServicer, reuse_port: bool):
+    """On the loop: the grpc.aio server, bound and started; returns ``(server, health, port)``."""
+    interceptors = [TokenInterceptor(config.token)] if config.token else []
+    server = grpc.aio.server(
+        interceptors=interceptors,
+        options=[
+            ("grpc.max_receive_message_length", int(config.max_request_bytes)),
+            ("grpc.max_send_message_length", 16 << 20),
+            # A port in use must be an error, not shared, unless the supervisor shares it.
+            ("grpc.so_reuseport", 1 if reuse_port else 0),
+            *_TRANSPORT_OPTIONS,
+        ],
+        maximum_concurrent_rpcs=config.workers,
+    )
+    server.add_generic_rpc_handlers((pose_service_handler(servicer),))
+    health = await _add_optional_services(server, [SERVICE_NAME])
+    address = _format_address(config.host, config.port)
+    try:
+        if config.tls_cert:
+            credentials = grpc.ssl_server_credentials(
+                [(_read_pem(config.tls_key, "--tls-key"), _read_pem(config.tls_cert, "--tls-cert"))])
+            port = server.add_secure_port(address, credentials)
+        else:
+            port = server.add_insecure_port(address)
+    except RuntimeError:
+        port = 0
+    if port == 0:
+        raise ProtoresError(f"cannot listen on {address} (address in use or not available)")
+    await server.start()
+    return server, health, port
 
 
 def start_server(config: ServiceConfig, solver=None, reuse_port: bool = False) -> RunningServer:
@@ -357,45 +406,19 @@ def start_server(config: ServiceConfig, solver=None, reuse_port: bool = False) -
         batcher.stop()
         raise ProtoresError(f"the model failed its warm-up solve: {warm.error}")
 
-    interceptors = [TokenInterceptor(config.token)] if config.token else []
-    limit = int(config.max_request_bytes)
-    executor = futures.ThreadPoolExecutor(max_workers=config.workers, thread_name_prefix="protores-rpc")
-    server = grpc.server(
-        executor,
-        interceptors=interceptors,
-        options=[
-            ("grpc.max_receive_message_length", limit),
-            ("grpc.max_send_message_length", 16 << 20),
-            # A port in use must be an error, not shared, unless the supervisor shares it.
-            ("grpc.so_reuseport", 1 if reuse_port else 0),
-            *_TRANSPORT_OPTIONS,
-        ],
-        maximum_concurrent_rpcs=config.workers,
-    )
-    server.add_generic_rpc_handlers((pose_service_handler(servicer),))
-    health = _add_optional_services(server, [SERVICE_NAME])
-    address = _format_address(config.host, config.port)
+    loop, loop_thread = _start_loop()
     try:
-        if config.tls_cert:
-            credentials = grpc.ssl_server_credentials(
-                [(_read_pem(config.tls_key, "--tls-key"), _read_pem(config.tls_cert, "--tls-cert"))])
-            port = server.add_secure_port(address, credentials)
-        else:
-            port = server.add_insecure_port(address)
-    except RuntimeError:
-        port = 0
-    if port == 0:
+        server, health, port = asyncio.run_coroutine_threadsafe(
+            _build_server(config, servicer, reuse_port), loop).result()
+    except BaseException:
         batcher.stop()
-        raise ProtoresError(f"cannot listen on {address} (address in use or not available)")
+        loop.call_soon_threadsafe(loop.stop)
+        loop_thread.join(5.0)
+        raise
     if not _is_loopback(config.host) and not config.token and not config.tls_cert:
         log.warning("protores serve: WARNING: listening on %s without --token or TLS: anyone who can reach "
-                    "this port can call it, unauthenticated and in plaintext", address)
-    threads_before = set(threading.enumerate())
-    server.start()
-    library_threads = [thread for thread in threading.enumerate()
-                       if thread not in threads_before and thread.daemon]
-    return RunningServer(server, executor, batcher, servicer, health, config.host, port,
-                         library_threads)
+                    "this port can call it, unauthenticated and in plaintext", _format_address(config.host, port))
+    return RunningServer(server, loop, loop_thread, batcher, servicer, health, config.host, port)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -447,7 +470,7 @@ def serve(config: ServiceConfig, announce, reuse_port: bool = False) -> int:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     log.info("protores serve: stopped")
     if not clean:
-        # Stuck (non-daemon) RPC threads would keep the interpreter from exiting.
+        # A server that did not stop in time must not hold the exit up.
         logging.shutdown()
         sys.stdout.flush()
         os._exit(0)

@@ -5,14 +5,15 @@ replicas can sit behind a gRPC load balancer.
 """
 from __future__ import annotations
 
+import asyncio
 import hmac
 import logging
-import queue
 import threading
 import time
-from typing import Iterator, Optional
+from typing import AsyncIterator, Optional
 
 import grpc
+import grpc.aio
 
 from .. import __version__
 from ..errors import ProtoresError
@@ -96,6 +97,7 @@ class PoseServicer(pb_grpc.PoseServiceServicer):
         self.stream_idle_timeout = float(stream_idle_timeout)
         self._streams_lock = threading.Lock()
         self.open_streams = 0
+        self._unary_arriving = 0  # Solve calls between arrival and their choice of path (loop only)
         self.parse_stream_request = _lenient_parser(pb.SolveRequest)
         skeleton = solver.skeleton
         self.joint_index = {name: i for i, name in enumerate(skeleton.names)}
@@ -155,43 +157,52 @@ class PoseServicer(pb_grpc.PoseServiceServicer):
         return fill_response(response, pose.root_position, pose.local_rotations)
 
     @staticmethod
-    def _abort_for(error: BaseException, context) -> None:
+    async def _abort_for(error: BaseException, context) -> None:
         if isinstance(error, (RequestError, ProtoresError)):
-            context.abort(grpc.StatusCode.INVALID_ARGUMENT, str(error))
+            await context.abort(grpc.StatusCode.INVALID_ARGUMENT, str(error))
         if isinstance(error, NonFiniteSolution):
-            context.abort(grpc.StatusCode.INTERNAL, str(error))
-        context.abort(grpc.StatusCode.INTERNAL, f"solve failed: {type(error).__name__}")
+            await context.abort(grpc.StatusCode.INTERNAL, str(error))
+        await context.abort(grpc.StatusCode.INTERNAL, f"solve failed: {type(error).__name__}")
 
-    # ------------------------------------------------------------ RPCs
-    def GetInfo(self, request, context):
+    # ------------------------------------------------------------ RPCs (on the event loop)
+    async def GetInfo(self, request, context):
         return self._info
 
-    def GetSkeleton(self, request, context):
+    async def GetSkeleton(self, request, context):
         return self._skeleton_message
 
-    def Solve(self, request, context):
+    async def Solve(self, request, context):
         try:
             job = self.make_job(request)
         except RequestError as exc:
-            context.abort(grpc.StatusCode.INVALID_ARGUMENT, str(exc))
-        self.batcher.solve_now(job)
+            await context.abort(grpc.StatusCode.INVALID_ARGUMENT, str(exc))
+        # A lone plain solve (well under a millisecond) runs right here on the event loop:
+        # two thread hand-offs would cost more. Calls that arrived together (they all get
+        # past the sleep(0) before any goes on), refined ones, and any while the batcher
+        # is busy go to the batcher's thread, so they share a pass and the loop keeps
+        # serving everyone else.
+        self._unary_arriving += 1
+        try:
+            await asyncio.sleep(0)
+            alone = self._unary_arriving == 1
+        finally:
+            self._unary_arriving -= 1
+        if not (alone and job.refine_iterations == 0 and self.batcher.try_solve_alone(job)):
+            await _finished(job, self.batcher)
         if job.error is not None:
-            self._abort_for(job.error, context)
+            await self._abort_for(job.error, context)
         return self.make_response(job)
 
-    def SolveStream(self, request_iterator, context):
+    async def SolveStream(self, request_iterator, context):
         if not self._open_stream():
-            context.abort(grpc.StatusCode.RESOURCE_EXHAUSTED,
-                          f"too many open streams (limit {self.max_streams}, --max-streams)")
-        session = StreamSession(self, request_iterator, self.stream_idle_timeout)
-
-        def on_rpc_end():  # called once, however the RPC ended
-            session.cancel()
+            await context.abort(grpc.StatusCode.RESOURCE_EXHAUSTED,
+                                f"too many open streams (limit {self.max_streams}, --max-streams)")
+        try:
+            session = StreamSession(self, asyncio.get_running_loop(), self.stream_idle_timeout)
+            async for response in session.responses(request_iterator, context):
+                yield response
+        finally:  # however the RPC ended: finished, aborted, cancelled by the client
             self._close_stream()
-
-        if not context.add_callback(on_rpc_end):  # already over
-            on_rpc_end()
-        return session.responses(context)
 
     def _open_stream(self) -> bool:
         with self._streams_lock:
@@ -205,13 +216,35 @@ class PoseServicer(pb_grpc.PoseServiceServicer):
             self.open_streams -= 1
 
 
+def _finished(job: SolveJob, batcher: Batcher) -> "asyncio.Future":
+    """Submit ``job`` to the batcher; a future on the running loop that resolves when it is done."""
+    loop = asyncio.get_running_loop()
+    future = loop.create_future()
+    job.on_done = lambda _job: _call_soon(loop, _resolve, future)
+    batcher.submit(job)
+    return future
+
+
+def _resolve(future: "asyncio.Future") -> None:
+    if not future.done():  # the awaiting call may have been cancelled meanwhile
+        future.set_result(None)
+
+
+def _call_soon(loop: asyncio.AbstractEventLoop, callback, *args) -> None:
+    """From the batcher's thread onto the loop; a loop already closed (server stopped) drops it."""
+    try:
+        loop.call_soon_threadsafe(callback, *args)
+    except RuntimeError:
+        pass
+
+
 _END = object()
 
 
 class StreamSession:
     """One ``SolveStream``: at most one job queued or in flight, one raw request pending.
 
-    A reader thread takes messages off the wire as fast as they come and keeps only the
+    A reader task takes messages off the wire as fast as they come and keeps only the
     newest, as raw bytes; each one it replaces counts as skipped, and the skipped count
     travels with the next request that is solved. The stream's job in the batcher is a
     ticket: it takes the newest request, and parses and validates it, only when the
@@ -220,6 +253,11 @@ class StreamSession:
     goes to the newest request at the moment of solving, not to one that queued behind
     its predecessors.
 
+    Reader and writer are coroutines on the server's one event loop; only ``_prepare``
+    runs on the batcher's thread, so the few fields both touch sit behind a lock. (With
+    a thread per stream and another per reader, 64 streams spent most of the server's
+    CPU switching threads: see docs/performance.md#overload.)
+
     An invalid request that is the newest when its turn comes ends the stream with
     ``INVALID_ARGUMENT``; one superseded before its turn is skipped unchecked, like any
     stale request. A new ticket is submitted only once the previous answer has been
@@ -227,12 +265,12 @@ class StreamSession:
 
     A stream that receives nothing for ``idle_timeout`` seconds (0 = never) while none
     of its requests is being solved ends with ``DEADLINE_EXCEEDED``, so silent streams
-    cannot hold server threads forever.
+    cannot hold server capacity forever.
     """
 
-    def __init__(self, servicer: PoseServicer, request_iterator, idle_timeout: float = 0.0):
+    def __init__(self, servicer: PoseServicer, loop: asyncio.AbstractEventLoop, idle_timeout: float = 0.0):
         self._servicer = servicer
-        self._requests = request_iterator
+        self._loop = loop
         self._idle_timeout = float(idle_timeout)
         self._lock = threading.Lock()
         self._pending: Optional[bytes] = None  # the newest raw request not yet taken
@@ -241,23 +279,24 @@ class StreamSession:
         self._last_received = time.monotonic()
         self._reader_done = False
         self._failed = False
-        self._outbox: "queue.Queue" = queue.Queue()  # finished jobs; at most one + _END
-        self._reader = threading.Thread(target=self._read, name="protores-stream-reader", daemon=True)
+        self._outbox: "asyncio.Queue" = asyncio.Queue()  # finished jobs; at most one + _END
 
     # ---------------------------------------------------------- reader side
-    def _read(self) -> None:
+    async def _read(self, request_iterator) -> None:
         try:
-            for raw in self._requests:
+            async for raw in request_iterator:
                 self._offer(raw)
                 if self._failed:  # the stream is ending; read no further
                     break
+        except asyncio.CancelledError:
+            raise
         except Exception:  # the client went away (cancelled, deadline): just end
             pass
         with self._lock:
             self._reader_done = True
             idle = not self._in_flight
         if idle:
-            self._outbox.put(_END)
+            self._outbox.put_nowait(_END)
 
     def _offer(self, raw: bytes) -> None:
         with self._lock:
@@ -271,7 +310,10 @@ class StreamSession:
         self._submit_ticket()
 
     def _submit_ticket(self) -> None:
-        self._servicer.batcher.submit(SolveJob(None, 0, prepare=self._prepare, on_done=self._outbox.put))
+        self._servicer.batcher.submit(SolveJob(None, 0, prepare=self._prepare, on_done=self._on_done))
+
+    def _on_done(self, job: SolveJob) -> None:  # the batcher's thread
+        _call_soon(self._loop, self._outbox.put_nowait, job)
 
     def _prepare(self, job: SolveJob) -> None:
         """On the batcher's thread, as the pass forms: the newest request goes into ``job``."""
@@ -294,10 +336,6 @@ class StreamSession:
         self._submit_ticket()
         return True
 
-    def cancel(self) -> None:
-        """The RPC ended (client cancel, deadline, server stop): wake the generator."""
-        self._outbox.put(_END)
-
     def _idle_wait(self) -> Optional[float]:
         """Seconds left before the stream counts as idle (None = never; <= 0 = idle now)."""
         if self._idle_timeout <= 0:
@@ -308,35 +346,42 @@ class StreamSession:
             return self._last_received + self._idle_timeout - time.monotonic()
 
     # ---------------------------------------------------------- writer side
-    def _next_item(self, context):
+    async def _next_item(self, context):
         """The next finished job or _END; aborts the RPC once the stream is idle."""
         while True:
             wait = self._idle_wait()
-            if wait is not None and wait <= 0:
-                context.abort(grpc.StatusCode.DEADLINE_EXCEEDED,
-                              f"stream idle: no request for {self._idle_timeout:g} s "
-                              "(--stream-idle-timeout); open a new stream to go on")
+            if wait is None:
+                return await self._outbox.get()
+            if wait <= 0:
+                await context.abort(grpc.StatusCode.DEADLINE_EXCEEDED,
+                                    f"stream idle: no request for {self._idle_timeout:g} s "
+                                    "(--stream-idle-timeout); open a new stream to go on")
+            if not self._outbox.empty():
+                return self._outbox.get_nowait()
             try:
-                return self._outbox.get(timeout=wait)
-            except queue.Empty:
+                return await asyncio.wait_for(self._outbox.get(), wait)
+            except asyncio.TimeoutError:
                 continue
 
-    def responses(self, context) -> Iterator["pb.SolveResponse"]:
-        self._reader.start()
-        while True:
-            item = self._next_item(context)
-            if item is _END:
-                return
-            job: SolveJob = item
-            if job.error is not None:
-                self._servicer._abort_for(job.error, context)
-            more = self._take_next()
-            yield self._servicer.make_response(job)
-            if not more:
-                return
+    async def responses(self, request_iterator, context) -> AsyncIterator["pb.SolveResponse"]:
+        reader = self._loop.create_task(self._read(request_iterator))
+        try:
+            while True:
+                item = await self._next_item(context)
+                if item is _END:
+                    return
+                job: SolveJob = item
+                if job.error is not None:
+                    await self._servicer._abort_for(job.error, context)
+                more = self._take_next()
+                yield self._servicer.make_response(job)
+                if not more:
+                    return
+        finally:
+            reader.cancel()
 
 
-class TokenInterceptor(grpc.ServerInterceptor):
+class TokenInterceptor(grpc.aio.ServerInterceptor):
     """Requires metadata ``authorization: Bearer TOKEN``; else ``UNAUTHENTICATED``.
 
     The health service stays open so load balancers can probe without the token.
@@ -354,16 +399,16 @@ class TokenInterceptor(grpc.ServerInterceptor):
                 return scheme.lower() == b"bearer" and hmac.compare_digest(credentials.strip(), self._expected)
         return False
 
-    def intercept_service(self, continuation, handler_call_details):
-        handler = continuation(handler_call_details)
+    async def intercept_service(self, continuation, handler_call_details):
+        handler = await continuation(handler_call_details)
         if handler is None or handler_call_details.method.startswith("/grpc.health.v1.Health/"):
             return handler
         if self._allowed(handler_call_details.invocation_metadata):
             return handler
 
-        def deny(request, context):
-            context.abort(grpc.StatusCode.UNAUTHENTICATED, "missing or wrong token "
-                          "(send metadata 'authorization: Bearer TOKEN')")
+        async def deny(request, context):
+            await context.abort(grpc.StatusCode.UNAUTHENTICATED, "missing or wrong token "
+                                "(send metadata 'authorization: Bearer TOKEN')")
 
         kwargs = {"request_deserializer": handler.request_deserializer,
                   "response_serializer": handler.response_serializer}
