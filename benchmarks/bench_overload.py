@@ -6,7 +6,9 @@ Every server is a real ``protores serve`` subprocess on loopback (``--port 0``).
 stream clients run in two helper processes of this script (``--client``), so the
 clients' own Python work is not serialised behind one GIL. Rows:
 
-* for each N in ``--streams``: N ``SolveStream`` s, each sending one request every
+* for each N in ``--streams`` and each client API in ``--client-api`` (``sync``: a
+  thread per stream, like ``protores.client``; ``aio``: coroutines on one event loop per
+  client process): N ``SolveStream`` s, each sending one request every
   1/60 s for ``--seconds`` (a real-time client: when its sender falls behind it sends the
   current frame, it does not catch up). The **age** of an answer is the time from
   sending the request it answers to receiving that answer; p50/p99 over every answer
@@ -65,47 +67,120 @@ def _base_request():
     return _request(effectors, 0, True, 0)
 
 
+class PacedStream:
+    """One real-time stream's pacing and bookkeeping, for either client API.
+
+    :meth:`step` says what to do now: ``(request, pause)``, where ``request`` is the frame
+    to send (None: the current frame went out already) and ``pause`` the seconds until the
+    next frame; ``None`` once ``seconds`` are over. :meth:`answered` takes each answer.
+    """
+
+    def __init__(self, seconds: float, rate: float):
+        self.seconds, self.period = seconds, 1.0 / rate
+        self.request = _base_request()
+        self.sent_at = {}
+        self.sent = self.last_sent = 0
+        self.ages, self.answered_count, self.skipped, self.last_answered = [], 0, 0, 0
+        self.start = time.perf_counter()
+
+    def step(self):
+        now = time.perf_counter()
+        if now - self.start >= self.seconds:
+            return None
+        frame = int((now - self.start) / self.period) + 1
+        request = None
+        if frame > self.last_sent:
+            request = self.request
+            request.sequence = frame
+            request.effectors[2].target_position.x = 0.3 + 0.002 * (frame % 100)
+            self.sent_at[frame] = time.perf_counter()
+            self.sent += 1
+            self.last_sent = frame
+        return request, max(0.0, self.start + frame * self.period - time.perf_counter())
+
+    def answered(self, response) -> None:
+        now = time.perf_counter()
+        self.answered_count += 1
+        self.skipped += response.skipped
+        self.last_answered = response.sequence
+        sent = self.sent_at.get(response.sequence)
+        if sent is not None and sent - self.start >= WARM_UP_S:
+            self.ages.append(now - sent)
+
+    def result(self, error) -> dict:
+        return dict(ages=self.ages, sent=self.sent, answered=self.answered_count, skipped=self.skipped,
+                    last_sent=self.last_sent, last_answered=self.last_answered, error=error)
+
+
 def run_paced_stream(stub, seconds: float, rate: float, result: dict) -> None:
-    """One real-time stream; fills ``result`` with ages (s), sent/answered/skipped, last seqs."""
-    request = _base_request()
-    sent_at = {}
-    state = {"sent": 0, "last_sent": 0}
-    start = time.perf_counter()
+    """One real-time stream on the sync API; fills ``result`` (see :class:`PacedStream`)."""
+    pacer = PacedStream(seconds, rate)
 
     def requests():
-        period = 1.0 / rate
         while True:
-            now = time.perf_counter()
-            if now - start >= seconds:
+            step = pacer.step()
+            if step is None:
                 return
-            frame = int((now - start) / period) + 1
-            if frame > state["last_sent"]:
-                request.sequence = frame
-                request.effectors[2].target_position.x = 0.3 + 0.002 * (frame % 100)
-                sent_at[frame] = time.perf_counter()
-                state["sent"] += 1
-                state["last_sent"] = frame
-                yield request
-            time.sleep(max(0.0, start + frame * period - time.perf_counter()))
+            if step[0] is not None:
+                yield step[0]
+            time.sleep(step[1])
 
-    ages, answered, skipped, last_answered, error = [], 0, 0, 0, None
+    error = None
     try:
         for response in stub.SolveStream(requests(), timeout=seconds + 60):
-            now = time.perf_counter()
-            answered += 1
-            skipped += response.skipped
-            last_answered = response.sequence
-            sent = sent_at.get(response.sequence)
-            if sent is not None and sent - start >= WARM_UP_S:
-                ages.append(now - sent)
+            pacer.answered(response)
     except Exception as exc:  # reported, not raised: the table says so
         error = f"{type(exc).__name__}: {exc}"
-    result.update(ages=ages, sent=state["sent"], answered=answered, skipped=skipped,
-                  last_sent=state["last_sent"], last_answered=last_answered, error=error)
+    result.update(pacer.result(error))
+
+
+async def run_paced_stream_aio(stub, seconds: float, rate: float, result: dict) -> None:
+    """:func:`run_paced_stream` on grpc.aio."""
+    import asyncio
+
+    pacer = PacedStream(seconds, rate)
+
+    async def requests():
+        while True:
+            step = pacer.step()
+            if step is None:
+                return
+            if step[0] is not None:
+                yield step[0]
+            await asyncio.sleep(step[1])
+
+    error = None
+    try:
+        async for response in stub.SolveStream(requests(), timeout=seconds + 60):
+            pacer.answered(response)
+    except Exception as exc:  # reported, not raised: the table says so
+        error = f"{type(exc).__name__}: {exc}"
+    result.update(pacer.result(error))
+
+
+def client_main_aio(address: str, streams: int, seconds: float, rate: float) -> int:
+    """``--client --client-api aio``: the streams as coroutines on one event loop."""
+    import asyncio
+
+    import grpc.aio
+
+    from protores.v1 import protores_pb2_grpc as pb_grpc
+
+    async def run_all():
+        channels = [grpc.aio.insecure_channel(address) for _ in range(streams)]
+        results = [dict() for _ in range(streams)]
+        await asyncio.gather(*[run_paced_stream_aio(pb_grpc.PoseServiceStub(channel), seconds, rate, result)
+                               for channel, result in zip(channels, results)])
+        for channel in channels:
+            await channel.close()
+        return results
+
+    print(json.dumps(asyncio.run(run_all())))
+    return 0
 
 
 def client_main(address: str, streams: int, seconds: float, rate: float) -> int:
-    """``--client``: run ``streams`` paced streams; print one JSON line of results."""
+    """``--client``: run ``streams`` paced streams, a thread each; print one JSON line of results."""
     import grpc
 
     from protores.v1 import protores_pb2_grpc as pb_grpc
@@ -125,12 +200,13 @@ def client_main(address: str, streams: int, seconds: float, rate: float) -> int:
     return 0
 
 
-def bench_ages(address: str, streams: int, seconds: float, processes: int = 2) -> dict:
+def bench_ages(address: str, streams: int, seconds: float, processes: int = 2, client_api: str = "sync") -> dict:
     """``streams`` paced streams spread over ``processes`` client processes."""
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO / "server"), os.environ.get("PYTHONPATH", "")]))
     shares = [streams // processes + (1 if k < streams % processes else 0) for k in range(processes)]
     clients = [subprocess.Popen([sys.executable, __file__, "--client", address, "--streams", str(n),
-                                 "--seconds", str(seconds)], stdout=subprocess.PIPE, text=True, env=env)
+                                 "--seconds", str(seconds), "--client-api", client_api],
+                                stdout=subprocess.PIPE, text=True, env=env)
                for n in shares if n > 0]
     results = []
     for client in clients:
@@ -193,14 +269,15 @@ def bench_flood(server: Server, streams: int, seconds: float) -> dict:
 
 # ---------------------------------------------------------------- driver
 def measure(source: Path, stream_counts, seconds: float, flood_streams: int, flood_seconds: float,
-            server_args) -> dict:
+            server_args, client_apis=("sync",)) -> dict:
     out = {"ages": {}, "flood": None}
     for streams in stream_counts:
-        server = Server(source, server_args)
-        try:
-            out["ages"][streams] = bench_ages(server.address, streams, seconds)
-        finally:
-            server.stop()
+        for api in client_apis:
+            server = Server(source, server_args)
+            try:
+                out["ages"][(streams, api)] = bench_ages(server.address, streams, seconds, client_api=api)
+            finally:
+                server.stop()
     if flood_seconds > 0:
         server = Server(source, server_args)
         try:
@@ -232,11 +309,12 @@ def print_table(results: dict, flood_streams: int, flood_seconds: float, seconds
         rows.append(row)
 
     counts = list(results[names[0]]["ages"])
-    for streams in counts:
-        cells = [results[n]["ages"][streams] for n in names]
+    for streams, api in counts:
+        cells = [results[n]["ages"][(streams, api)] for n in names]
+        row = f"{streams} x 60 Hz ({api} clients)"
         for key in ("p50", "p99"):
-            add(f"{streams} x 60 Hz, answer age {key} (ms)", [c[key] for c in cells], lambda v: f"{v:.1f}")
-        label = f"{streams} x 60 Hz, sent / answered / skipped / broken streams ({seconds:.0f} s)"
+            add(f"{row}, answer age {key} (ms)", [c[key] for c in cells], lambda v: f"{v:.1f}")
+        label = f"{row}, sent / answered / skipped / broken streams ({seconds:.0f} s)"
         rows.append([label] + [f"{c['sent']} / {c['answered']} / {c['skipped']} / {c['broken']}"
                                + (f" {c['errors'][0][:60]}" if c["errors"] else "") for c in cells]
                     + ([""] if len(names) == 2 else []))
@@ -265,12 +343,20 @@ def main() -> int:
                         help="also run the server code of git revision REV, side by side")
     parser.add_argument("--server-arg", action="append", default=[],
                         help="extra 'protores serve' argument (repeatable), e.g. --server-arg=--max-streams=96")
+    parser.add_argument("--client-api", default="sync,aio",
+                        help="the paced clients' gRPC API, comma-separated: sync (a thread per stream, "
+                             "as protores.client does) and/or aio (coroutines on one event loop, cheaper "
+                             "per message, so less of the shared CPU goes to the clients; default both)")
     parser.add_argument("--client", default=None, help=argparse.SUPPRESS)
     args = parser.parse_args()
     sys.path.insert(0, str(REPO / "server"))
     if args.client:
-        return client_main(args.client, args.streams and int(args.streams), args.seconds, RATE_HZ)
+        run_client = client_main_aio if args.client_api == "aio" else client_main
+        return run_client(args.client, args.streams and int(args.streams), args.seconds, RATE_HZ)
     stream_counts = [int(s) for s in args.streams.split(",") if s]
+    client_apis = [a for a in args.client_api.split(",") if a]
+    if not client_apis or set(client_apis) - {"sync", "aio"}:
+        parser.error(f"--client-api: sync and/or aio, got {args.client_api!r}")
     print(f"CPU: {cpu_model()}; {os.cpu_count()} CPUs; load average {load_average()} at the start")
     results = {}
     with tempfile.TemporaryDirectory(prefix="protores-bench-") as tmp:
@@ -280,7 +366,7 @@ def main() -> int:
         sources.append(("this tree", REPO, args.server_arg))
         for name, source, extra in sources:
             results[name] = measure(source, stream_counts, args.seconds, args.flood_streams,
-                                    args.flood_seconds, extra)
+                                    args.flood_seconds, extra, client_apis)
     print(f"load average {load_average()} at the end")
     print_table(results, args.flood_streams, args.flood_seconds, args.seconds)
     return 0
