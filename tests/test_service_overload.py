@@ -108,6 +108,35 @@ def test_a_flood_of_streams_gets_answers_to_recent_requests_and_keeps_every_inva
         assert server.stop() == 0
 
 
+def _thread_count(pid: int) -> int:
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("Threads:"):
+            return int(line.split()[1])
+    raise AssertionError("no Threads")
+
+
+def test_open_streams_cost_the_server_no_threads(serve):
+    # Every stream is a coroutine on the server's one event loop. The thread-pool server
+    # this replaced took two threads per stream (the handler and its reader), and at
+    # 64 streams x 60 Hz spent most of its CPU switching between them.
+    server = serve()
+    try:
+        with grpc.insecure_channel(server.address) as channel:
+            assert len(pb_grpc.PoseServiceStub(channel).Solve(LIGHT, timeout=20).local_rotations) > 0
+        before = _thread_count(server.process.pid)
+        streams = [FloodStream(server.address, LIGHT, seconds=3.0) for _ in range(32)]
+        time.sleep(1.5)
+        during = _thread_count(server.process.pid)
+        for stream in streams:
+            stream.finish()
+        for stream in streams:
+            assert stream.error is None, stream.error
+            assert stream.answered > 0 and stream.last_answered == stream.last_sent
+        assert during - before < 8, f"32 open streams took {during - before} more server threads"
+    finally:
+        assert server.stop() == 0
+
+
 def test_senders_that_never_read_do_not_grow_the_server_without_bound(serve):
     # 16 streams sending flat out and never reading an answer: the server keeps at most
     # one answer and one raw request per stream, and bounds what the transport buffers.
