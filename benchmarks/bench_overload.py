@@ -52,6 +52,10 @@ class Server(ServerProcess):
                "PYTHONPATH": os.pathsep.join([str(source / "server"), os.environ.get("PYTHONPATH", "")])}
         super().__init__(serve_command("--threads", "1", *args), env=env, cwd=source)
 
+    def cpu_seconds(self) -> float:
+        fields = Path(f"/proc/{self.process.pid}/stat").read_text().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")  # utime + stime
+
     def rss_mb(self) -> float:
         for line in Path(f"/proc/{self.process.pid}/status").read_text().splitlines():
             if line.startswith("VmRSS:"):
@@ -200,8 +204,16 @@ def client_main(address: str, streams: int, seconds: float, rate: float) -> int:
     return 0
 
 
-def bench_ages(address: str, streams: int, seconds: float, processes: int = 2, client_api: str = "sync") -> dict:
-    """``streams`` paced streams spread over ``processes`` client processes."""
+def _children_cpu_seconds() -> float:
+    times = os.times()
+    return times.children_user + times.children_system
+
+
+def bench_ages(server: Server, streams: int, seconds: float, processes: int = 2, client_api: str = "sync") -> dict:
+    """``streams`` paced streams spread over ``processes`` client processes; with the CPU
+    (in cores: CPU seconds / wall seconds) the server and the clients took meanwhile."""
+    address = server.address
+    began, server_began, clients_began = time.perf_counter(), server.cpu_seconds(), _children_cpu_seconds()
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO / "server"), os.environ.get("PYTHONPATH", "")]))
     shares = [streams // processes + (1 if k < streams % processes else 0) for k in range(processes)]
     clients = [subprocess.Popen([sys.executable, __file__, "--client", address, "--streams", str(n),
@@ -212,6 +224,9 @@ def bench_ages(address: str, streams: int, seconds: float, processes: int = 2, c
     for client in clients:
         out, _ = client.communicate(timeout=seconds + 120)
         results.extend(json.loads(out))
+    wall = time.perf_counter() - began
+    server_cores = (server.cpu_seconds() - server_began) / wall
+    client_cores = (_children_cpu_seconds() - clients_began) / wall  # reaped clients only: the server runs on
     ages = np.concatenate([np.asarray(r["ages"], dtype=float) for r in results]) * 1000.0
     broken = sum(1 for r in results if r["error"] or r["answered"] + r["skipped"] != r["sent"]
                  or r["last_answered"] != r["last_sent"])
@@ -224,6 +239,8 @@ def bench_ages(address: str, streams: int, seconds: float, processes: int = 2, c
         "skipped": sum(r["skipped"] for r in results),
         "broken": broken,
         "errors": errors,
+        "server_cores": server_cores,
+        "client_cores": client_cores,
     }
 
 
@@ -275,7 +292,7 @@ def measure(source: Path, stream_counts, seconds: float, flood_streams: int, flo
         for api in client_apis:
             server = Server(source, server_args)
             try:
-                out["ages"][(streams, api)] = bench_ages(server.address, streams, seconds, client_api=api)
+                out["ages"][(streams, api)] = bench_ages(server, streams, seconds, client_api=api)
             finally:
                 server.stop()
     if flood_seconds > 0:
@@ -314,6 +331,9 @@ def print_table(results: dict, flood_streams: int, flood_seconds: float, seconds
         row = f"{streams} x 60 Hz ({api} clients)"
         for key in ("p50", "p99"):
             add(f"{row}, answer age {key} (ms)", [c[key] for c in cells], lambda v: f"{v:.1f}")
+        rows.append([f"{row}, CPU cores: server / clients"]
+                    + [f"{c['server_cores']:.2f} / {c['client_cores']:.2f}" for c in cells]
+                    + ([""] if len(names) == 2 else []))
         label = f"{row}, sent / answered / skipped / broken streams ({seconds:.0f} s)"
         rows.append([label] + [f"{c['sent']} / {c['answered']} / {c['skipped']} / {c['broken']}"
                                + (f" {c['errors'][0][:60]}" if c["errors"] else "") for c in cells]
