@@ -2,19 +2,21 @@
 
     python benchmarks/bench_echo_floor.py [--checkpoint FILE] [--calls 2000]
 
-Three servers, each a subprocess on loopback, all sync grpcio servers with a thread
-pool like ``protores serve``:
+Four servers, each a subprocess on loopback:
 
-* **echo**: a minimal grpcio server (this file, ``--echo-server``) that answers each
-  call with a fixed reply of the size of a real ``SolveResponse`` — grpcio-python's
-  floor for these message sizes, with no protobuf parsing and no work;
+* **echo**: a minimal grpcio server (this file, ``--echo-server``; sync, a thread pool)
+  that answers each call with a fixed reply of the size of a real ``SolveResponse`` —
+  grpcio-python's floor for these message sizes, with no protobuf parsing and no work;
+* **echo, aio**: the same on grpc.aio (``--echo-api aio``), the API ``protores serve``
+  is built on — its floor;
 * **protores, traced**: ``protores serve`` as shipped (the traced forward);
 * **protores, eager**: the same with ``PROTORES_NO_JIT=1``.
 
 One client in this process sends the same pre-serialised ``SolveRequest`` (the README
 example's effectors) to all three, call by call in turn, so the machine's other load hits
 them alike, and receives raw bytes (no client-side parsing in any row). Prints the CPU
-model and load average, p50/p99 per server and each round trip / echo floor ratio.
+model and load average, p50/p99 per server and each round trip / echo floor ratio (both
+floors).
 """
 from __future__ import annotations
 
@@ -35,11 +37,29 @@ SOLVE_METHOD = "/protores.v1.PoseService/Solve"
 ECHO_METHOD = "/bench.Echo/Echo"
 
 
-def run_echo_server(reply_bytes: int, workers: int) -> int:
+def run_echo_server(reply_bytes: int, workers: int, api: str = "sync") -> int:
     """The echo server: bytes in, a fixed ``reply_bytes`` reply out; runs until killed."""
     import grpc
 
     reply = b"\x00" * reply_bytes
+    if api == "aio":
+        import asyncio
+
+        import grpc.aio
+
+        async def echo(request, context):
+            return reply
+
+        async def serve_aio():
+            server = grpc.aio.server(handlers=[grpc.method_handlers_generic_handler(
+                "bench.Echo", {"Echo": grpc.unary_unary_rpc_method_handler(echo)})])
+            port = server.add_insecure_port("127.0.0.1:0")
+            await server.start()
+            print(f"echo: listening on 127.0.0.1:{port}", flush=True)
+            await server.wait_for_termination()
+
+        asyncio.run(serve_aio())
+        return 0
     handler = grpc.method_handlers_generic_handler(
         "bench.Echo", {"Echo": grpc.unary_unary_rpc_method_handler(lambda request, context: reply)})
     server = grpc.server(futures.ThreadPoolExecutor(max_workers=workers), handlers=[handler])
@@ -77,9 +97,10 @@ def main() -> int:
     parser.add_argument("--threads", type=int, default=1, help="torch threads of the servers (default 1)")
     parser.add_argument("--calls", type=int, default=2000, help="round trips per server (default 2000)")
     parser.add_argument("--echo-server", type=int, metavar="REPLY_BYTES", help=argparse.SUPPRESS)
+    parser.add_argument("--echo-api", default="sync", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.echo_server is not None:
-        return run_echo_server(args.echo_server, workers=16)
+        return run_echo_server(args.echo_server, workers=16, api=args.echo_api)
     sys.path.insert(0, str(REPO / "server"))
     import grpc
 
@@ -98,11 +119,14 @@ def main() -> int:
             channels.append(channel)
             calls[name] = (lambda method: lambda: method(request, timeout=30))(channel.unary_unary(SOLVE_METHOD))
         reply_bytes = len(calls["protores, traced"]())
-        servers["echo"] = ServerProcess([sys.executable, __file__, "--echo-server", str(reply_bytes)])
-        channel = grpc.insecure_channel(servers["echo"].address)
-        channels.append(channel)
-        calls = {"echo": (lambda method: lambda: method(request, timeout=30))(channel.unary_unary(ECHO_METHOD)),
-                 **calls}
+        echo_calls = {}
+        for name, api in (("echo", "sync"), ("echo, aio", "aio")):
+            servers[name] = ServerProcess([sys.executable, __file__, "--echo-server", str(reply_bytes),
+                                           "--echo-api", api])
+            channel = grpc.insecure_channel(servers[name].address)
+            channels.append(channel)
+            echo_calls[name] = (lambda method: lambda: method(request, timeout=30))(channel.unary_unary(ECHO_METHOD))
+        calls = {**echo_calls, **calls}
         results = time_round_trips(calls, args.calls)
     finally:
         for channel in channels:
@@ -111,16 +135,16 @@ def main() -> int:
             server.stop()
     import torch
 
-    floor = results["echo"][0]
+    floor, aio_floor = results["echo"][0], results["echo, aio"][0]
     print(f"CPU {cpu_model()} ({os.cpu_count()} logical); load average "
           f"{load_average()} at the end; grpcio {grpc.__version__}, "
           f"torch {torch.__version__}, {args.threads} torch thread(s)")
     print(f"unary round trip, one client, {args.calls} calls per server interleaved; request {len(request)} B, "
           f"reply {reply_bytes} B")
-    print("| server | p50 ms | p99 ms | p50 / echo floor |\n| --- | ---: | ---: | ---: |")
-    for name in ("echo", "protores, traced", "protores, eager"):
+    print("| server | p50 ms | p99 ms | p50 / echo floor | p50 / aio echo floor |\n| --- | ---: | ---: | ---: | ---: |")
+    for name in ("echo", "echo, aio", "protores, traced", "protores, eager"):
         p50, p99 = results[name]
-        print(f"| {name} | {p50:.3f} | {p99:.3f} | {p50 / floor:.2f}x |")
+        print(f"| {name} | {p50:.3f} | {p99:.3f} | {p50 / floor:.2f}x | {p50 / aio_floor:.2f}x |")
     return 0
 
 
