@@ -10,13 +10,17 @@ Four servers, each a subprocess on loopback:
 * **echo, aio**: the same on grpc.aio (``--echo-api aio``), the API ``protores serve``
   is built on — its floor;
 * **protores, traced**: ``protores serve`` as shipped (the traced forward);
-* **protores, eager**: the same with ``PROTORES_NO_JIT=1``.
+* **protores, eager**: the same with ``PROTORES_NO_JIT=1``;
+* with ``--compare REV``, also ``protores serve`` from git revision REV (traced), to set
+  a server change against the one before it in the same run.
 
 One client in this process sends the same pre-serialised ``SolveRequest`` (the README
 example's effectors) to all three, call by call in turn, so the machine's other load hits
 them alike, and receives raw bytes (no client-side parsing in any row). Prints the CPU
 model and load average, p50/p99 per server and each round trip / echo floor ratio (both
-floors).
+floors); then the mean time of each part of the call that runs inside the server
+(parsing, validation, the solve, the batcher's bookkeeping, the response), measured in
+this process.
 """
 from __future__ import annotations
 
@@ -24,13 +28,14 @@ import argparse
 import json
 import os
 import sys
+import tempfile
 import time
 from concurrent import futures
 from pathlib import Path
 
 import numpy as np
 
-from bench_support import ServerProcess, cpu_model, load_average, serve_command
+from bench_support import ServerProcess, checkout, cpu_model, load_average, serve_command
 
 REPO = Path(__file__).resolve().parents[1]
 SOLVE_METHOD = "/protores.v1.PoseService/Solve"
@@ -91,11 +96,53 @@ def time_round_trips(calls: dict, count: int) -> dict:
     return {name: (float(np.percentile(v, 50)) * 1e3, float(np.percentile(v, 99)) * 1e3) for name, v in times.items()}
 
 
+def in_process_parts(checkpoint: str, threads: int, request: bytes, count: int) -> dict:
+    """Mean ms of each part of a unary Solve that runs inside the server, one after another."""
+    import torch
+
+    from protores.service.batching import Batcher
+    from protores.service.servicer import PoseServicer
+    from protores.solver import Solver
+    from protores.v1 import protores_pb2 as pb
+
+    torch.set_num_threads(threads)
+    solver = Solver.load(checkpoint, threads=threads)
+    batcher = Batcher(solver)  # not started: try_solve_alone solves on this thread
+    servicer = PoseServicer(solver, batcher)
+    message = pb.SolveRequest.FromString(request)
+    job = servicer.make_job(message)
+    batcher.try_solve_alone(job)
+    response = servicer.make_response(job)
+
+    def solve_job():
+        batcher.try_solve_alone(servicer.make_job(message))
+
+    parts = {
+        "parse the request": lambda: pb.SolveRequest.FromString(request),
+        "validate it": lambda: servicer.make_job(message),
+        "solver.solve": lambda: solver.solve(job.batch, refine_iterations=0),
+        "validate + solve as the batcher does": solve_job,
+        "build the response": lambda: servicer.make_response(job),
+        "serialise it": response.SerializeToString,
+    }
+    out = {}
+    for name, part in parts.items():
+        for _ in range(min(100, count)):
+            part()
+        start = time.perf_counter()
+        for _ in range(count):
+            part()
+        out[name] = (time.perf_counter() - start) / count * 1e3
+    return out
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--checkpoint", default=None, help="checkpoint (default: the shipped model)")
     parser.add_argument("--threads", type=int, default=1, help="torch threads of the servers (default 1)")
     parser.add_argument("--calls", type=int, default=2000, help="round trips per server (default 2000)")
+    parser.add_argument("--compare", default=None, metavar="REV",
+                        help="also time the server code of git revision REV (traced), interleaved with the rest")
     parser.add_argument("--echo-server", type=int, metavar="REPLY_BYTES", help=argparse.SUPPRESS)
     parser.add_argument("--echo-api", default="sync", help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -111,6 +158,11 @@ def main() -> int:
     serve = serve_command("--checkpoint", checkpoint, "--threads", str(args.threads))
     servers = {"protores, traced": ServerProcess(serve, {"PROTORES_NO_JIT": "0"}),
                "protores, eager": ServerProcess(serve, {"PROTORES_NO_JIT": "1"})}
+    if args.compare:
+        source = checkout(args.compare, Path(tempfile.mkdtemp(prefix="protores-bench-")) / "baseline")
+        servers[f"protores {args.compare}, traced"] = ServerProcess(
+            serve, {"PROTORES_NO_JIT": "0", "PYTHONPATH": os.pathsep.join(
+                [str(source / "server"), os.environ.get("PYTHONPATH", "")])}, cwd=source)
     channels = []
     try:
         calls = {}
@@ -142,9 +194,14 @@ def main() -> int:
     print(f"unary round trip, one client, {args.calls} calls per server interleaved; request {len(request)} B, "
           f"reply {reply_bytes} B")
     print("| server | p50 ms | p99 ms | p50 / echo floor | p50 / aio echo floor |\n| --- | ---: | ---: | ---: | ---: |")
-    for name in ("echo", "echo, aio", "protores, traced", "protores, eager"):
+    for name in ["echo", "echo, aio", "protores, traced", "protores, eager"] + [n for n in results if args.compare and args.compare in n]:
         p50, p99 = results[name]
         print(f"| {name} | {p50:.3f} | {p99:.3f} | {p50 / floor:.2f}x | {p50 / aio_floor:.2f}x |")
+    parts = in_process_parts(checkpoint, args.threads, request, args.calls)
+    print(f"\nin the server's process (mean of {args.calls} calls each):")
+    print("| part | ms |\n| --- | ---: |")
+    for name, ms in parts.items():
+        print(f"| {name} | {ms:.3f} |")
     return 0
 
 

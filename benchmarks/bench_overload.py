@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bench_support import ServerProcess, cpu_model, load_average, serve_command
+from bench_support import ServerProcess, checkout, cpu_model, load_average, serve_command
 
 REPO = Path(__file__).resolve().parents[1]
 RATE_HZ = 60.0
@@ -302,14 +302,6 @@ def measure(source: Path, stream_counts, seconds: float, flood_streams: int, flo
         finally:
             server.stop()
     return out
-
-
-def checkout(rev: str, directory: Path) -> Path:
-    """The files of ``rev`` in ``directory`` (git archive: the repository is not touched)."""
-    directory.mkdir(parents=True)
-    archive = subprocess.run(["git", "-C", str(REPO), "archive", rev], check=True, capture_output=True).stdout
-    subprocess.run(["tar", "-x", "-C", str(directory)], input=archive, check=True)
-    return directory
 
 
 def print_table(results: dict, flood_streams: int, flood_seconds: float, seconds: float) -> None:

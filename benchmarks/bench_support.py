@@ -59,3 +59,11 @@ class ServerProcess:
     def stop(self) -> None:
         self.process.terminate()
         self.process.wait(self.stop_timeout)
+
+
+def checkout(rev: str, directory: Path) -> Path:
+    """The files of git revision ``rev`` in ``directory`` (git archive: the repository is not touched)."""
+    directory.mkdir(parents=True)
+    archive = subprocess.run(["git", "-C", str(REPO), "archive", rev], check=True, capture_output=True).stdout
+    subprocess.run(["tar", "-x", "-C", str(directory)], input=archive, check=True)
+    return directory
