@@ -8,11 +8,9 @@ import numpy as np
 import torch
 
 from ..effectors import EffectorBatch
-from .geometry import _forward_kinematics_3x4
-from .levenberg_marquardt import _refine_chunk, out_of_reach as _out_of_reach
+from .levenberg_marquardt import _refine_rescued, _world_of, out_of_reach as _out_of_reach
 from .objective import _numpy
 from .settings import _DEFAULT_SETTINGS, RECOMMENDED_REFINE_ITERATIONS, RefineSettings
-from .tables import _constants, _skeleton_tables
 
 __all__ = ["refine_pose", "RefineResult", "strict_out_of_reach"]
 
@@ -54,7 +52,7 @@ class RefineResult:
 def _refine_arrays(local_rotations: torch.Tensor, root_positions: torch.Tensor, effectors: EffectorBatch,
                    offsets, parents: Sequence[int], iterations: int, settings: Optional[RefineSettings],
                    certain: Optional[torch.Tensor] = None):
-    """Checks, then :func:`_refine_chunk` over chunks; numpy results (see there)."""
+    """Checks, then :func:`_refine_rescued` over chunks; numpy results (see :func:`_refine_chunk`)."""
     settings = settings or _DEFAULT_SETTINGS
     if local_rotations.dim() != 4 or local_rotations.shape[-2:] != (3, 3):
         raise ValueError(f"local_rotations must be (B, J, 3, 3), got {tuple(local_rotations.shape)}")
@@ -68,25 +66,17 @@ def _refine_arrays(local_rotations: torch.Tensor, root_positions: torch.Tensor, 
     iterations = max(0, int(iterations))
     local, root = _numpy(local_rotations), _numpy(root_positions)
     if b <= settings.chunk_size:
-        return _refine_chunk(local, root, effectors, offsets, parents, iterations, settings,
+        return _refine_rescued(local, root, effectors, offsets, parents, iterations, settings,
                              None if certain is None else _numpy(certain, bool))
     parts = []
     for start in range(0, b, settings.chunk_size):
         end = min(b, start + settings.chunk_size)
-        parts.append(_refine_chunk(local[start:end], root[start:end], effectors.rows(slice(start, end)), offsets,
+        parts.append(_refine_rescued(local[start:end], root[start:end], effectors.rows(slice(start, end)), offsets,
                                    parents, iterations, settings, None if certain is None else _numpy(certain[start:end], bool)))
     worlds = [part[6] if part[6] is not None else _world_of(part[0], part[1], offsets, parents) for part in parts]
     width = effectors.joint_ids.shape[1]
     return tuple(np.concatenate(field_parts) for field_parts in zip(*[part[:6] for part in parts])) + (
         np.concatenate(worlds), np.concatenate([part[7].reshape(-1, width) for part in parts]))
-
-
-def _world_of(local: np.ndarray, root: np.ndarray, offsets, parents) -> np.ndarray:
-    """``(B, J, 3, 4)`` FK of a pose in joint order (for chunks refinement left alone)."""
-    tables = _skeleton_tables(tuple(int(p) for p in parents))
-    offset_frames, _, _ = _constants(tables, offsets, _DEFAULT_SETTINGS)
-    world = _forward_kinematics_3x4(local[:, tables.order], root, offset_frames, tables)
-    return world[:, tables.slot_of_joint]
 
 
 def _as_like(array: np.ndarray, like: torch.Tensor) -> torch.Tensor:

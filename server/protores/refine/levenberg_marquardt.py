@@ -5,11 +5,11 @@ import math
 from typing import NamedTuple, Optional, Tuple
 
 import numpy as np
+import torch
 
-from ..effectors import EffectorBatch
-from .geometry import _exp
-from ..effectors import POSITION, ROTATION
-from .tables import _path_lengths
+from ..effectors import POSITION, ROTATION, EffectorBatch
+from .geometry import _exp, _forward_kinematics_3x4
+from .tables import _constants, _path_lengths, _skeleton_tables
 from .objective import _evaluate, _make_problem, _numpy, _Problem, _scaled_rows, _State
 from .settings import RefineSettings
 
@@ -367,3 +367,78 @@ def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effec
     slots = problem.tables.slot_of_joint
     return (answer.local_rotations[:, slots], answer.root_positions, initial_cost, state.cost, accepted_steps,
             iterations_run, answer.world[:, slots], demoted)
+
+
+def _strict_squared(local_rotations: np.ndarray, root_positions: np.ndarray, effectors: EffectorBatch, offsets,
+                    parents, settings: RefineSettings) -> Optional[np.ndarray]:
+    """``(B, N)`` each strict effector's ρ² at a pose in joint order (0 elsewhere); None if no effector."""
+    problem = _make_problem(local_rotations, root_positions, effectors, offsets, parents, settings)
+    if problem is None:
+        return None
+    state = _evaluate(problem, np.zeros((local_rotations.shape[0], 3 * local_rotations.shape[1] + 3)),
+                      problem.start_rotations, problem.start_root, with_model=False)
+    return np.where(problem.strict, state.effector_squared, 0.0)
+
+
+def _refine_rescued(local_rotations: np.ndarray, root_positions: np.ndarray, effectors: EffectorBatch, offsets,
+                    parents, iterations: int, settings: RefineSettings,
+                    certain: Optional[np.ndarray] = None) -> Tuple[np.ndarray, ...]:
+    """:func:`_refine_chunk`, and a second try for the poses it left off that have strict angles.
+
+    Strict rotations and look-ats can hold a pose in a wrong basin — a twisted pelvis or
+    spine — that no stage of :func:`_refine_chunk` leaves (on the CMU paper-protocol
+    files, 1 request of 5,000 ended 2.4 mm off that way, at any budget). A pose whose
+    strict effectors are not all met, none demoted, starts again from the network's
+    answer with its strict angles off (positions alone shape a smoother landscape), then
+    refines with them back from where that got; the second try's answer is kept where it
+    leaves every strict effector within its bound (never worse than the network's
+    answer, or "met") and the worst of them closer than the first try did. Each try has
+    the pose's whole budget, so a rescued pose runs up to three times ``iterations``.
+    """
+    first = _refine_chunk(local_rotations, root_positions, effectors, offsets, parents, iterations, settings, certain)
+    if not settings.restart_positions_first or iterations <= 0:
+        return first
+    local, root, initial, final, accepted, ran, world, demoted = first
+    done = settings.done_error ** 2
+    types = _numpy(effectors.types, np.int64).reshape(demoted.shape)
+    weights = _numpy(effectors.weights).reshape(demoted.shape)
+    tolerances = _numpy(effectors.tolerances).reshape(demoted.shape)
+    angular = (types != POSITION) & (tolerances == 0) & (weights > 0)
+    squared = _strict_squared(local, root, effectors, offsets, parents, settings)
+    if squared is None:
+        return first
+    worst = squared.max(axis=1)
+    retry = np.flatnonzero(angular.any(axis=1) & (worst > done) & ~demoted.any(axis=1))
+    if retry.size == 0:
+        return first
+    index = torch.from_numpy(retry)
+    subset = effectors.rows(index)
+    positions_only = EffectorBatch(subset.joint_ids, subset.types, subset.data, subset.tolerances,
+                                   torch.where(torch.from_numpy(angular[retry]), torch.zeros_like(subset.weights),
+                                               subset.weights), subset.validated)
+    shaped = _refine_chunk(local_rotations[retry], root_positions[retry], positions_only, offsets, parents,
+                           iterations, settings)
+    second = _refine_chunk(shaped[0], shaped[1], subset, offsets, parents, iterations, settings)
+    start_squared = _strict_squared(local_rotations[retry], root_positions[retry], subset, offsets, parents, settings)
+    second_squared = _strict_squared(second[0], second[1], subset, offsets, parents, settings)
+    within = (second_squared <= np.maximum(start_squared, done) * (1.0 + 1e-9)).all(axis=1)
+    better = within & (second_squared.max(axis=1) < worst[retry]) & ~second[7].any(axis=1)
+    if not better.any():
+        return first
+    take = retry[better]
+    local, root, final, accepted, ran = local.copy(), root.copy(), final.copy(), accepted.copy(), ran.copy()
+    world = _world_of(first[0], first[1], offsets, parents) if world is None else world.copy()
+    local[take] = second[0][better]
+    root[take] = second[1][better]
+    world[take] = (second[6] if second[6] is not None else _world_of(second[0], second[1], offsets, parents))[better]
+    final[take] = second[3][better]
+    accepted[take] += shaped[4][better] + second[4][better]
+    ran[take] += shaped[5][better] + second[5][better]
+    return local, root, initial, final, accepted, ran, world, demoted
+
+
+def _world_of(local: np.ndarray, root: np.ndarray, offsets, parents) -> np.ndarray:
+    """``(B, J, 3, 4)`` FK of a pose in joint order (for poses refinement left alone)."""
+    tables = _skeleton_tables(tuple(int(p) for p in parents))
+    offset_frames, _, _ = _constants(tables, offsets, RefineSettings())
+    return _forward_kinematics_3x4(local[:, tables.order], root, offset_frames, tables)[:, tables.slot_of_joint]

@@ -73,6 +73,10 @@ class RefineSettings:
             levers such as hip and thigh together). 1 turns it off.
         polish_limit: only strict effectors within this scaled error (10: 1 cm for a
             position) are polished; further ones are judged by ``unreachable_error``.
+        restart_positions_first: a second try for a pose whose strict effectors are
+            not all met and that has strict rotations or look-ats: from the network's
+            answer with its strict angles off, then with them back; kept where it is
+            closer and never worse (strict angles can hold a pose in a wrong basin).
         stage_iterations: the most iterations of one stage (the first, each polish,
             each demotion) out of a pose's budget. Only the poses that need a stage run
             it, so an easy request costs no more.
@@ -97,13 +101,14 @@ class RefineSettings:
     polish_prior_scale: float = 0.01
     stage_iterations: int = 10
     polish_limit: float = 10.0
+    restart_positions_first: bool = True
 
     @staticmethod
     def classic() -> "RefineSettings":
         """The refinement before posing behaviour (issue 9): angles floored at 1 mrad,
         no never-worse rule, no demotion — for side-by-side evaluation."""
         return RefineSettings(rotation_length=None, never_worse=False, unreachable_error=math.inf,
-                              polish_prior_scale=1.0)
+                              polish_prior_scale=1.0, restart_positions_first=False)
 
 
 _DEFAULT_SETTINGS = RefineSettings()
