@@ -30,8 +30,9 @@ class RefineResult:
             package docstring) before and after; the cost never increases.
         accepted_steps: ``(B,)`` int64, iterations whose step was kept.
         iterations: ``(B,)`` int64, the iterations each pose ran (kept or not) before it
-            stopped — at most the count asked for, fewer once its effectors are met
-            (up to that count again per demotion round).
+            stopped — at most the count asked for, fewer once its effectors are met;
+            a pose given a second try (``RefineSettings.restart_positions_first``) ran
+            up to three times that count in all.
         demoted: ``(B, N)`` bool, strict effectors that could not be met together with
             the others and were refined as best effort (see ``RefineSettings``).
 

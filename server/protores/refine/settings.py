@@ -9,10 +9,11 @@ from ..effectors import TOLERANCE_FLOOR
 
 __all__ = ["RECOMMENDED_REFINE_ITERATIONS", "RefineSettings"]
 
-# A pose's budget over all of refinement's stages (see levenberg_marquardt): chosen by
-# measurement (benchmarks/bench_refine.py) as the smallest count with which every strict
-# positional effector of the CMU paper-protocol files ends within 1 mm (max) and pinned
-# feet stay within 1 mm of their pins beside an unreachable hand. Poses stop as soon as
+# A pose's budget over all of refinement's stages (see levenberg_marquardt; a pose given
+# a second try has it again for each try): chosen by measurement (benchmarks/bench_refine.py,
+# protores eval) as a count with which every strict positional effector of the CMU
+# paper-protocol files ends within 1 mm (max) and pinned feet stay within 1 mm of their
+# pins beside an unreachable hand. Poses stop as soon as
 # their effectors are met — most after 2–5 iterations — so the count bounds the hard
 # cases' cost, not the usual one.
 RECOMMENDED_REFINE_ITERATIONS = 30

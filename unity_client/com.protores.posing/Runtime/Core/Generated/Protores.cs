@@ -2707,8 +2707,8 @@ namespace Protores.V1 {
     /// Refinement (exact effectors) iterations, at most: 0 = the server's default
     /// (ServerInfo.default_refine_iterations, set by `protores serve
     /// --default-refine-iterations`), -1 = off, N > 0 = a budget of up to N
-    /// iterations (at most 1000). Refinement stops early once the effectors are met;
-    /// 30 is the recommended budget for exact effectors (most poses use 2-5).
+    /// iterations (at most 1000) per try. Refinement stops early once the effectors are
+    /// met; 30 is the recommended budget for exact effectors (most poses use 2-5).
     /// </summary>
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
@@ -3673,8 +3673,10 @@ namespace Protores.V1 {
     /// <summary>
     /// Refinement iterations this request's pose actually ran: 0 when refinement was
     /// off, else at most the count asked for (or the server's default), fewer when its
-    /// effectors were met earlier. Its own count, not its batch's: each pose stops on
-    /// its own, so a batched answer is the same as the request solved alone.
+    /// effectors were met earlier; up to three times that count for a pose whose strict
+    /// rotations or look-ats trapped it, which gets a second try (docs/refinement.md).
+    /// Its own count, not its batch's: each pose stops on its own, so a batched answer
+    /// is the same as the request solved alone.
     /// </summary>
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
