@@ -176,18 +176,18 @@ class PoseServicer(pb_grpc.PoseServiceServicer):
             job = self.make_job(request)
         except RequestError as exc:
             await context.abort(grpc.StatusCode.INVALID_ARGUMENT, str(exc))
-        # A lone plain solve (well under a millisecond) runs right here on the event loop:
-        # two thread hand-offs would cost more. Calls that arrived together (they all get
-        # past the sleep(0) before any goes on), refined ones, and any while the batcher
-        # is busy go to the batcher's thread, so they share a pass and the loop keeps
-        # serving everyone else.
+        # A lone solve runs right here on the event loop: two thread hand-offs would cost
+        # more (measured: refined round trips 2.14x the plain ones that way, against 1.84x
+        # inline), and nobody else is waiting. Calls that arrived together (they all get
+        # past the sleep(0) before any goes on) and any while the batcher is busy go to
+        # the batcher's thread, so they share a pass and the loop keeps serving the rest.
         self._unary_arriving += 1
         try:
             await asyncio.sleep(0)
             alone = self._unary_arriving == 1
         finally:
             self._unary_arriving -= 1
-        if not (alone and job.refine_iterations == 0 and self.batcher.try_solve_alone(job)):
+        if not (alone and self.batcher.try_solve_alone(job)):
             await _finished(job, self.batcher)
         if job.error is not None:
             await self._abort_for(job.error, context)
