@@ -404,15 +404,16 @@ def _refine_rescued(local_rotations: np.ndarray, root_positions: np.ndarray, eff
     weights = _numpy(effectors.weights).reshape(demoted.shape)
     tolerances = _numpy(effectors.tolerances).reshape(demoted.shape)
     angular = (types != POSITION) & (tolerances == 0) & (weights > 0)
-    squared = _strict_squared(local, root, effectors, offsets, parents, settings)
-    if squared is None:
+    candidates = np.flatnonzero(angular.any(axis=1) & ~demoted.any(axis=1))
+    if candidates.size == 0:  # the usual request: no strict angle, nothing to check
         return first
-    worst = squared.max(axis=1)
-    retry = np.flatnonzero(angular.any(axis=1) & (worst > done) & ~demoted.any(axis=1))
+    squared = _strict_squared(local[candidates], root[candidates], effectors.rows(torch.from_numpy(candidates)),
+                              offsets, parents, settings)
+    off = squared.max(axis=1) > done
+    retry, worst = candidates[off], squared.max(axis=1)[off]
     if retry.size == 0:
         return first
-    index = torch.from_numpy(retry)
-    subset = effectors.rows(index)
+    subset = effectors.rows(torch.from_numpy(retry))
     positions_only = EffectorBatch(subset.joint_ids, subset.types, subset.data, subset.tolerances,
                                    torch.where(torch.from_numpy(angular[retry]), torch.zeros_like(subset.weights),
                                                subset.weights), subset.validated)
@@ -422,7 +423,7 @@ def _refine_rescued(local_rotations: np.ndarray, root_positions: np.ndarray, eff
     start_squared = _strict_squared(local_rotations[retry], root_positions[retry], subset, offsets, parents, settings)
     second_squared = _strict_squared(second[0], second[1], subset, offsets, parents, settings)
     within = (second_squared <= np.maximum(start_squared, done) * (1.0 + 1e-9)).all(axis=1)
-    better = within & (second_squared.max(axis=1) < worst[retry]) & ~second[7].any(axis=1)
+    better = within & (second_squared.max(axis=1) < worst) & ~second[7].any(axis=1)
     if not better.any():
         return first
     take = retry[better]
