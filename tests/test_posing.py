@@ -75,6 +75,25 @@ def test_a_sparse_request_keeps_both_feet_on_the_floor(shipped_solver, name):
     assert classic_heights.abs().max().item() > 0.05
 
 
+def test_without_refinement_a_second_grounding_round_lands_the_feet(shipped_solver):
+    # The network lands the feet near, not on, its foot targets: with one round the
+    # lowest foot of the 200 one-hand requests ended 50.6 mm up at p95, over the 5 cm
+    # bar; a second round, from targets its first answer gave, brings it to about 45 mm.
+    from dataclasses import replace
+
+    from protores.posing import DEFAULT_POSING
+
+    batch, _ = _load(EDITING, "sparse-hand", slice(None))
+
+    def lowest_foot_p95(rounds: int) -> float:
+        result = shipped_solver.solve(batch, refine_iterations=0, posing=replace(DEFAULT_POSING, ground_rounds=rounds))
+        lowest = result.global_positions[:, foot_joints(shipped_solver.skeleton), 1].min(dim=1).values
+        return float(np.percentile(lowest.numpy(), 95))
+
+    assert lowest_foot_p95(DEFAULT_POSING.ground_rounds) < 0.048
+    assert lowest_foot_p95(1) > 0.05
+
+
 def test_free_feet_leaves_them_where_the_network_puts_them(shipped_solver):
     from protores.posing import FREE_FEET_POSING
 

@@ -61,6 +61,11 @@ class PosingOptions:
             foot joint's height — the toe joint sits a few centimetres up).
         ground_margin: metres; feet already this close to the floor are left alone.
         ground_tolerance: metres; the tolerance of the implicit foot effectors.
+        ground_rounds: how many times, at most, the network answers again with the feet
+            on the floor while a foot is still off by more than ``ground_margin`` (each
+            round's targets are its answer's feet moved onto the floor; 2: with one
+            round the lowest foot of one-hand requests ended 50.6 mm up at p95 without
+            refinement, with two 45 mm — ``protores eval``, cmu-editing ``sparse-*``).
         refine: the refinement's settings.
     """
 
@@ -69,6 +74,7 @@ class PosingOptions:
     foot_clearance: float = 0.03
     ground_margin: float = 0.01
     ground_tolerance: float = 0.005
+    ground_rounds: int = 2
     refine: RefineSettings = field(default_factory=RefineSettings)
 
 

@@ -192,8 +192,21 @@ class Solver:
         if found is None:
             return pose, batch
         moved, extended = found
-        if answer_again:
+        if not answer_again:
+            return pose, extended
+        for round_number in range(posing.ground_rounds):
             pose = self._answer_again(pose, extended, moved.nonzero().flatten())
+            if round_number + 1 == posing.ground_rounds:
+                break
+            # The network lands the feet near, not on, its foot targets: the rows still
+            # off ask again, with targets from this answer (the others keep theirs).
+            again = grounding_effectors(batch, pose.global_positions, self._contacts, self._legs, posing,
+                                        self._parents)
+            still = moved & again[0]
+            if not bool(still.any()):
+                break
+            extended = replace(extended, data=torch.where(still[:, None, None], again[1].data, extended.data))
+            moved = still
         return pose, extended
 
     def solve(self, batch: EffectorBatch, refine_iterations: int = 0, posing: Optional[PosingOptions] = None,
