@@ -17,6 +17,7 @@ import grpc.aio
 
 from .. import __version__
 from ..errors import ProtoresError
+from ..refine.settings import RECOMMENDED_REFINE_ITERATIONS
 from ..v1 import protores_pb2 as pb
 from ..v1 import protores_pb2_grpc as pb_grpc
 from ..wire import PROTOCOL_MAJOR, PROTOCOL_VERSION, SERVICE_NAME, fill_response, skeleton_to_message
@@ -26,6 +27,10 @@ from .validation import RequestError, ValidRequest, validate_request
 __all__ = ["PoseServicer", "StreamSession", "TokenInterceptor", "Undecodable", "pose_service_handler"]
 
 log = logging.getLogger("protores.service")
+
+# The largest refinement budget a lone unary call is solved with on the event loop itself
+# (the recommended one: at most a few tens of milliseconds).
+INLINE_REFINE_ITERATIONS = RECOMMENDED_REFINE_ITERATIONS
 
 
 class Undecodable:
@@ -179,15 +184,18 @@ class PoseServicer(pb_grpc.PoseServiceServicer):
         # A lone solve runs right here on the event loop: two thread hand-offs would cost
         # more (measured: refined round trips 2.14x the plain ones that way, against 1.84x
         # inline), and nobody else is waiting. Calls that arrived together (they all get
-        # past the sleep(0) before any goes on) and any while the batcher is busy go to
-        # the batcher's thread, so they share a pass and the loop keeps serving the rest.
+        # past the sleep(0) before any goes on), any while the batcher is busy, and
+        # budgets beyond the recommended one (up to 1000 iterations would hold the loop,
+        # health checks included, for a second) go to the batcher's thread, so they share
+        # a pass and the loop keeps serving the rest.
         self._unary_arriving += 1
         try:
             await asyncio.sleep(0)
             alone = self._unary_arriving == 1
         finally:
             self._unary_arriving -= 1
-        if not (alone and self.batcher.try_solve_alone(job)):
+        if not (alone and job.refine_iterations <= INLINE_REFINE_ITERATIONS
+                and self.batcher.try_solve_alone(job)):
             await _finished(job, self.batcher)
         if job.error is not None:
             await self._abort_for(job.error, context)
