@@ -50,7 +50,7 @@ SERVE_DEFAULT_REFINE_ITERATIONS = 0
 DEFAULT_MAX_REQUEST_BYTES = 1 << 20  # 64 effectors take about 4 KiB
 DEFAULT_WORKERS = 128  # most calls in progress at once: unary calls waiting on the batcher + open streams
 # Streams may take at most this share of the workers by default, so unary calls and
-# health checks always find a thread (see --max-streams).
+# health checks always find room (see --max-streams).
 DEFAULT_STREAM_SHARE = 0.75
 DEFAULT_STREAM_IDLE_TIMEOUT = 60.0  # seconds without a request before a stream is closed
 
@@ -125,7 +125,8 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-request-bytes", type=int, default=DEFAULT_MAX_REQUEST_BYTES,
                         help=f"largest accepted request message (default {DEFAULT_MAX_REQUEST_BYTES})")
     parser.add_argument("--workers", type=int, default=DEFAULT_WORKERS,
-                        help=f"server threads = most calls and streams served at once (default {DEFAULT_WORKERS})")
+                        help=f"most calls and streams in progress at once; beyond it calls get RESOURCE_EXHAUSTED "
+                             f"(default {DEFAULT_WORKERS})")
     parser.add_argument("--max-streams", type=int, default=None,
                         help="most SolveStreams open at once, below --workers so unary calls and health "
                              "checks always find a thread; more are refused with RESOURCE_EXHAUSTED "

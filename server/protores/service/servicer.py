@@ -86,10 +86,10 @@ class PoseServicer(pb_grpc.PoseServiceServicer):
         device: announced in ``GetInfo``.
         max_streams: most ``SolveStream`` s open at once (0 = no limit of its own); more
             are refused with ``RESOURCE_EXHAUSTED``, so streams cannot take the server
-            threads that unary calls and health checks need.
+            capacity (``--workers``) that unary calls and health checks need.
         stream_idle_timeout: seconds a stream may send nothing before it is closed with
             ``DEADLINE_EXCEEDED`` (0 = never).
-        max_concurrent_calls: the server's thread limit (``--workers``), for ``GetInfo``.
+        max_concurrent_calls: the server's limit on calls in progress (``--workers``), for ``GetInfo``.
     """
 
     def __init__(self, solver, batcher: Batcher, default_refine_iterations: int = 0,
