@@ -182,8 +182,9 @@ def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effec
                   parents, iterations: int, settings: RefineSettings,
                   certain: Optional[np.ndarray] = None) -> Tuple[np.ndarray, ...]:
     """Refine one chunk; returns ``(local, root, initial cost, final cost, accepted steps,
-    iterations run, world (B, J, 3, 4) or None, demoted (B, N) bool)`` (``world`` is the
-    FK of the result, None if unchanged). ``certain``: :func:`out_of_reach` of the
+    iterations run, world (B, J, 3, 4) or None, demoted (B, N) bool, worst strict ρ² (B,))``
+    (``world`` is the FK of the result, None if unchanged; the worst strict ρ² of the
+    effectors not demoted is NaN where the answer is an earlier iterate than the last). ``certain``: :func:`out_of_reach` of the
     effectors if the caller has it already.
 
     ``iterations`` is each pose's budget over all stages; a stage runs at most
@@ -214,7 +215,7 @@ def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effec
     if problem is None:  # no effector: the prior alone keeps the pose where it is
         zero = np.zeros(b)
         return (local_rotations, root_positions, zero, zero, zero.astype(np.int64), zero.astype(np.int64), None,
-                demoted)
+                demoted, zero)
     x = np.zeros((b, 3 * num_joints + 3))
     state = _evaluate(problem, x, problem.start_rotations, problem.start_root, with_model=iterations > 0)
     initial_cost = state.cost
@@ -365,8 +366,12 @@ def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effec
     else:
         answer = _Pose(state.local_rotations, state.root_positions, state.world)
     slots = problem.tables.slot_of_joint
+    # The worst strict ρ² of the answer where it is the final iterate (NaN where it is an
+    # earlier one, whose ρ² was not kept), for the second try's check.
+    final_strict = np.where(problem.strict & ~demoted, state.effector_squared, 0.0).max(axis=1)
+    strict_worst = final_strict if bound is None else np.where(final_ok, final_strict, np.nan)
     return (answer.local_rotations[:, slots], answer.root_positions, initial_cost, state.cost, accepted_steps,
-            iterations_run, answer.world[:, slots], demoted)
+            iterations_run, answer.world[:, slots], demoted, strict_worst)
 
 
 def _strict_squared(local_rotations: np.ndarray, root_positions: np.ndarray, effectors: EffectorBatch, offsets,
@@ -396,21 +401,27 @@ def _refine_rescued(local_rotations: np.ndarray, root_positions: np.ndarray, eff
     the pose's whole budget, so a rescued pose runs up to three times ``iterations``.
     """
     first = _refine_chunk(local_rotations, root_positions, effectors, offsets, parents, iterations, settings, certain)
+    local, root, initial, final, accepted, ran, world, demoted, strict_worst = first
+    first = first[:8]
     if not settings.restart_positions_first or iterations <= 0:
         return first
-    local, root, initial, final, accepted, ran, world, demoted = first
     done = settings.done_error ** 2
     types = _numpy(effectors.types, np.int64).reshape(demoted.shape)
     weights = _numpy(effectors.weights).reshape(demoted.shape)
     tolerances = _numpy(effectors.tolerances).reshape(demoted.shape)
     angular = (types != POSITION) & (tolerances == 0) & (weights > 0)
-    candidates = np.flatnonzero(angular.any(axis=1) & ~demoted.any(axis=1))
-    if candidates.size == 0:  # the usual request: no strict angle, nothing to check
+    # Met poses, poses without strict angles and poses with a demotion are done.
+    candidates = np.flatnonzero(angular.any(axis=1) & ~demoted.any(axis=1) & ~(strict_worst <= done))
+    if candidates.size == 0:  # the usual request
         return first
-    squared = _strict_squared(local[candidates], root[candidates], effectors.rows(torch.from_numpy(candidates)),
-                              offsets, parents, settings)
-    off = squared.max(axis=1) > done
-    retry, worst = candidates[off], squared.max(axis=1)[off]
+    worst = strict_worst[candidates]
+    unknown = np.isnan(worst)
+    if unknown.any():  # answered with an earlier iterate: measure it
+        rows = candidates[unknown]
+        worst[unknown] = _strict_squared(local[rows], root[rows], effectors.rows(torch.from_numpy(rows)),
+                                         offsets, parents, settings).max(axis=1)
+    off = worst > done
+    retry, worst = candidates[off], worst[off]
     if retry.size == 0:
         return first
     subset = effectors.rows(torch.from_numpy(retry))
