@@ -191,8 +191,8 @@ def test_strict_angles_that_trap_a_pose_get_a_second_try(shipped_solver):
     # random-09 request 157 of the frozen CMU files: nine strict effectors (hip, thigh,
     # knee and toe positions, a foot and a shoulder rotation), met exactly by the
     # captured pose. From the network's answer the strict rotations hold the pelvis and
-    # spine in a wrong basin: without the second try the hip ends 2.4 mm off at any
-    # budget; with it (positions first, then the angles back) every strict position is
+    # spine in a wrong basin: without the second try the hip ends 2.4 mm off, with
+    # three times the budget too; with it (positions first, then the angles back) every strict position is
     # within 1 mm.
     from dataclasses import replace
 
@@ -204,12 +204,13 @@ def test_strict_angles_that_trap_a_pose_get_a_second_try(shipped_solver):
                             for k in ("joint_ids", "types", "data", "tolerances", "weights")))
     strict_positions = (batch.types == POSITION) & (batch.tolerances == 0) & (batch.weights > 0)
 
-    def worst_position_mm(restart: bool) -> float:
+    def worst_position_mm(restart: bool, budget: int = RECOMMENDED_REFINE_ITERATIONS) -> float:
         posing = replace(DEFAULT_POSING, refine=RefineSettings(restart_positions_first=restart))
-        result = shipped_solver.solve(batch, refine_iterations=RECOMMENDED_REFINE_ITERATIONS, posing=posing)
+        result = shipped_solver.solve(batch, refine_iterations=budget, posing=posing)
         errors = effector_errors(quaternion_to_matrix(result.global_rotations.double()),
                                  result.global_positions.double(), batch)
         return float(errors[strict_positions].max()) * 1e3
 
     assert worst_position_mm(restart=False) > 2.0
+    assert worst_position_mm(restart=False, budget=3 * RECOMMENDED_REFINE_ITERATIONS) > 2.0  # not a matter of budget
     assert worst_position_mm(restart=True) < 1.0

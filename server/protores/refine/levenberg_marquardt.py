@@ -392,7 +392,7 @@ def _refine_rescued(local_rotations: np.ndarray, root_positions: np.ndarray, eff
 
     Strict rotations and look-ats can hold a pose in a wrong basin — a twisted pelvis or
     spine — that no stage of :func:`_refine_chunk` leaves (on the CMU paper-protocol
-    files, 1 request of 5,000 ended 2.4 mm off that way, at any budget). A pose whose
+    files, 1 request of 5,000 ended 2.4 mm off that way, with three times the budget too). A pose whose
     strict effectors are not all met, none demoted, starts again from the network's
     answer with its strict angles off (positions alone shape a smoother landscape), then
     refines with them back from where that got; the second try's answer is kept where it
