@@ -200,12 +200,12 @@ class Solver:
                 break
             # The network lands the feet near, not on, its foot targets: the rows still
             # off ask again, with targets from this answer (the others keep theirs).
-            again = grounding_effectors(batch, pose.global_positions, self._contacts, self._legs, posing,
-                                        self._parents)
-            still = moved & again[0]
+            off, regrounded = grounding_effectors(batch, pose.global_positions, self._contacts, self._legs,
+                                                  posing, self._parents)
+            still = moved & off
             if not bool(still.any()):
                 break
-            extended = replace(extended, data=torch.where(still[:, None, None], again[1].data, extended.data))
+            extended = replace(extended, data=torch.where(still[:, None, None], regrounded.data, extended.data))
             moved = still
         return pose, extended
 

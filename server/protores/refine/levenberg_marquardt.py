@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from typing import NamedTuple, Optional, Tuple
 
 import numpy as np
@@ -11,7 +12,7 @@ from ..effectors import POSITION, ROTATION, EffectorBatch
 from .geometry import _exp, _forward_kinematics_3x4
 from .tables import _constants, _path_lengths, _skeleton_tables
 from .objective import _evaluate, _make_problem, _numpy, _Problem, _scaled_rows, _State
-from .settings import RefineSettings
+from .settings import _DEFAULT_SETTINGS, RefineSettings
 
 
 def _lm_step(problem: _Problem, state: _State, damping: np.ndarray) -> np.ndarray:
@@ -425,9 +426,8 @@ def _refine_rescued(local_rotations: np.ndarray, root_positions: np.ndarray, eff
     if retry.size == 0:
         return first
     subset = effectors.rows(torch.from_numpy(retry))
-    positions_only = EffectorBatch(subset.joint_ids, subset.types, subset.data, subset.tolerances,
-                                   torch.where(torch.from_numpy(angular[retry]), torch.zeros_like(subset.weights),
-                                               subset.weights), subset.validated)
+    positions_only = replace(subset, weights=torch.where(torch.from_numpy(angular[retry]),
+                                                         torch.zeros_like(subset.weights), subset.weights))
     shaped = _refine_chunk(local_rotations[retry], root_positions[retry], positions_only, offsets, parents,
                            iterations, settings)
     second = _refine_chunk(shaped[0], shaped[1], subset, offsets, parents, iterations, settings)
@@ -452,5 +452,5 @@ def _refine_rescued(local_rotations: np.ndarray, root_positions: np.ndarray, eff
 def _world_of(local: np.ndarray, root: np.ndarray, offsets, parents) -> np.ndarray:
     """``(B, J, 3, 4)`` FK of a pose in joint order (for poses refinement left alone)."""
     tables = _skeleton_tables(tuple(int(p) for p in parents))
-    offset_frames, _, _ = _constants(tables, offsets, RefineSettings())
+    offset_frames, _, _ = _constants(tables, offsets, _DEFAULT_SETTINGS)
     return _forward_kinematics_3x4(local[:, tables.order], root, offset_frames, tables)[:, tables.slot_of_joint]

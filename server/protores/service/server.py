@@ -129,7 +129,7 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
                              f"(default {DEFAULT_WORKERS})")
     parser.add_argument("--max-streams", type=int, default=None,
                         help="most SolveStreams open at once, below --workers so unary calls and health "
-                             "checks always find a thread; more are refused with RESOURCE_EXHAUSTED "
+                             "checks always find room; more are refused with RESOURCE_EXHAUSTED "
                              f"(default: {DEFAULT_STREAM_SHARE * 100:.0f}%% of --workers, "
                              f"{int(DEFAULT_WORKERS * DEFAULT_STREAM_SHARE)} for {DEFAULT_WORKERS})")
     parser.add_argument("--stream-idle-timeout", type=float, default=DEFAULT_STREAM_IDLE_TIMEOUT,

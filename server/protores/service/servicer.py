@@ -100,8 +100,7 @@ class PoseServicer(pb_grpc.PoseServiceServicer):
         self.default_refine_iterations = int(default_refine_iterations)
         self.max_streams = int(max_streams)
         self.stream_idle_timeout = float(stream_idle_timeout)
-        self._streams_lock = threading.Lock()
-        self.open_streams = 0
+        self.open_streams = 0  # SolveStreams in progress (loop only, like the next)
         self._unary_arriving = 0  # Solve calls between arrival and their choice of path (loop only)
         self.parse_stream_request = _lenient_parser(pb.SolveRequest)
         skeleton = solver.skeleton
@@ -213,15 +212,13 @@ class PoseServicer(pb_grpc.PoseServiceServicer):
             self._close_stream()
 
     def _open_stream(self) -> bool:
-        with self._streams_lock:
-            if self.max_streams and self.open_streams >= self.max_streams:
-                return False
-            self.open_streams += 1
-            return True
+        if self.max_streams and self.open_streams >= self.max_streams:
+            return False
+        self.open_streams += 1
+        return True
 
     def _close_stream(self) -> None:
-        with self._streams_lock:
-            self.open_streams -= 1
+        self.open_streams -= 1
 
 
 def _finished(job: SolveJob, batcher: Batcher) -> "asyncio.Future":
