@@ -16,7 +16,13 @@ Files in ``--out RUN_DIR``:
 
 
 * ``log.jsonl`` — one JSON object per line: training records (step, loss terms,
-  samples/s, wall time) and validation records (``"val": {...}``).
+  samples/s, learning rate, wall time) and validation records (``"val": {...}``);
+* ``validation.png`` — the validation FK error and the learning rate against the step,
+  redrawn at every validation (where matplotlib is installed).
+
+The learning rate follows ``--schedule`` (``protores_training.schedule``), a function of
+the step recorded in ``run.json`` and in each checkpoint, so a resumed run goes on with
+the planned rate.
 
 The validation set is fixed: sampled once (seed 1234, no augmentation) from the
 dataset's val split.
@@ -49,6 +55,8 @@ from protores.model import ARCHITECTURES, count_parameters, find_architecture, r
 from .dataset import load_split
 from .losses import LossScales, protores_loss
 from .sampling import SamplingConfig, TrainingBatch, make_training_batch, sample_effector_count
+from .curves import write_validation_plot
+from .schedule import SCHEDULES, LearningRateSchedule
 
 __all__ = ["configure_parser", "run", "build_model", "model_config", "step_seed", "VALIDATION_SEED"]
 
@@ -82,7 +90,16 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--min-positions", type=int, default=3,
                         help="how many of a request's effectors are positions at least (Algorithm 1: 3; default 3)")
     parser.add_argument("--seed", type=int, default=0, help="seed of initialisation and sampling (default 0)")
-    parser.add_argument("--lr", type=float, default=2e-4, help="Adam learning rate (default 2e-4)")
+    parser.add_argument("--lr", type=float, default=2e-4,
+                        help="Adam learning rate: the schedule's peak (default 2e-4, the paper's)")
+    parser.add_argument("--schedule", default=None, choices=SCHEDULES,
+                        help="learning-rate schedule: constant, or cosine (warm-up, then a cosine decay to "
+                             "--final-lr-ratio x --lr at --steps); default constant, and with --resume the "
+                             "schedule the run recorded")
+    parser.add_argument("--warmup-steps", type=int, default=0,
+                        help="steps of linear warm-up to --lr (default 0)")
+    parser.add_argument("--final-lr-ratio", type=float, default=0.02,
+                        help="cosine: the last step's learning rate as a fraction of --lr (default 0.02)")
     parser.add_argument("--val-every", type=int, default=1000,
                         help="validate and save checkpoints every K steps, and at the end (default 1000)")
     parser.add_argument("--val-size", type=int, default=2048, help="poses in the fixed validation set (default 2048)")
@@ -268,6 +285,10 @@ def _command_line(args: argparse.Namespace, world: int) -> str:
     parts += ["--out", str(args.out), "--steps", str(args.steps), "--batch-size", str(args.batch_size),
               "--seed", str(args.seed), "--lr", f"{args.lr:g}", "--val-every", str(args.val_every),
               "--val-size", str(args.val_size), "--device", args.device]
+    if args.schedule is not None and (args.schedule != "constant" or args.warmup_steps):
+        parts += ["--schedule", args.schedule, "--warmup-steps", str(args.warmup_steps)]
+        if args.schedule == "cosine":
+            parts += ["--final-lr-ratio", f"{args.final_lr_ratio:g}"]
     if args.threads is not None:
         parts += ["--threads", str(args.threads)]
     if args.max_wall_minutes is not None:
@@ -373,6 +394,12 @@ def _train(args: argparse.Namespace, rank: int, world: int, local_rank: int) -> 
                                 f"{previous['config']}; --arch/--preset/--config must match to resume")
     elif resume_path.exists() or log_path.exists():
         raise ProtoresError(f"{out_dir}: already holds a run; pass --resume to continue it or choose another --out")
+    recorded_schedule = previous.get("lr_schedule") if args.resume else None
+    if args.schedule is None and recorded_schedule is not None:
+        schedule = LearningRateSchedule.from_dict(recorded_schedule)  # the run goes on as planned
+    else:
+        schedule = LearningRateSchedule(kind=args.schedule or "constant", peak=args.lr, total_steps=args.steps,
+                                        warmup_steps=args.warmup_steps, final_ratio=args.final_lr_ratio)
 
     torch.manual_seed(step_seed(args.seed, -1, -1))  # identical initial weights on every rank
     model = build_model(args.arch, config, skeleton).to(device)
@@ -386,8 +413,6 @@ def _train(args: argparse.Namespace, rank: int, world: int, local_rank: int) -> 
         progress = _resume_progress(state)
         optimizer.load_state_dict({"state": state["optimizer_state"], "param_groups": progress["param_groups"]}
                                   if "optimizer_state" in state else state["optimizer"])
-        for group in optimizer.param_groups:
-            group["lr"] = args.lr
         start_step = int(progress["step"])
         best_metric = float(progress["best_metric"])
         elapsed_before = float(progress["elapsed_s"])
@@ -413,7 +438,7 @@ def _train(args: argparse.Namespace, rank: int, world: int, local_rank: int) -> 
             "architecture": args.arch, "config": config, "data": str(data_dir),
             "data_manifest_sha256": manifest_sha, "training_command": _command_line(args, world),
             "training_commands": history, "parameters": count_parameters(model), "world_size": world,
-            "sampling": sampling.to_dict(), "loss_scales": scales.to_dict(),
+            "sampling": sampling.to_dict(), "loss_scales": scales.to_dict(), "lr_schedule": schedule.to_dict(),
         }, indent=2) + "\n")
 
     def save(step: int, val_metrics: Dict, elapsed: float) -> None:
@@ -423,7 +448,7 @@ def _train(args: argparse.Namespace, rank: int, world: int, local_rank: int) -> 
             "data_manifest_sha256": manifest_sha, "data": str(data_dir),
             "training_command": _command_line(args, world), "training_commands": history,
             "steps": step, "batch_size": args.batch_size,
-            "lr": args.lr, "seed": args.seed, "world_size": world, "device": args.device,
+            "lr": args.lr, "lr_schedule": schedule.to_dict(), "seed": args.seed, "world_size": world, "device": args.device,
             "threads": args.threads, "wall_time_s": round(elapsed, 1),
             "parameters": count_parameters(model), "metrics": {"val": val_metrics},
             "project_version": __version__, "torch_version": torch.__version__,
@@ -450,7 +475,10 @@ def _train(args: argparse.Namespace, rank: int, world: int, local_rank: int) -> 
     t_start = time.perf_counter()
     t_window, window_steps = t_start, 0
     step = start_step
+    last_val_fk = math.nan
     for step in range(start_step + 1, args.steps + 1):
+        for group in optimizer.param_groups:
+            group["lr"] = schedule.at(step)
         batch = _to_device(training_batch(train_split, per_rank, args.seed, rank, step, sampling), device)
         torch.manual_seed(step_seed(args.seed, rank, step) ^ 1)  # dropout
         terms = _loss(train_model, batch, scales)
@@ -466,12 +494,13 @@ def _train(args: argparse.Namespace, rank: int, world: int, local_rank: int) -> 
             t_window, window_steps = now, 0
             record = {"step": step, **{k: float(v.detach()) for k, v in terms.items()},
                       "effectors": batch.effectors.num_effectors,
-                      "samples_per_s": round(samples_per_s, 1),
+                      "samples_per_s": round(samples_per_s, 1), "lr": schedule.at(step),
                       "wall_s": round(elapsed_before + now - t_start, 2)}
             if rank == 0:
                 _append_log(log_path, record)
                 if bar is not None:
-                    bar.set_postfix(loss=f"{record['total']:.4g}", samples_s=f"{samples_per_s:.0f}")
+                    bar.set_postfix(loss=f"{record['total']:.4g}", samples_s=f"{samples_per_s:.0f}",
+                                    lr=f"{schedule.at(step):.2g}", val_fk=f"{last_val_fk:.3e}")
         out_of_time = args.max_wall_minutes is not None and (
             elapsed_before + time.perf_counter() - t_start >= 60.0 * args.max_wall_minutes)
         if world > 1 and args.max_wall_minutes is not None:
@@ -484,6 +513,8 @@ def _train(args: argparse.Namespace, rank: int, world: int, local_rank: int) -> 
                 elapsed = elapsed_before + time.perf_counter() - t_start
                 _append_log(log_path, {"step": step, "val": val, "wall_s": round(elapsed, 2)})
                 save(step, val, elapsed)
+                last_val_fk = val.get("fk_mse", math.nan)
+                write_validation_plot(log_path, out_dir / "validation.png")
                 if bar is not None:
                     bar.write(f"step {step}: val fk_mse {val.get('fk_mse', float('nan')):.3e} "
                               f"root_mse {val.get('root_mse', float('nan')):.3e} "
