@@ -14,9 +14,10 @@ suite="${1:-service}"
 export DEBIAN_FRONTEND=noninteractive
 packages=(python3-torch python3-grpcio python3-protobuf python3-numpy python3-tqdm python3-matplotlib
           python3-pytest python3-hypothesis python3-pytest-timeout python3-venv python3-setuptools python3-pip
-          protobuf-compiler protobuf-compiler-grpc)
+          protobuf-compiler protobuf-compiler-grpc libopenblas0-pthread)
 if ! /usr/bin/python3 -c "import torch, grpc, google.protobuf, numpy, tqdm, matplotlib, pytest, hypothesis, pytest_timeout" 2>/dev/null \
-        || ! command -v grpc_python_plugin >/dev/null; then
+        || ! command -v grpc_python_plugin >/dev/null \
+        || ! dpkg -s libopenblas0-pthread >/dev/null 2>&1; then
     apt-get update -q
     apt-get install -y -q "${packages[@]}"
 fi
@@ -27,6 +28,9 @@ rm -rf .venv-debian12
 python -c "import torch, grpc, google.protobuf as pb, numpy; print('torch', torch.__version__, 'grpcio', grpc.__version__, 'protobuf', pb.__version__, 'numpy', numpy.__version__)"
 # No dependencies from PyPI: only what Debian ships. No build isolation: Debian's setuptools.
 python -m pip install -q --no-deps --no-build-isolation -e .
+# Debian's torch calls the system libblas.so.3: libopenblas0-pthread makes it OpenBLAS
+# (update-alternatives picks it on install), about 5x the reference BLAS for training.
+python -c "import torch; from protores.cpu_threads import system_openblas_threads as n; t = n(); print('system BLAS:', 'reference (slow)' if t is None else f'OpenBLAS, {t} threads by default')"
 case "$suite" in
     service)
         # The runtime alone: protores_training blocked, its test modules not collected.

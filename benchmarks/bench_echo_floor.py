@@ -98,14 +98,13 @@ def time_round_trips(calls: dict, count: int) -> dict:
 
 def in_process_parts(checkpoint: str, threads: int, request: bytes, count: int) -> dict:
     """Mean ms of each part of a unary Solve that runs inside the server, one after another."""
-    import torch
-
+    from protores.cpu_threads import set_cpu_threads
     from protores.service.batching import Batcher
     from protores.service.servicer import PoseServicer
     from protores.solver import Solver
     from protores.v1 import protores_pb2 as pb
 
-    torch.set_num_threads(threads)
+    set_cpu_threads(threads)
     solver = Solver.load(checkpoint, threads=threads)
     batcher = Batcher(solver)  # not started: try_solve_alone solves on this thread
     servicer = PoseServicer(solver, batcher)

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import torch
 
+from protores.cpu_threads import set_cpu_threads
 from protores.kinematics import forward_kinematics
 from protores_training.bvh import read_bvh
 from protores_training.joints import fold_motion, load_selection
@@ -49,7 +50,7 @@ def main() -> None:
     parser.add_argument("--batches", type=int, nargs="+", default=[1, 256, 4096, 16384])
     parser.add_argument("--device", default="cpu", help="cpu or cuda")
     args = parser.parse_args()
-    torch.set_num_threads(args.threads)
+    set_cpu_threads(args.threads)
 
     folded = fold_motion(read_bvh(CLIP), load_selection(CONFIG))
     skeleton = folded.skeleton

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import torch
 
+from protores.cpu_threads import set_cpu_threads
 from protores_training.bvh import read_bvh
 from protores_training.dataset_builder import BuildOptions, build_dataset
 
@@ -41,7 +42,7 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1)")
     parser.add_argument("--only", choices=list(DATASETS), default=None)
     args = parser.parse_args()
-    torch.set_num_threads(args.threads)
+    set_cpu_threads(args.threads)
     print(f"torch {torch.__version__}, {args.threads} thread(s); load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     print(f"| {'dataset':<18} | {'step':<5} | {'files':>5} | {'MB':>6} | {'source frames':>13} | {'output frames':>13} | {'wall s':>6} | {'CPU s':>6} |")
     print(f"| {'-' * 18} | {'-' * 5} | {'-' * 5} | {'-' * 6} | {'-' * 13} | {'-' * 13} | {'-' * 6} | {'-' * 6} |")

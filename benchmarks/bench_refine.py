@@ -28,6 +28,7 @@ from typing import Dict, List
 import numpy as np
 import torch
 
+from protores.cpu_threads import set_cpu_threads
 from protores.effectors import LOOK_AT, POSITION, ROTATION, EffectorBatch
 from protores.refine import RECOMMENDED_REFINE_ITERATIONS, effector_errors
 from protores.rotations import quaternion_to_matrix
@@ -102,7 +103,7 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--skip-accuracy", action="store_true")
     args = parser.parse_args()
-    torch.set_num_threads(args.threads)
+    set_cpu_threads(args.threads)
 
     from protores_training.eval_sets import load_eval_set
 

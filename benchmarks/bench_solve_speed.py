@@ -29,6 +29,7 @@ import time
 import numpy as np
 import torch
 
+from protores.cpu_threads import set_cpu_threads
 from protores.effectors import POSITION, Effector, EffectorBatch
 from protores.model import ProtoRes, count_parameters, resolve_config
 from protores.rotations import _shepperd_constants, axis_angle_to_matrix, matrix_to_quaternion
@@ -108,7 +109,7 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--repeats", type=int, default=300)
     args = parser.parse_args()
-    torch.set_num_threads(args.threads)
+    set_cpu_threads(args.threads)
     batch_sizes = [int(v) for v in args.batch_sizes.split(",") if v]
     candidates = [(name, resolve_config(preset=name)) for name in args.presets.split(",") if name]
     candidates += [(json.dumps(c, sort_keys=True), resolve_config(c)) for c in json.loads(args.configs)]

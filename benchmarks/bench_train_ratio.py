@@ -29,6 +29,8 @@ from typing import Dict, List, Optional
 
 import torch
 
+from protores.cpu_threads import set_cpu_threads
+
 
 def _read_log(path: Path) -> List[Dict]:
     return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
@@ -114,7 +116,7 @@ def main(argv=None) -> int:
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
-    torch.set_num_threads(args.threads)
+    set_cpu_threads(args.threads)
     if args.logs:
         print(from_logs(Path(args.logs[0]), Path(args.logs[1])), end="")
     else:

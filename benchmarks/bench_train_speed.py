@@ -17,6 +17,7 @@ import time
 import torch
 
 from protores.checkpoint import DEFAULT_CHECKPOINT, read_metadata
+from protores.cpu_threads import set_cpu_threads
 from protores.model import ProtoRes, count_parameters, resolve_config
 from protores_training.dataset import load_split
 from protores_training.losses import LossScales
@@ -64,7 +65,7 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--device", default="cpu", choices=("cpu", "cuda"))
     args = parser.parse_args()
-    torch.set_num_threads(args.threads)
+    set_cpu_threads(args.threads)
     split = load_split(args.data, "train")
     rows = []
     if args.presets:

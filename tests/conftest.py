@@ -151,12 +151,11 @@ def bandai_skeleton(bandai_clip):
 @pytest.fixture(scope="session")
 def shipped_solver():
     """The shipped model as a :class:`protores.solver.Solver` (one torch thread)."""
-    import torch
-
+    from protores.cpu_threads import set_cpu_threads
     from protores.solver import Solver
     from service_support import shipped_checkpoint
 
-    torch.set_num_threads(1)
+    set_cpu_threads(1)
     return Solver.load(shipped_checkpoint())
 
 

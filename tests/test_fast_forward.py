@@ -10,6 +10,7 @@ import pytest
 import torch
 
 from protores.checkpoint import DEFAULT_CHECKPOINT
+from protores.cpu_threads import set_cpu_threads
 from protores.effectors import LOOK_AT, POSITION, ROTATION, EffectorBatch
 from protores.fast_forward import FastForward, _with_onednn_linears, eager_pose, pose_difference
 from protores.model import ProtoRes
@@ -21,7 +22,7 @@ pytestmark = pytest.mark.service
 
 @pytest.fixture(scope="module")
 def traced():
-    torch.set_num_threads(1)
+    set_cpu_threads(1)
     return Solver.load(DEFAULT_CHECKPOINT, jit=True)
 
 

@@ -143,3 +143,45 @@ def test_init_from_refuses_another_config_and_bad_counts_are_clear(tmp_path, tra
     assert "--init-from" in capsys.readouterr().err
     assert train(tmp_path / "bad", "--steps", "1", "--min-effectors", "2", "--min-positions", "3") != 0
     assert "--min-positions" in capsys.readouterr().err
+
+
+def test_cosine_schedule_warms_up_then_decays_to_its_floor():
+    from protores_training.schedule import LearningRateSchedule
+
+    schedule = LearningRateSchedule(kind="cosine", peak=1e-3, total_steps=100, warmup_steps=10, final_ratio=0.1)
+    assert schedule.at(1) == pytest.approx(1e-4) and schedule.at(10) == pytest.approx(1e-3)
+    rates = [schedule.at(step) for step in range(10, 101)]
+    assert all(a > b for a, b in zip(rates, rates[1:]))  # strictly falling after the warm-up
+    assert schedule.at(100) == pytest.approx(1e-4) and schedule.at(55) == pytest.approx(0.55e-3)
+    assert schedule.at(1000) == schedule.at(100)  # past the plan: the last rate
+    constant = LearningRateSchedule(kind="constant", peak=2e-4, total_steps=50)
+    assert {constant.at(s) for s in (1, 25, 50)} == {2e-4}
+    assert LearningRateSchedule.from_dict(schedule.to_dict()) == schedule
+
+
+def test_cosine_run_resumes_exactly_with_its_recorded_schedule_and_draws_its_curve(tmp_path, train):
+    cosine = ["--schedule", "cosine", "--warmup-steps", "2", "--lr", "1e-3", "--log-every", "1"]
+    assert train(tmp_path / "straight", "--steps", "6", "--val-every", "3", *cosine) == 0
+    # Interrupted after its first step (a wall-clock stop), then resumed without
+    # --schedule or --lr: the recorded plan goes on, bit for bit.
+    assert train(tmp_path / "planned", "--steps", "6", "--val-every", "3", "--max-wall-minutes", "1e-9", *cosine) == 0
+    assert train(tmp_path / "planned", "--steps", "6", "--val-every", "3", "--resume", "--log-every", "1") == 0
+    straight, planned = weights(tmp_path / "straight", "last"), weights(tmp_path / "planned", "last")
+    assert all(torch.equal(straight[k], planned[k]) for k in straight)
+    rates = {r["step"]: r["lr"] for r in records(tmp_path / "straight") if "lr" in r}
+    assert rates[1] == pytest.approx(5e-4) and rates[2] == pytest.approx(1e-3)
+    assert rates[6] == pytest.approx(2e-5) and rates[3] > rates[4] > rates[5] > rates[6]
+    assert {r["step"]: r["lr"] for r in records(tmp_path / "planned") if "lr" in r} == rates
+    meta = json.loads((tmp_path / "planned" / "last.json").read_text())
+    assert meta["lr_schedule"] == {"kind": "cosine", "peak": 1e-3, "total_steps": 6, "warmup_steps": 2,
+                                   "final_ratio": 0.02}
+    assert "--schedule cosine --warmup-steps 2" in meta["training_commands"][0]
+    png = (tmp_path / "straight" / "validation.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 5000
+
+
+def test_schedule_errors_are_clear(tmp_path, train, capsys):
+    assert train(tmp_path / "a", "--steps", "4", "--schedule", "cosine", "--warmup-steps", "4") == 2
+    assert "--warmup-steps must be 0..--steps - 1 (3), got 4" in capsys.readouterr().err
+    assert train(tmp_path / "b", "--steps", "4", "--schedule", "cosine", "--final-lr-ratio", "2") == 2
+    assert "--final-lr-ratio must be in [0, 1], got 2.0" in capsys.readouterr().err

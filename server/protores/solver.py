@@ -21,6 +21,7 @@ from typing import Dict, Optional, Union
 import torch
 
 from .checkpoint import DEFAULT_CHECKPOINT, checkpoint_paths, load_checkpoint
+from .cpu_threads import set_cpu_threads
 from .effectors import TOLERANCE_MAX, EffectorBatch
 from .errors import ProtoresError
 from .fast_forward import FastForward, PoseTensors, jit_disabled_by_env
@@ -98,13 +99,13 @@ class Solver:
              jit: Optional[bool] = None) -> "Solver":
         """Load checkpoint ``path`` (``None``: the shipped model) onto ``device``.
 
-        ``threads`` sets torch's intra-op thread count (``None`` leaves it alone);
+        ``threads`` sets torch's intra-op thread count (and the system OpenBLAS's) (``None`` leaves it alone);
         ``jit`` turns the traced forward on or off (``None``: on unless ``PROTORES_NO_JIT``).
         """
         if threads is not None:
             if int(threads) < 1:
                 raise ProtoresError(f"threads must be >= 1, got {threads}")
-            torch.set_num_threads(int(threads))
+            set_cpu_threads(int(threads))
         path = DEFAULT_CHECKPOINT if path is None else Path(path)
         model, metadata = load_checkpoint(path, device=device)
         weights_path, _ = checkpoint_paths(path)

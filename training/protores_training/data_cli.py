@@ -52,11 +52,11 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run_build(args: argparse.Namespace) -> int:
-    import torch
+    from protores.cpu_threads import set_cpu_threads
 
     if args.threads < 1:
         raise ProtoresError(f"--threads must be at least 1, got {args.threads}")
-    torch.set_num_threads(args.threads)
+    set_cpu_threads(args.threads)
     options = BuildOptions(
         bvh_dir=args.bvh,
         out_dir=args.out,

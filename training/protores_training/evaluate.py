@@ -35,6 +35,7 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import torch
 
+from protores.cpu_threads import set_cpu_threads
 from protores.effectors import EffectorBatch
 from protores.errors import ProtoresError
 from protores.files import file_sha256
@@ -469,7 +470,7 @@ def _naturalness_references(benches, data_dirs: Sequence[str]) -> Dict:
 def run(args: argparse.Namespace) -> int:
     if args.threads < 1:
         raise ProtoresError(f"--threads must be >= 1, got {args.threads}")
-    torch.set_num_threads(args.threads)
+    set_cpu_threads(args.threads)
     if args.label is not None and len(args.label) != len(args.checkpoint):
         raise ProtoresError(f"--label gives {len(args.label)} names for {len(args.checkpoint)} checkpoints")
     if args.dataset_name is not None and len(args.dataset_name) != len(args.bench):

@@ -47,6 +47,7 @@ import torch.distributed as dist
 
 from protores import __version__
 from protores.checkpoint import save_checkpoint
+from protores.cpu_threads import set_cpu_threads
 from protores.errors import ProtoresError
 from protores.files import file_sha256
 from protores.jsonfile import read_json
@@ -323,7 +324,7 @@ def _progress(total: int, initial: int, disable: bool):
 def run(args: argparse.Namespace) -> int:
     _check_args(args)
     if args.threads is not None:
-        torch.set_num_threads(args.threads)
+        set_cpu_threads(args.threads)
     rank, world, local_rank = _distributed(args.device)
     try:
         status = _train(args, rank, world, local_rank)
@@ -395,8 +396,10 @@ def _train(args: argparse.Namespace, rank: int, world: int, local_rank: int) -> 
     elif resume_path.exists() or log_path.exists():
         raise ProtoresError(f"{out_dir}: already holds a run; pass --resume to continue it or choose another --out")
     recorded_schedule = previous.get("lr_schedule") if args.resume else None
-    if args.schedule is None and recorded_schedule is not None:
-        schedule = LearningRateSchedule.from_dict(recorded_schedule)  # the run goes on as planned
+    if args.schedule is None and recorded_schedule is not None and recorded_schedule["kind"] != "constant":
+        # A planned schedule goes on as planned; a constant one takes --lr, as a hand-made
+        # step decay (resume with a lower --lr) always has.
+        schedule = LearningRateSchedule.from_dict(recorded_schedule)
     else:
         schedule = LearningRateSchedule(kind=args.schedule or "constant", peak=args.lr, total_steps=args.steps,
                                         warmup_steps=args.warmup_steps, final_ratio=args.final_lr_ratio)
