@@ -51,10 +51,10 @@ namespace ProtoRes.Posing.Unity
         private Task<PosingConnection>? _connecting;
         private RetargetedPose? _lastPose;
         private PosingConnection? _playModeSentOn;
-        private Retargeter? _drivenFor;
+        private Retargeter? _drivenTransformsFor;
+        private List<Transform>? _drivenTransforms;
         private HashSet<string>? _jointBones;
         private HashSet<string>? _pointBones;
-        private bool[]? _driven;
         private readonly List<Vector3> _lastTargetPositions = new List<Vector3>();
         private readonly List<Quaternion> _lastTargetRotations = new List<Quaternion>();
 
@@ -295,29 +295,39 @@ namespace ProtoRes.Posing.Unity
             return false;
         }
 
-        /// <summary>Main thread: writes a pose to the bones a server joint drives (the editor records them for Undo first).</summary>
+        /// <summary>Main thread: writes a pose to the bones a server joint drives (the editor records <see cref="DrivenTransforms"/> for Undo first).</summary>
         public void ApplyPose(RetargetedPose pose)
         {
             Binding.Apply(pose, DrivenBones());
             _lastPose = pose;
         }
 
-        // Which rig bones the current retargeter drives from a server joint (null: unknown, write all);
-        // cached per retargeter, as play mode asks every frame.
-        private bool[]? DrivenBones()
+        /// <summary>The newest pose applied, or null (its <see cref="RetargetedPose.UnmetPins"/> are the pins out of reach).</summary>
+        public RetargetedPose? LastAppliedPose => _lastPose;
+
+        /// <summary>
+        /// The Transforms a pose writes (<see cref="Retargeter.DrivenBones"/>: the bones a server
+        /// joint drives, and the hips), the only ones to record for Undo; every bone while not connected.
+        /// </summary>
+        public IReadOnlyList<Transform> DrivenTransforms()
         {
+            var transforms = Binding.Transforms;
             var retargeter = Connection?.Retargeter;
-            if (retargeter == null)
-                return null;
-            if (retargeter != _drivenFor || _driven == null)
+            if (retargeter == null || retargeter.Rig.BoneCount != transforms.Count)
+                return transforms;
+            if (retargeter != _drivenTransformsFor || _drivenTransforms == null)
             {
-                _driven = new bool[retargeter.Rig.BoneCount];
-                for (var b = 0; b < _driven.Length; b++)
-                    _driven[b] = retargeter.JointOfBone(b) >= 0;
-                _drivenFor = retargeter;
+                var list = new List<Transform>(retargeter.DrivenBoneIndices.Count);
+                foreach (var b in retargeter.DrivenBoneIndices)
+                    list.Add(transforms[b]);
+                _drivenTransforms = list;
+                _drivenTransformsFor = retargeter;
             }
-            return _driven;
+            return _drivenTransforms;
         }
+
+        // Which rig bones the current retargeter drives (null: unknown, write all).
+        private IReadOnlyList<bool>? DrivenBones() => Connection?.Retargeter.DrivenBones;
 
         private void Start()
         {

@@ -92,12 +92,24 @@ namespace ProtoRes.Posing.Client
         /// (<see cref="StatusCode.DeadlineExceeded"/>) and <paramref name="cancellationToken"/>
         /// (<see cref="OperationCanceledException"/>).
         /// </summary>
-        public async Task<SolvedPose> SolveAsync(IReadOnlyList<Effector> effectors, SolveOptions? options = null,
-            CancellationToken cancellationToken = default)
+        public Task<SolvedPose> SolveAsync(IReadOnlyList<Effector> effectors, SolveOptions? options = null,
+            CancellationToken cancellationToken = default) =>
+            SolveAsync(effectors, options, null, cancellationToken);
+
+        /// <summary>
+        /// Solves one pose, refined from <paramref name="currentPose"/> (sent as <c>current_pose</c>;
+        /// null sends none) so the answer moves the pose as little as its effectors need; the
+        /// server ignores it when refinement is off. Otherwise as
+        /// <see cref="SolveAsync(IReadOnlyList{Effector}, SolveOptions?, CancellationToken)"/>.
+        /// </summary>
+        public async Task<SolvedPose> SolveAsync(IReadOnlyList<Effector> effectors, SolveOptions? options,
+            SolvedPose? currentPose, CancellationToken cancellationToken = default)
         {
             ThrowIfDisposed();
             var request = BuildRequest(effectors, options ?? new SolveOptions { ReturnGlobal = true },
                 (ulong)Interlocked.Increment(ref _sequence));
+            if (currentPose != null)
+                request.CurrentPose = currentPose.ToCurrentPose();
             try
             {
                 var response = await Stub.SolveAsync(request, _headers, Deadline(), cancellationToken).ConfigureAwait(false);

@@ -41,10 +41,17 @@ namespace ProtoRes.Posing.Kinematics
         /// count asked for, fewer once its effectors were met.</summary>
         public int RefineIterations { get; }
 
+        /// <summary>
+        /// Indices (into the request's effectors) of strict effectors the server could not meet
+        /// together with the others: targets out of reach. Empty without refinement.
+        /// </summary>
+        public IReadOnlyList<int> UnmetEffectors { get; }
+
         /// <summary>Builds a pose from its parts (tests and retargeting use this).</summary>
         public SolvedPose(ulong sequence, uint skipped, Vector3 rootPosition, IReadOnlyList<Quaternion> localRotations,
             IReadOnlyList<Vector3>? globalPositions = null, IReadOnlyList<Quaternion>? globalRotations = null,
-            string modelId = "", float solveSeconds = 0f, uint batchSize = 1, int refineIterations = 0)
+            string modelId = "", float solveSeconds = 0f, uint batchSize = 1, int refineIterations = 0,
+            IReadOnlyList<int>? unmetEffectors = null)
         {
             Sequence = sequence;
             Skipped = skipped;
@@ -56,6 +63,7 @@ namespace ProtoRes.Posing.Kinematics
             SolveSeconds = solveSeconds;
             BatchSize = batchSize;
             RefineIterations = refineIterations;
+            UnmetEffectors = unmetEffectors ?? Array.Empty<int>();
         }
 
         /// <summary>Decodes the wire message; throws <see cref="FormatException"/> on malformed arrays.</summary>
@@ -90,9 +98,33 @@ namespace ProtoRes.Posing.Kinematics
                     globalRotations[j] = new Quaternion(message.GlobalRotations[4 * j], message.GlobalRotations[4 * j + 1],
                         message.GlobalRotations[4 * j + 2], message.GlobalRotations[4 * j + 3]);
             }
+            var unmet = new int[message.UnmetEffectors.Count];
+            for (var i = 0; i < unmet.Length; i++)
+            {
+                if (message.UnmetEffectors[i] > int.MaxValue)
+                    throw new FormatException($"unmet_effectors[{i}] = {message.UnmetEffectors[i]} is no effector index");
+                unmet[i] = (int)message.UnmetEffectors[i];
+            }
             var root = new Vector3(message.RootPosition[0], message.RootPosition[1], message.RootPosition[2]);
             return new SolvedPose(message.Sequence, message.Skipped, root, local, globalPositions, globalRotations,
-                message.ModelId, message.SolveSeconds, message.BatchSize, message.RefineIterations);
+                message.ModelId, message.SolveSeconds, message.BatchSize, message.RefineIterations, unmet);
+        }
+
+        /// <summary>This pose as a request's <c>current_pose</c> (root position and local rotations).</summary>
+        internal Protores.V1.CurrentPose ToCurrentPose()
+        {
+            var message = new Protores.V1.CurrentPose();
+            message.RootPosition.Add(RootPosition.X);
+            message.RootPosition.Add(RootPosition.Y);
+            message.RootPosition.Add(RootPosition.Z);
+            foreach (var q in LocalRotations)
+            {
+                message.LocalRotations.Add(q.X);
+                message.LocalRotations.Add(q.Y);
+                message.LocalRotations.Add(q.Z);
+                message.LocalRotations.Add(q.W);
+            }
+            return message;
         }
     }
 }

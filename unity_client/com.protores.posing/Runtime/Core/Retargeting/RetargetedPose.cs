@@ -1,5 +1,7 @@
 using System;
+using System.Collections.Generic;
 using System.Numerics;
+using ProtoRes.Posing.Kinematics;
 
 namespace ProtoRes.Posing.Retargeting
 {
@@ -30,6 +32,25 @@ namespace ProtoRes.Posing.Retargeting
 
         /// <summary>The sequence number of the server answer this came from.</summary>
         public ulong Sequence { get; internal set; }
+
+        /// <summary>The server's answer this came from (every wire field: timing, batch, refinement ...); null on a pose never filled.</summary>
+        public SolvedPose? Source { get; internal set; }
+
+        /// <summary>Indices (into the request's effectors, i.e. its pins in order) of strict pins out of reach; see <see cref="SolvedPose.UnmetEffectors"/>.</summary>
+        public IReadOnlyList<int> UnmetEffectors { get; internal set; } = Array.Empty<int>();
+
+        /// <summary>
+        /// The pins of the request that were out of reach (filled by
+        /// <see cref="ProtoRes.Posing.Session.PosingConnection"/>, which knows the request's pins; empty otherwise).
+        /// </summary>
+        public IReadOnlyList<PosingPin> UnmetPins { get; internal set; } = Array.Empty<PosingPin>();
+
+        /// <summary>
+        /// The caller's tag of the request this answers (see
+        /// <see cref="ProtoRes.Posing.Session.PosingConnection.Send(IReadOnlyList{PosingPin}, int, long)"/>; 0 when untagged):
+        /// the editor's <see cref="ProtoRes.Posing.Editing.UndoLedger"/> decides on it.
+        /// </summary>
+        public long RequestTag { get; internal set; }
 
         /// <summary>An empty pose for a rig of <paramref name="boneCount"/> bones.</summary>
         public RetargetedPose(int boneCount)

@@ -1,4 +1,5 @@
 using System;
+using System.Collections.Generic;
 using System.Numerics;
 using ProtoRes.Posing.Kinematics;
 using Protores.V1;
@@ -61,6 +62,8 @@ namespace ProtoRes.Posing.Retargeting
         private readonly Vector3[] _serverPositions;      // Apply's scratch
         private readonly Quaternion[] _serverRotations;   // Apply's scratch
         private readonly object _scratchLock = new object();
+        private readonly bool[] _driven;
+        private readonly int[] _drivenIndices;
 
         /// <summary>The server's skeleton.</summary>
         public ServerSkeleton Skeleton { get; }
@@ -108,6 +111,15 @@ namespace ProtoRes.Posing.Retargeting
                     _pointJointOfBone[bone] = skeleton.IndexOf(pair.Key);
             }
             HipsBoneIndex = _boneOfJoint[0];
+            _driven = new bool[boneCount];
+            var drivenIndices = new List<int>();
+            for (var b = 0; b < boneCount; b++)
+            {
+                _driven[b] = _jointOfBone[b] >= 0 || b == HipsBoneIndex;
+                if (_driven[b])
+                    drivenIndices.Add(b);
+            }
+            _drivenIndices = drivenIndices.ToArray();
 
             _serverRestPositions = new Vector3[jointCount];
             ForwardKinematics.RestPositions(skeleton, _serverRestPositions);
@@ -132,6 +144,16 @@ namespace ProtoRes.Posing.Retargeting
                 _alignedRestInverse[b] = Quaternion.Inverse(_alignedRest[b]);
             }
         }
+
+        /// <summary>
+        /// Per rig bone, whether a pose writes it: the bones a server joint drives, and the hips
+        /// (which carry the root's position). Bones outside it (fingers, eyes, toes, shoulders with
+        /// the default map) keep what they hold, so only these need recording for Undo.
+        /// </summary>
+        public IReadOnlyList<bool> DrivenBones => _driven;
+
+        /// <summary>The indices of <see cref="DrivenBones"/> that are true, ascending.</summary>
+        public IReadOnlyList<int> DrivenBoneIndices => _drivenIndices;
 
         /// <summary>The server joint bone <paramref name="bone"/> follows, or -1.</summary>
         public int JointOfBone(int bone) => _jointOfBone[bone];
@@ -189,6 +211,10 @@ namespace ProtoRes.Posing.Retargeting
             }
             reuse.HipsBoneIndex = HipsBoneIndex;
             reuse.Sequence = pose.Sequence;
+            reuse.Source = pose;
+            reuse.UnmetEffectors = pose.UnmetEffectors;
+            reuse.UnmetPins = Array.Empty<PosingPin>();
+            reuse.RequestTag = 0;
             return reuse;
         }
 

@@ -43,6 +43,10 @@ namespace ProtoRes.Posing.Session
         private string? _lastError;
         private ulong _sent, _answered, _skipped, _dropped;
         private bool _disposed;
+        // The options every request starts from (ReturnGlobal on, as a DragSession's default).
+        private readonly DragSessionOptions _sessionOptions = new DragSessionOptions();
+        // The newest answer kept, in the server's frame: a one-off solve refines from it.
+        private SolvedPose? _lastSolved;
 
         private PosingConnection(PoseClient client, HttpMessageHandler handler, Retargeter retargeter, HumanoidRig rig, JointMap jointMap)
         {
@@ -125,7 +129,7 @@ namespace ProtoRes.Posing.Session
             {
                 ThrowIfDisposed();
                 previous = _drag;
-                session = _client.StartDrag();
+                session = _client.StartDrag(_sessionOptions);
                 var state = new DragState();
                 session.Answered += pose => OnAnswered(session, state, pose);
                 session.Faulted += error => OnFaulted(state, error);
@@ -140,8 +144,12 @@ namespace ProtoRes.Posing.Session
         /// <summary>
         /// Sends the pins on the open drag stream (opening one if needed); never blocks; latest
         /// wins. Returns the request's sequence number, or 0 when there was nothing to send.
+        /// The request keeps the session's default options (<see cref="DragSessionOptions.DefaultOptions"/>:
+        /// <c>return_global</c> on) with <paramref name="refineIterations"/> set. Its answer carries
+        /// <paramref name="requestTag"/> (<see cref="RetargetedPose.RequestTag"/>) and the pins it
+        /// could not reach (<see cref="RetargetedPose.UnmetPins"/>).
         /// </summary>
-        public ulong Send(IReadOnlyList<PosingPin> pins, int refineIterations)
+        public ulong Send(IReadOnlyList<PosingPin> pins, int refineIterations, long requestTag = 0)
         {
             var effectors = ToEffectors(pins);
             if (effectors.Count == 0)
@@ -153,9 +161,10 @@ namespace ProtoRes.Posing.Session
                 ThrowIfDisposed();
                 var session = _drag!;
                 // Held across Send so an answer cannot be looked up before its entry exists.
-                var sequence = session.Send(effectors, new SolveOptions { RefineIterations = refineIterations });
+                var sequence = session.Send(effectors, OptionsFor(refineIterations));
                 var state = _dragState!;
                 state.InFlight[sequence] = (++_nextStamp, _clock.ElapsedTicks);
+                state.Requests[sequence] = (requestTag, CopyOf(pins));
                 state.LastSent = sequence;
                 return sequence;
             }
@@ -221,25 +230,33 @@ namespace ProtoRes.Posing.Session
         /// <summary>
         /// One unary solve (a pin toggled, a slider released): the answer goes to the same slot
         /// as stream answers, newest request wins. Returns false on an error (see <see cref="Status"/>).
+        /// Options as <see cref="Send"/>; with refinement on, the request carries the newest answer
+        /// kept as <c>current_pose</c>, so a click moves the pose as little as its pins need.
+        /// Never resumes on the caller's context: an editor may await it or leave it running.
         /// </summary>
         public async Task<bool> SolveOnceAsync(IReadOnlyList<PosingPin> pins, int refineIterations,
-            CancellationToken cancellationToken = default)
+            long requestTag = 0, CancellationToken cancellationToken = default)
         {
             var effectors = ToEffectors(pins);
             if (effectors.Count == 0)
                 return false;
+            var sent = CopyOf(pins);
             long stamp, sentTicks;
+            SolvedPose? current;
             lock (_gate)
             {
                 ThrowIfDisposed();
                 stamp = ++_nextStamp;
                 sentTicks = _clock.ElapsedTicks;
+                current = refineIterations != -1 && _lastSolved != null && _lastSolved.LocalRotations.Count == Skeleton.JointCount
+                    ? _lastSolved
+                    : null;
             }
             try
             {
-                var pose = await _client.SolveAsync(effectors, new SolveOptions { RefineIterations = refineIterations }, cancellationToken)
+                var pose = await _client.SolveAsync(effectors, OptionsFor(refineIterations), current, cancellationToken)
                     .ConfigureAwait(false);
-                Store(Retarget(pose), stamp, sentTicks);
+                Store(Label(Retarget(pose), requestTag, sent), stamp, sentTicks);
                 return true;
             }
             catch (Exception error) when (!(error is OperationCanceledException))
@@ -247,6 +264,16 @@ namespace ProtoRes.Posing.Session
                 SetError(error);
                 return false;
             }
+        }
+
+        /// <summary>
+        /// Forgets the newest answer as the next one-off solve's <c>current_pose</c> (the editor
+        /// calls it after an undo or redo, when the pose on screen is no longer that answer).
+        /// </summary>
+        public void ForgetCurrentPose()
+        {
+            lock (_gate)
+                _lastSolved = null;
         }
 
         /// <summary>Main thread: takes the newest retargeted answer not yet taken.</summary>
@@ -279,6 +306,33 @@ namespace ProtoRes.Posing.Session
                         _lastError);
                 }
             }
+        }
+
+        private SolveOptions OptionsFor(int refineIterations)
+        {
+            var options = (_sessionOptions.DefaultOptions ?? new SolveOptions { ReturnGlobal = true }).Clone();
+            options.RefineIterations = refineIterations;
+            return options;
+        }
+
+        private static PosingPin[] CopyOf(IReadOnlyList<PosingPin> pins)
+        {
+            var copy = new PosingPin[pins.Count];
+            for (var i = 0; i < copy.Length; i++)
+                copy[i] = pins[i];
+            return copy;
+        }
+
+        // The request's tag, and which of its pins (effector i = pin i) the server could not meet.
+        private static RetargetedPose Label(RetargetedPose pose, long requestTag, PosingPin[] pins)
+        {
+            pose.RequestTag = requestTag;
+            var unmet = new List<PosingPin>(pose.UnmetEffectors.Count);
+            foreach (var index in pose.UnmetEffectors)
+                if (index >= 0 && index < pins.Length)
+                    unmet.Add(pins[index]);
+            pose.UnmetPins = unmet;
+            return pose;
         }
 
         private List<Effector> ToEffectors(IReadOnlyList<PosingPin> pins)
@@ -337,8 +391,16 @@ namespace ProtoRes.Posing.Session
                 foreach (var sequence in state.InFlight.Keys)
                     if (sequence <= pose.Sequence)
                         done.Add(sequence);
+                if (retargeted != null && state.Requests.TryGetValue(pose.Sequence, out var request))
+                    Label(retargeted, request.Tag, request.Pins);
+                foreach (var sequence in state.Requests.Keys)
+                    if (sequence <= pose.Sequence)
+                        done.Add(sequence);
                 foreach (var sequence in done)
+                {
                     state.InFlight.Remove(sequence);
+                    state.Requests.Remove(sequence);
+                }
                 if (_drag == session)
                     CopyCountersLocked(session);
             }
@@ -360,6 +422,7 @@ namespace ProtoRes.Posing.Session
                     return;
                 _storedStamp = stamp;
                 _pending = pose;
+                _lastSolved = pose.Source;
                 _latencyMs = (_clock.ElapsedTicks - sentTicks) * 1000.0 / Stopwatch.Frequency;
                 _lastError = null;
             }
@@ -444,6 +507,7 @@ namespace ProtoRes.Posing.Session
         private sealed class DragState
         {
             public readonly Dictionary<ulong, (long Stamp, long SentTicks)> InFlight = new Dictionary<ulong, (long Stamp, long SentTicks)>();
+            public readonly Dictionary<ulong, (long Tag, PosingPin[] Pins)> Requests = new Dictionary<ulong, (long Tag, PosingPin[] Pins)>();
             public ulong LastSent;
             public ulong Handled;
             public bool Failed;
