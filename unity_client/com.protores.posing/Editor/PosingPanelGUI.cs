@@ -1,5 +1,7 @@
 #nullable enable
 using System;
+using System.Collections.Generic;
+using ProtoRes.Posing.Editing;
 using ProtoRes.Posing.Session;
 using ProtoRes.Posing.Kinematics;
 using ProtoRes.Posing.Retargeting;
@@ -26,23 +28,30 @@ namespace ProtoRes.Posing.Editor
                 : $"σ = {sigma * (180f / Mathf.PI):0.##}°";
         }
 
-        /// <summary>Connection state, model, latency, counters, the last server error, and connect buttons.</summary>
-        public static void DrawStatus(ProtoResPosingRig rig)
+        /// <summary>The state the panel and inspector draw from, taken once per Layout event (<see cref="LayoutSnapshot{T}"/>).</summary>
+        public static PosingPanelState Capture(ProtoResPosingRig? rig)
         {
-            var connection = rig.Connection;
-            if (connection == null)
+            if (rig == null)
+                return PosingPanelState.Capture(null, false, null, null);
+            return PosingPanelState.Capture(rig.Connection, rig.IsConnecting, rig.ConnectionError, rig.LastAppliedPose);
+        }
+
+        /// <summary>Connection state, model, latency, counters, the last server error, and connect buttons, from one snapshot.</summary>
+        public static void DrawStatus(ProtoResPosingRig rig, PosingPanelState state)
+        {
+            var status = state.Status;
+            if (status == null)
             {
-                EditorGUILayout.LabelField("Server", rig.IsConnecting ? "connecting…" : "not connected");
-                if (!string.IsNullOrEmpty(rig.ConnectionError))
-                    EditorGUILayout.HelpBox(rig.ConnectionError, MessageType.Error);
-                using (new EditorGUI.DisabledScope(rig.IsConnecting))
+                EditorGUILayout.LabelField("Server", state.IsConnecting ? "connecting…" : "not connected");
+                if (!string.IsNullOrEmpty(state.ConnectionError))
+                    EditorGUILayout.HelpBox(state.ConnectionError, MessageType.Error);
+                using (new EditorGUI.DisabledScope(state.IsConnecting))
                 {
                     if (GUILayout.Button("Connect"))
                         _ = rig.ConnectAsync().ContinueWith(t => { _ = t.Exception; }, System.Threading.Tasks.TaskContinuationOptions.OnlyOnFaulted);
                 }
                 return;
             }
-            var status = connection.Status;
             EditorGUILayout.LabelField("Server", status.State + " · " + SafeAddress(rig));
             EditorGUILayout.LabelField("Model", status.ModelId);
             EditorGUILayout.LabelField("Latency", status.LatencyMilliseconds < 0 ? "–" : $"{status.LatencyMilliseconds:0.0} ms");
@@ -65,6 +74,18 @@ namespace ProtoRes.Posing.Editor
             }
         }
 
+        /// <summary>The pins the pose on screen could not reach (server's <c>unmet_effectors</c>), if any.</summary>
+        public static void DrawUnmet(PosingPanelState state)
+        {
+            if (state.UnmetPins.Count == 0)
+                return;
+            var names = new List<string>(state.UnmetPins.Count);
+            foreach (var pin in state.UnmetPins)
+                names.Add(pin.Bone + " · " + pin.Kind);
+            EditorGUILayout.HelpBox("Out of reach (met as closely as the other pins allow): " + string.Join(", ", names),
+                MessageType.Warning);
+        }
+
         /// <summary>The exact switch (refinement); returns true when changed (already recorded for Undo).</summary>
         public static bool DrawExact(ProtoResPosingRig rig)
         {
@@ -72,8 +93,8 @@ namespace ProtoRes.Posing.Editor
             var exact = EditorGUILayout.Toggle(new GUIContent("Exact", "Refine so strict pins are met exactly (slower)"), rig.Exact);
             if (!EditorGUI.EndChangeCheck())
                 return false;
-            Undo.RecordObject(rig, "ProtoRes Posing exact");
-            rig.Exact = exact;
+            using (PosingEdit.Of(rig, "ProtoRes Posing exact"))
+                rig.Exact = exact;
             return true;
         }
 
@@ -81,17 +102,18 @@ namespace ProtoRes.Posing.Editor
         /// One pin: enabled, looseness slider (with the tolerance it means) and weight. Returns
         /// Changed, Removed or None; changes are recorded for Undo on the rig.
         /// </summary>
-        public static PinEdit DrawPin(ProtoResPosingRig rig, PosingPinData pin)
+        public static PinEdit DrawPin(ProtoResPosingRig rig, PosingPinData pin, PosingPanelState state)
         {
             var edit = PinEdit.None;
             using (new EditorGUILayout.HorizontalScope())
             {
                 EditorGUI.BeginChangeCheck();
-                var enabled = EditorGUILayout.ToggleLeft(pin.bone + " · " + pin.kind, pin.enabled);
+                var unreachable = state.IsUnmet(pin.bone.ToString(), pin.kind) ? "  (out of reach)" : "";
+                var enabled = EditorGUILayout.ToggleLeft(pin.bone + " · " + pin.kind + unreachable, pin.enabled);
                 if (EditorGUI.EndChangeCheck())
                 {
-                    Undo.RecordObject(rig, "ProtoRes Posing pin");
-                    pin.enabled = enabled;
+                    using (PosingEdit.Of(rig, "ProtoRes Posing pin"))
+                        pin.enabled = enabled;
                     edit = PinEdit.Changed;
                 }
                 if (GUILayout.Button(new GUIContent("×", "Unpin"), GUILayout.Width(22f)))
@@ -99,8 +121,8 @@ namespace ProtoRes.Posing.Editor
             }
             if (edit == PinEdit.Removed)
             {
-                Undo.RecordObject(rig, "ProtoRes Posing unpin");
-                rig.Pins.Remove(pin);
+                using (PosingEdit.Of(rig, "ProtoRes Posing unpin"))
+                    rig.Pins.Remove(pin);
                 return edit;
             }
             using (new EditorGUI.IndentLevelScope())
@@ -112,10 +134,12 @@ namespace ProtoRes.Posing.Editor
                 var weight = EditorGUILayout.Slider("Weight", pin.weight, 0f, 1f);
                 if (EditorGUI.EndChangeCheck())
                 {
-                    Undo.RecordObject(rig, "ProtoRes Posing pin");
-                    pin.target = target;
-                    pin.looseness = looseness;
-                    pin.weight = weight;
+                    using (PosingEdit.Of(rig, "ProtoRes Posing pin"))
+                    {
+                        pin.target = target;
+                        pin.looseness = looseness;
+                        pin.weight = weight;
+                    }
                     edit = PinEdit.Changed;
                 }
             }

@@ -1,4 +1,5 @@
 #nullable enable
+using ProtoRes.Posing.Editing;
 using ProtoRes.Posing.Unity;
 using UnityEditor;
 using UnityEngine;
@@ -13,6 +14,8 @@ namespace ProtoRes.Posing.Editor
     [CustomEditor(typeof(ProtoResPosingRig))]
     public sealed class ProtoResPosingRigEditor : UnityEditor.Editor
     {
+        private LayoutSnapshot<PosingPanelState>? _state;
+
         /// <summary>Repaints while connected, so latency and counters stay live.</summary>
         public override bool RequiresConstantRepaint()
         {
@@ -24,6 +27,9 @@ namespace ProtoRes.Posing.Editor
         public override void OnInspectorGUI()
         {
             var rig = (ProtoResPosingRig)target;
+            // One snapshot per Layout: the status changes on pool threads between Layout and Repaint.
+            _state ??= new LayoutSnapshot<PosingPanelState>(() => PosingPanelGUI.Capture(target as ProtoResPosingRig));
+            var state = _state.For(Event.current.type == EventType.Layout);
             serializedObject.Update();
             EditorGUILayout.PropertyField(serializedObject.FindProperty("serverAddress"));
             EditorGUILayout.PropertyField(serializedObject.FindProperty("exactIterations"));
@@ -33,7 +39,8 @@ namespace ProtoRes.Posing.Editor
 
             EditorGUILayout.Space();
             EditorGUILayout.LabelField("Connection", EditorStyles.boldLabel);
-            PosingPanelGUI.DrawStatus(rig);
+            PosingPanelGUI.DrawStatus(rig, state);
+            PosingPanelGUI.DrawUnmet(state);
             var changed = PosingPanelGUI.DrawExact(rig);
 
             EditorGUILayout.Space();
@@ -41,19 +48,19 @@ namespace ProtoRes.Posing.Editor
             if (rig.Pins.Count == 0)
                 EditorGUILayout.HelpBox("No pins. Open the ProtoRes Posing tool (scene view toolbar) and click joint dots.", MessageType.Info);
             foreach (var pin in rig.Pins.ToArray())
-                changed |= PosingPanelGUI.DrawPin(rig, pin) != PinEdit.None;
+                changed |= PosingPanelGUI.DrawPin(rig, pin, state) != PinEdit.None;
             using (new EditorGUILayout.HorizontalScope())
             {
                 if (GUILayout.Button("Pin feet"))
                 {
-                    Undo.RecordObject(rig, "ProtoRes Posing pin feet");
-                    rig.PinFeet();
+                    using (PosingEdit.Of(rig, "ProtoRes Posing pin feet"))
+                        rig.PinFeet();
                     changed = true;
                 }
                 if (GUILayout.Button("Clear pins"))
                 {
-                    Undo.RecordObject(rig, "ProtoRes Posing clear pins");
-                    rig.Pins.Clear();
+                    using (PosingEdit.Of(rig, "ProtoRes Posing clear pins"))
+                        rig.Pins.Clear();
                 }
                 if (GUILayout.Button("Rebind rig"))
                     rig.Rebind();

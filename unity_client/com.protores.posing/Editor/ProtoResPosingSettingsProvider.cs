@@ -1,6 +1,7 @@
 #nullable enable
 using System;
 using System.Collections.Generic;
+using ProtoRes.Posing.Editing;
 using ProtoRes.Posing.LocalServer;
 using ProtoRes.Posing.Unity;
 using UnityEditor;
@@ -19,6 +20,9 @@ namespace ProtoRes.Posing.Editor
         private const string PagePath = "Project/ProtoRes Posing";
         private Vector2 _logScroll;
         private volatile bool _changed;
+        // The server's state, log and failure change on its reader threads: one snapshot per Layout.
+        private readonly LayoutSnapshot<LocalServerSnapshot> _server = new LayoutSnapshot<LocalServerSnapshot>(
+            () => LocalServerSnapshot.Capture(LocalServerHost.Current, LocalServerHost.IsRunning, LocalServerHost.StartError, 60));
 
         /// <summary>Creates the page (Unity calls <see cref="Create"/>).</summary>
         public ProtoResPosingSettingsProvider(string path, SettingsScope scope, IEnumerable<string>? keywords = null)
@@ -60,6 +64,7 @@ namespace ProtoRes.Posing.Editor
         public override void OnGUI(string searchContext)
         {
             var settings = ProtoResPosingSettings.instance;
+            var server = _server.For(Event.current.type == EventType.Layout);
             EditorGUILayout.LabelField("Server", EditorStyles.boldLabel);
             EditorGUI.BeginChangeCheck();
             var address = EditorGUILayout.DelayedTextField(
@@ -113,23 +118,22 @@ namespace ProtoRes.Posing.Editor
                 EditorGUILayout.HelpBox(error.Message, MessageType.Error);
             }
 
-            var server = LocalServerHost.Current;
             using (new EditorGUILayout.HorizontalScope())
             {
-                using (new EditorGUI.DisabledScope(LocalServerHost.IsRunning))
+                using (new EditorGUI.DisabledScope(server.IsRunning))
                 {
                     if (GUILayout.Button("Start"))
                         LocalServerHost.Start();
                 }
-                using (new EditorGUI.DisabledScope(!LocalServerHost.IsRunning))
+                using (new EditorGUI.DisabledScope(!server.IsRunning))
                 {
                     if (GUILayout.Button("Stop"))
                         LocalServerHost.Stop();
                 }
             }
-            if (LocalServerHost.StartError != null)
-                EditorGUILayout.HelpBox(LocalServerHost.StartError, MessageType.Error);
-            if (server == null)
+            if (server.StartError != null)
+                EditorGUILayout.HelpBox(server.StartError, MessageType.Error);
+            if (!server.HasServer)
                 return;
 
             EditorGUILayout.LabelField("State", server.State + (server.ProcessId.HasValue ? "  (pid " + server.ProcessId.Value + ")" : ""));
@@ -140,12 +144,12 @@ namespace ProtoRes.Posing.Editor
                 if (!SameAddress(ready, settings.ServerAddress) && GUILayout.Button("Use " + ready + " as the server address"))
                     settings.ServerAddress = ready.ToString().TrimEnd('/');
             }
-            if (server.State == LocalServerState.Failed && server.Ready.Exception != null)
-                EditorGUILayout.HelpBox(server.Ready.Exception.InnerException?.Message ?? server.Ready.Exception.Message, MessageType.Error);
+            if (server.Failure != null)
+                EditorGUILayout.HelpBox(server.Failure, MessageType.Error);
 
             EditorGUILayout.LabelField("Log (newest last)");
             _logScroll = EditorGUILayout.BeginScrollView(_logScroll, GUILayout.Height(200f));
-            EditorGUILayout.SelectableLabel(server.Log.TailText(60), EditorStyles.wordWrappedMiniLabel, GUILayout.ExpandHeight(true));
+            EditorGUILayout.SelectableLabel(server.LogTail, EditorStyles.wordWrappedMiniLabel, GUILayout.ExpandHeight(true));
             EditorGUILayout.EndScrollView();
         }
 

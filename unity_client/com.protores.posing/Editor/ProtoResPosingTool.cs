@@ -1,6 +1,7 @@
 #nullable enable
 using System;
 using System.Collections.Generic;
+using ProtoRes.Posing.Editing;
 using ProtoRes.Posing.Session;
 using ProtoRes.Posing.Retargeting;
 using ProtoRes.Posing.Unity;
@@ -21,16 +22,20 @@ namespace ProtoRes.Posing.Editor
     [EditorTool("ProtoRes Posing", typeof(ProtoResPosingRig))]
     public sealed class ProtoResPosingTool : EditorTool
     {
-        private static readonly TimeSpan LastAnswerWait = TimeSpan.FromMilliseconds(300);
+        // Clear of the Tools overlay docked at the left edge by default.
+        private static readonly Rect PanelArea = new Rect(60f, 10f, 330f, 420f);
         private static readonly Color FreeDot = new Color(0.85f, 0.85f, 0.85f, 0.9f);
         private static readonly Color PinnedDot = new Color(1f, 0.55f, 0.1f, 1f);
         private static readonly Color ActiveDot = new Color(1f, 0.9f, 0.1f, 1f);
+        private static readonly Color UnreachableDot = new Color(0.95f, 0.15f, 0.15f, 1f);
         private static readonly Color LookLine = new Color(0.3f, 0.8f, 1f, 1f);
 
         private ProtoResPosingRig? _rig;
         private HumanBodyBones? _activeBone;
         private bool _dragging;
-        private int _undoGroup;
+        private LayoutSnapshot<PosingPanelState>? _panelState;
+        // The panel box as last drawn (GUI coordinates); until then the whole area.
+        private Rect _panelRect = PanelArea;
         private string? _toolError;
         private volatile bool _repaintRequested;
         private PosingConnection? _watched;
@@ -129,7 +134,8 @@ namespace ProtoRes.Posing.Editor
             if (rig == null)
                 return;
             // A handle let go outside the scene view never delivers MouseUp to us.
-            if (_dragging && GUIUtility.hotControl == 0)
+            // ... nor does an undo in the middle of a drag (the ledger forgot the drag's group).
+            if (_dragging && (GUIUtility.hotControl == 0 || PosingEditorSolver.Ledger.State != UndoGroupState.Dragging))
                 EndDrag(rig);
             var applied = PosingEditorSolver.ApplyPendingWithUndo(rig);
             if (applied || _repaintRequested)
@@ -153,6 +159,14 @@ namespace ProtoRes.Posing.Editor
                 Detach();
                 Attach(rig);
             }
+            var evt = Event.current;
+            // One snapshot per Layout, reused by the Repaint and mouse events after it (IMGUI
+            // needs the same controls in each); the rig is read through a field so the snapshot
+            // follows a rig switch.
+            _panelState ??= new LayoutSnapshot<PosingPanelState>(() => PosingPanelGUI.Capture(_rig));
+            var state = _panelState.For(evt.type == EventType.Layout);
+            var mouse = evt.mousePosition;
+            var overPanel = ScenePick.OverPanel(mouse.x, mouse.y, _panelRect.x, _panelRect.y, _panelRect.width, _panelRect.height);
             HumanoidRigBinding binding;
             try
             {
@@ -161,22 +175,21 @@ namespace ProtoRes.Posing.Editor
             catch (InvalidOperationException error)
             {
                 _toolError = error.Message;
-                DrawPanel(rig);
+                DrawPanel(rig, state, overPanel);
                 return;
             }
 
-            DrawDots(rig, binding);
+            DrawDots(rig, binding, state, overPanel);
             if (_activeBone.HasValue)
                 DrawActiveHandles(rig, binding, _activeBone.Value);
 
-            var evt = Event.current;
             if (_dragging && evt.rawType == EventType.MouseUp)
                 EndDrag(rig);
 
-            DrawPanel(rig);
+            DrawPanel(rig, state, overPanel);
         }
 
-        private void DrawDots(ProtoResPosingRig rig, HumanoidRigBinding binding)
+        private void DrawDots(ProtoResPosingRig rig, HumanoidRigBinding binding, PosingPanelState state, bool overPanel)
         {
             var evt = Event.current;
             for (var i = 0; i < binding.Transforms.Count; i++)
@@ -191,7 +204,9 @@ namespace ProtoRes.Posing.Editor
                 switch (evt.GetTypeForControl(id))
                 {
                     case EventType.Layout:
-                        HandleUtility.AddControl(id, HandleUtility.DistanceToCircle(position, size));
+                        // The selected joint's handles sit on its dot: they win (no accidental unpin).
+                        var selectedWithHandles = _activeBone == bone && HasEnabledPins(rig, bone);
+                        HandleUtility.AddControl(id, ScenePick.DotDistance(HandleUtility.DistanceToCircle(position, size), overPanel, selectedWithHandles));
                         break;
                     case EventType.MouseDown:
                         if (HandleUtility.nearestControl == id && evt.button == 0 && !evt.alt)
@@ -202,7 +217,9 @@ namespace ProtoRes.Posing.Editor
                         break;
                     case EventType.Repaint:
                         var pinned = HasPins(rig, bone);
-                        Handles.color = _activeBone == bone ? ActiveDot : pinned ? PinnedDot : FreeDot;
+                        Handles.color = state.IsUnmet(bone.ToString()) ? UnreachableDot
+                            : _activeBone == bone ? ActiveDot
+                            : pinned ? PinnedDot : FreeDot;
                         Handles.DotHandleCap(id, position, Quaternion.identity, pinned ? size * 1.3f : size, EventType.Repaint);
                         break;
                 }
@@ -217,6 +234,14 @@ namespace ProtoRes.Posing.Editor
             return false;
         }
 
+        private static bool HasEnabledPins(ProtoResPosingRig rig, HumanBodyBones bone)
+        {
+            foreach (var pin in rig.Pins)
+                if (pin.bone == bone && pin.enabled)
+                    return true;
+            return false;
+        }
+
         private void OnDotClicked(ProtoResPosingRig rig, HumanBodyBones bone)
         {
             if (HasPins(rig, bone))
@@ -226,17 +251,18 @@ namespace ProtoRes.Posing.Editor
                     _activeBone = bone;
                     return;
                 }
-                Undo.RecordObject(rig, "ProtoRes Posing unpin " + bone);
-                rig.Pins.RemoveAll(pin => pin.bone == bone);
+                // Reached only when the selected joint shows no handle (its pins are disabled).
+                using (PosingEdit.Of(rig, "ProtoRes Posing unpin " + bone))
+                    rig.Pins.RemoveAll(pin => pin.bone == bone);
                 _activeBone = null;
             }
             else
             {
-                Undo.RecordObject(rig, "ProtoRes Posing pin " + bone);
-                rig.AddPinAtCurrentPose(bone, PinKind.Position);
+                using (PosingEdit.Of(rig, "ProtoRes Posing pin " + bone))
+                    rig.AddPinAtCurrentPose(bone, PinKind.Position);
                 _activeBone = bone;
             }
-            // The pose follows in the same undo step when the answer comes quickly.
+            // The pose follows in the same undo step, applied when the answer comes.
             PosingEditorSolver.SolveNow(rig);
         }
 
@@ -264,13 +290,13 @@ namespace ProtoRes.Posing.Editor
                             BeginDragIfNeeded(rig);
                             if (pin.target != null)
                             {
-                                Undo.RecordObject(pin.target, "ProtoRes Posing move target");
-                                pin.target.position = moved;
+                                using (PosingEdit.Of(pin.target, "ProtoRes Posing move target"))
+                                    pin.target.position = moved;
                             }
                             else
                             {
-                                Undo.RecordObject(rig, "ProtoRes Posing move pin");
-                                pin.position = binding.SceneToCharacter(moved);
+                                using (PosingEdit.Of(rig, "ProtoRes Posing move pin"))
+                                    pin.position = binding.SceneToCharacter(moved);
                             }
                             Stream(rig);
                         }
@@ -287,13 +313,13 @@ namespace ProtoRes.Posing.Editor
                             BeginDragIfNeeded(rig);
                             if (pin.target != null)
                             {
-                                Undo.RecordObject(pin.target, "ProtoRes Posing turn target");
-                                pin.target.rotation = turned;
+                                using (PosingEdit.Of(pin.target, "ProtoRes Posing turn target"))
+                                    pin.target.rotation = turned;
                             }
                             else
                             {
-                                Undo.RecordObject(rig, "ProtoRes Posing turn pin");
-                                pin.rotation = binding.SceneToCharacter(turned);
+                                using (PosingEdit.Of(rig, "ProtoRes Posing turn pin"))
+                                    pin.rotation = binding.SceneToCharacter(turned);
                             }
                             Stream(rig);
                         }
@@ -311,13 +337,13 @@ namespace ProtoRes.Posing.Editor
                             BeginDragIfNeeded(rig);
                             if (pin.target != null)
                             {
-                                Undo.RecordObject(pin.target, "ProtoRes Posing move look target");
-                                pin.target.position = moved;
+                                using (PosingEdit.Of(pin.target, "ProtoRes Posing move look target"))
+                                    pin.target.position = moved;
                             }
                             else
                             {
-                                Undo.RecordObject(rig, "ProtoRes Posing move look target");
-                                pin.lookAtPosition = binding.SceneToCharacter(moved);
+                                using (PosingEdit.Of(rig, "ProtoRes Posing move look target"))
+                                    pin.lookAtPosition = binding.SceneToCharacter(moved);
                             }
                             Stream(rig);
                         }
@@ -333,9 +359,7 @@ namespace ProtoRes.Posing.Editor
                 return;
             _dragging = true;
             // One group for the whole drag: every pin change and every applied answer, collapsed at the end.
-            Undo.IncrementCurrentGroup();
-            _undoGroup = Undo.GetCurrentGroup();
-            Undo.SetCurrentGroupName("ProtoRes Posing drag");
+            PosingEditorSolver.BeginDrag(rig);
             try
             {
                 rig.Connection?.BeginDrag();
@@ -353,7 +377,7 @@ namespace ProtoRes.Posing.Editor
                 return;
             try
             {
-                connection.Send(rig.BuildPins(), rig.RefineIterations);
+                connection.Send(rig.BuildPins(), rig.RefineIterations, PosingEditorSolver.Ledger.IssueRequest());
                 _toolError = null;
             }
             catch (Exception error) when (error is ArgumentException || error is InvalidOperationException || error is ObjectDisposedException)
@@ -365,41 +389,52 @@ namespace ProtoRes.Posing.Editor
         private void EndDrag(ProtoResPosingRig rig)
         {
             _dragging = false;
-            var connection = rig.Connection;
-            if (connection != null)
-            {
-                // Wait briefly for the answer to the last request so it joins this drag's undo step.
-                connection.EndDrag(LastAnswerWait);
-                PosingEditorSolver.ApplyPendingWithUndo(rig);
-            }
-            Undo.CollapseUndoOperations(_undoGroup);
+            // No wait on the main thread: the drag's group stays open a moment for the last answer,
+            // which the editor loop applies into it when it comes.
+            rig.Connection?.EndDrag(TimeSpan.Zero);
+            PosingEditorSolver.EndDrag();
         }
 
-        private void DrawPanel(ProtoResPosingRig rig)
+        private void DrawPanel(ProtoResPosingRig rig, PosingPanelState state, bool overPanel)
         {
+            var evt = Event.current;
+            // Claim the mouse over the panel (registered last, so it wins ties at distance 0):
+            // rect selection, dots and handles behind it then ignore the click.
+            var panelId = GUIUtility.GetControlID(FocusType.Passive);
+            var panelEvent = evt.GetTypeForControl(panelId);
+            if (panelEvent == EventType.Layout)
+                HandleUtility.AddControl(panelId, ScenePick.PanelDistance(overPanel));
             Handles.BeginGUI();
-            // Clear of the Tools overlay docked at the left edge by default.
-            GUILayout.BeginArea(new Rect(60f, 10f, 330f, 420f));
+            GUILayout.BeginArea(PanelArea);
             using (new GUILayout.VerticalScope(EditorStyles.helpBox))
             {
                 GUILayout.Label("ProtoRes Posing", EditorStyles.boldLabel);
                 if (!string.IsNullOrEmpty(_toolError))
                     EditorGUILayout.HelpBox(_toolError, MessageType.Warning);
-                PosingPanelGUI.DrawStatus(rig);
+                PosingPanelGUI.DrawStatus(rig, state);
                 if (rig.Connection != null && _watched != rig.Connection)
                     Watch(rig.Connection);
+                PosingPanelGUI.DrawUnmet(state);
                 if (PosingPanelGUI.DrawExact(rig))
                     PosingEditorSolver.SolveNow(rig);
                 if (_activeBone.HasValue)
-                    DrawActiveBoneControls(rig, _activeBone.Value);
+                    DrawActiveBoneControls(rig, _activeBone.Value, state);
                 else
                     GUILayout.Label("Click a joint dot to pin it.", EditorStyles.miniLabel);
             }
+            if (evt.type == EventType.Repaint)
+            {
+                var box = GUILayoutUtility.GetLastRect();
+                _panelRect = new Rect(PanelArea.x + box.x, PanelArea.y + box.y, box.width, box.height);
+            }
             GUILayout.EndArea();
             Handles.EndGUI();
+            // A click on the panel's background (not on one of its controls) goes nowhere else.
+            if (evt.GetTypeForControl(panelId) == EventType.MouseDown && HandleUtility.nearestControl == panelId)
+                evt.Use();
         }
 
-        private void DrawActiveBoneControls(ProtoResPosingRig rig, HumanBodyBones bone)
+        private void DrawActiveBoneControls(ProtoResPosingRig rig, HumanBodyBones bone, PosingPanelState state)
         {
             EditorGUILayout.Space();
             GUILayout.Label(bone.ToString(), EditorStyles.boldLabel);
@@ -408,7 +443,7 @@ namespace ProtoRes.Posing.Editor
             {
                 if (pin.bone != bone)
                     continue;
-                changed |= PosingPanelGUI.DrawPin(rig, pin) != PinEdit.None;
+                changed |= PosingPanelGUI.DrawPin(rig, pin, state) != PinEdit.None;
             }
             using (new EditorGUILayout.HorizontalScope())
             {
@@ -418,8 +453,8 @@ namespace ProtoRes.Posing.Editor
                     {
                         if (GUILayout.Button("+ " + kind))
                         {
-                            Undo.RecordObject(rig, "ProtoRes Posing pin " + bone);
-                            rig.AddPinAtCurrentPose(bone, kind);
+                            using (PosingEdit.Of(rig, "ProtoRes Posing pin " + bone))
+                                rig.AddPinAtCurrentPose(bone, kind);
                             changed = true;
                         }
                     }

@@ -141,6 +141,8 @@ namespace UnityEditor
 
     public class Undo
     {
+        public delegate void UndoRedoCallback();
+        public static UndoRedoCallback? undoRedoPerformed;
         public static void RecordObject(Object objectToUndo, string name) => throw new NotImplementedException("compile-check stub");
         public static void RecordObjects(Object[] objectsToUndo, string name) => throw new NotImplementedException("compile-check stub");
         public static void IncrementCurrentGroup() => throw new NotImplementedException("compile-check stub");

@@ -125,6 +125,10 @@ namespace UnityEngine
     public struct Rect
     {
         public Rect(float x, float y, float width, float height) => throw new NotImplementedException("compile-check stub");
+        public float x { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
+        public float y { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
+        public float width { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
+        public float height { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
     }
 
     public struct Mathf

@@ -28,6 +28,8 @@ namespace UnityEngine
     {
         public static Event current => throw new NotImplementedException("compile-check stub");
         public EventType rawType => throw new NotImplementedException("compile-check stub");
+        public EventType type { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
+        public Vector2 mousePosition { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
         public int button => throw new NotImplementedException("compile-check stub");
         public bool alt => throw new NotImplementedException("compile-check stub");
         public EventType GetTypeForControl(int controlID) => throw new NotImplementedException("compile-check stub");
@@ -60,6 +62,11 @@ namespace UnityEngine
             protected abstract void CloseScope();
             public void Dispose() => throw new NotImplementedException("compile-check stub");
         }
+    }
+
+    public class GUILayoutUtility
+    {
+        public static Rect GetLastRect() => throw new NotImplementedException("compile-check stub");
     }
 
     public class GUILayout
