@@ -1,0 +1,24 @@
+using System;
+using System.Threading;
+using System.Threading.Tasks;
+using ProtoRes.Posing.Client;
+
+namespace ProtoRes.Posing.Tests.Editing
+{
+    /// <summary>A clock that moves only when told (<see cref="Advance"/>).</summary>
+    public sealed class ManualClock : IClock
+    {
+        /// <inheritdoc />
+        public DateTime UtcNow { get; private set; } = new DateTime(2026, 1, 1, 0, 0, 0, DateTimeKind.Utc);
+
+        /// <summary>Moves the time on.</summary>
+        public void Advance(TimeSpan by) => UtcNow += by;
+
+        /// <inheritdoc />
+        public Task Delay(TimeSpan delay, CancellationToken cancellationToken)
+        {
+            Advance(delay);
+            return Task.CompletedTask;
+        }
+    }
+}
