@@ -36,6 +36,11 @@ namespace ProtoRes.Posing.Editor
         private LayoutSnapshot<PosingPanelState>? _panelState;
         // The panel box as last drawn (GUI coordinates); until then the whole area.
         private Rect _panelRect = PanelArea;
+        // What the panel draws, frozen at each Layout: a click on a dot (or a drag's error) changes
+        // these before the panel is drawn in the same event, and IMGUI needs Layout's controls.
+        private HumanBodyBones? _panelBone;
+        private PosingPinData[] _panelPins = Array.Empty<PosingPinData>();
+        private string? _panelError;
         private string? _toolError;
         private volatile bool _repaintRequested;
         private PosingConnection? _watched;
@@ -165,6 +170,12 @@ namespace ProtoRes.Posing.Editor
             // follows a rig switch.
             _panelState ??= new LayoutSnapshot<PosingPanelState>(() => PosingPanelGUI.Capture(_rig));
             var state = _panelState.For(evt.type == EventType.Layout);
+            if (evt.type == EventType.Layout)
+            {
+                _panelBone = _activeBone;
+                _panelPins = _activeBone.HasValue ? rig.Pins.FindAll(pin => pin.bone == _activeBone.Value).ToArray() : Array.Empty<PosingPinData>();
+                _panelError = _toolError;
+            }
             var mouse = evt.mousePosition;
             var overPanel = ScenePick.OverPanel(mouse.x, mouse.y, _panelRect.x, _panelRect.y, _panelRect.width, _panelRect.height);
             HumanoidRigBinding binding;
@@ -409,16 +420,16 @@ namespace ProtoRes.Posing.Editor
             using (new GUILayout.VerticalScope(EditorStyles.helpBox))
             {
                 GUILayout.Label("ProtoRes Posing", EditorStyles.boldLabel);
-                if (!string.IsNullOrEmpty(_toolError))
-                    EditorGUILayout.HelpBox(_toolError, MessageType.Warning);
+                if (!string.IsNullOrEmpty(_panelError))
+                    EditorGUILayout.HelpBox(_panelError, MessageType.Warning);
                 PosingPanelGUI.DrawStatus(rig, state);
                 if (rig.Connection != null && _watched != rig.Connection)
                     Watch(rig.Connection);
                 PosingPanelGUI.DrawUnmet(state);
                 if (PosingPanelGUI.DrawExact(rig))
                     PosingEditorSolver.SolveNow(rig);
-                if (_activeBone.HasValue)
-                    DrawActiveBoneControls(rig, _activeBone.Value, state);
+                if (_panelBone.HasValue)
+                    DrawActiveBoneControls(rig, _panelBone.Value, state);
                 else
                     GUILayout.Label("Click a joint dot to pin it.", EditorStyles.miniLabel);
             }
@@ -439,12 +450,8 @@ namespace ProtoRes.Posing.Editor
             EditorGUILayout.Space();
             GUILayout.Label(bone.ToString(), EditorStyles.boldLabel);
             var changed = false;
-            foreach (var pin in rig.Pins.ToArray())
-            {
-                if (pin.bone != bone)
-                    continue;
+            foreach (var pin in _panelPins)
                 changed |= PosingPanelGUI.DrawPin(rig, pin, state) != PinEdit.None;
-            }
             using (new EditorGUILayout.HorizontalScope())
             {
                 foreach (PinKind kind in Enum.GetValues(typeof(PinKind)))
