@@ -84,6 +84,9 @@ namespace ProtoRes.Posing.Tests.Session
             Assert.Equal(9, pose.RequestTag);
             Assert.NotNull(pose.Source!.GlobalPositions);
             Assert.Empty(pose.UnmetPins);
+            Assert.Empty(PosingPanelState.Capture(connection, false, null, pose).UnmetPins);
+            connection.Dispose();
+            Assert.False(PosingPanelState.Capture(connection, false, null, pose).IsConnected);
         }
 
         [Fact]
@@ -98,6 +101,11 @@ namespace ProtoRes.Posing.Tests.Session
             Assert.Contains(pose.UnmetPins, pin => pin.Bone == "RightHand" && pin.Kind == PinKind.Position);
             Assert.DoesNotContain(pose.UnmetPins, pin => pin.Bone == "LeftFoot");
             Assert.Equal(pose.UnmetEffectors.ToArray(), pose.Source!.UnmetEffectors.ToArray());
+            // What the panel and the dots draw from.
+            var state = PosingPanelState.Capture(connection, false, null, pose);
+            Assert.True(state.IsConnected);
+            Assert.True(state.IsUnmet("RightHand", PinKind.Position));
+            Assert.False(state.IsUnmet("LeftFoot"));
 
             // The same on the stream.
             connection.BeginDrag();
