@@ -23,6 +23,10 @@ namespace ProtoRes.Posing.Editor
         // The server's state, log and failure change on its reader threads: one snapshot per Layout.
         private readonly LayoutSnapshot<LocalServerSnapshot> _server = new LayoutSnapshot<LocalServerSnapshot>(
             () => LocalServerSnapshot.Capture(LocalServerHost.Current, LocalServerHost.IsRunning, LocalServerHost.StartError, 60));
+        // A delayed field commits in a key event: its message boxes follow at the next Layout.
+        private readonly LayoutSnapshot<SettingsPageChecks> _checks = new LayoutSnapshot<SettingsPageChecks>(() =>
+            SettingsPageChecks.Capture(ProtoResPosingSettings.instance.ServerAddress, PosingServerDefaults.ParseAddress,
+                ProtoResPosingSettings.instance.LocalServerCommandLine));
 
         /// <summary>Creates the page (Unity calls <see cref="Create"/>).</summary>
         public ProtoResPosingSettingsProvider(string path, SettingsScope scope, IEnumerable<string>? keywords = null)
@@ -64,24 +68,19 @@ namespace ProtoRes.Posing.Editor
         public override void OnGUI(string searchContext)
         {
             var settings = ProtoResPosingSettings.instance;
-            var server = _server.For(Event.current.type == EventType.Layout);
+            var layout = Event.current.type == EventType.Layout;
+            var server = _server.For(layout);
+            var checks = _checks.For(layout);
             EditorGUILayout.LabelField("Server", EditorStyles.boldLabel);
             EditorGUI.BeginChangeCheck();
             var address = EditorGUILayout.DelayedTextField(
                 new GUIContent("Address", "http://HOST:PORT of protores serve; rigs with an empty address use this"), settings.ServerAddress);
             if (EditorGUI.EndChangeCheck())
                 settings.ServerAddress = address;
-            try
-            {
-                var uri = PosingServerDefaults.ParseAddress(settings.ServerAddress);
-                if (uri.Host == "localhost")
-                    EditorGUILayout.HelpBox("Use 127.0.0.1 rather than localhost: localhost may resolve to ::1, and the server binds IPv4 loopback.",
-                        MessageType.Warning);
-            }
-            catch (FormatException error)
-            {
-                EditorGUILayout.HelpBox(error.Message, MessageType.Error);
-            }
+            if (checks.AddressWarning != null)
+                EditorGUILayout.HelpBox(checks.AddressWarning, MessageType.Warning);
+            if (checks.AddressError != null)
+                EditorGUILayout.HelpBox(checks.AddressError, MessageType.Error);
 
             EditorGUI.BeginChangeCheck();
             var token = EditorGUILayout.PasswordField(new GUIContent("Token", "Sent as 'authorization: Bearer TOKEN'; empty = none"),
@@ -109,14 +108,8 @@ namespace ProtoRes.Posing.Editor
                 settings.LocalServerWorkingDirectory = workingDirectory;
                 settings.RestartLocalServerAfterReload = restart;
             }
-            try
-            {
-                LocalServerCommand.Parse(settings.LocalServerCommandLine);
-            }
-            catch (FormatException error)
-            {
-                EditorGUILayout.HelpBox(error.Message, MessageType.Error);
-            }
+            if (checks.CommandError != null)
+                EditorGUILayout.HelpBox(checks.CommandError, MessageType.Error);
 
             using (new EditorGUILayout.HorizontalScope())
             {

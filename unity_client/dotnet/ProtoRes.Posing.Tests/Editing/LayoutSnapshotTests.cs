@@ -63,6 +63,27 @@ namespace ProtoRes.Posing.Tests.Editing
             Assert.False(state.IsUnmet("LeftHand"));
         }
 
+        private static Uri Parse(string address) =>
+            Uri.TryCreate(address, UriKind.Absolute, out var uri) && (uri.Scheme == "http" || uri.Scheme == "https")
+                ? uri
+                : throw new FormatException($"'{address}' is not a server address");
+
+        [Fact]
+        public void TheSettingsPageChecksWhatWasTyped()
+        {
+            var good = SettingsPageChecks.Capture("http://127.0.0.1:50051", Parse, "protores serve --port 0");
+            Assert.Null(good.AddressError);
+            Assert.Null(good.AddressWarning);
+            Assert.Null(good.CommandError);
+
+            var local = SettingsPageChecks.Capture("http://localhost:50051", Parse, "protores serve");
+            Assert.Contains("127.0.0.1", local.AddressWarning);
+
+            var bad = SettingsPageChecks.Capture("127.0.0.1", Parse, "protores \"unclosed");
+            Assert.Contains("not a server address", bad.AddressError);
+            Assert.NotNull(bad.CommandError);
+        }
+
         [Fact]
         public void ALocalServerSnapshotWithoutAServerShowsOnlyTheHost()
         {
