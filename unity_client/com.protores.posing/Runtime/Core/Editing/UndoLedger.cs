@@ -16,7 +16,9 @@ namespace ProtoRes.Posing.Editing
     /// undo group ids in, calls <see cref="UndoRedoPerformed"/> from <c>Undo.undoRedoPerformed</c>,
     /// tags each request with <see cref="IssueRequest"/>, asks <see cref="Accept"/> for each answer
     /// and collapses the group <see cref="TryCloseDue"/> or <see cref="Close"/> hands back. Not
-    /// thread-safe by design: the editor calls it from the main thread only.
+    /// thread-safe by design: the editor calls it from the main thread only. A settling group is
+    /// collapsed from its first id to the current one, so an unrelated edit made inside the short
+    /// window (before the answer) would join the posing step; the window is kept short for that.
     /// </remarks>
     public sealed class UndoLedger
     {
