@@ -1,6 +1,7 @@
 #nullable enable
 using System;
 using System.Collections.Generic;
+using ProtoRes.Posing.Editing;
 using ProtoRes.Posing.LocalServer;
 using ProtoRes.Posing.Unity;
 using UnityEditor;
@@ -19,6 +20,13 @@ namespace ProtoRes.Posing.Editor
         private const string PagePath = "Project/ProtoRes Posing";
         private Vector2 _logScroll;
         private volatile bool _changed;
+        // The server's state, log and failure change on its reader threads: one snapshot per Layout.
+        private readonly LayoutSnapshot<LocalServerSnapshot> _server = new LayoutSnapshot<LocalServerSnapshot>(
+            () => LocalServerSnapshot.Capture(LocalServerHost.Current, LocalServerHost.IsRunning, LocalServerHost.StartError, 60));
+        // A delayed field commits in a key event: its message boxes follow at the next Layout.
+        private readonly LayoutSnapshot<SettingsPageChecks> _checks = new LayoutSnapshot<SettingsPageChecks>(() =>
+            SettingsPageChecks.Capture(ProtoResPosingSettings.instance.ServerAddress, PosingServerDefaults.ParseAddress,
+                ProtoResPosingSettings.instance.LocalServerCommandLine));
 
         /// <summary>Creates the page (Unity calls <see cref="Create"/>).</summary>
         public ProtoResPosingSettingsProvider(string path, SettingsScope scope, IEnumerable<string>? keywords = null)
@@ -60,23 +68,19 @@ namespace ProtoRes.Posing.Editor
         public override void OnGUI(string searchContext)
         {
             var settings = ProtoResPosingSettings.instance;
+            var layout = Event.current.type == EventType.Layout;
+            var server = _server.For(layout);
+            var checks = _checks.For(layout);
             EditorGUILayout.LabelField("Server", EditorStyles.boldLabel);
             EditorGUI.BeginChangeCheck();
             var address = EditorGUILayout.DelayedTextField(
                 new GUIContent("Address", "http://HOST:PORT of protores serve; rigs with an empty address use this"), settings.ServerAddress);
             if (EditorGUI.EndChangeCheck())
                 settings.ServerAddress = address;
-            try
-            {
-                var uri = PosingServerDefaults.ParseAddress(settings.ServerAddress);
-                if (uri.Host == "localhost")
-                    EditorGUILayout.HelpBox("Use 127.0.0.1 rather than localhost: localhost may resolve to ::1, and the server binds IPv4 loopback.",
-                        MessageType.Warning);
-            }
-            catch (FormatException error)
-            {
-                EditorGUILayout.HelpBox(error.Message, MessageType.Error);
-            }
+            if (checks.AddressWarning != null)
+                EditorGUILayout.HelpBox(checks.AddressWarning, MessageType.Warning);
+            if (checks.AddressError != null)
+                EditorGUILayout.HelpBox(checks.AddressError, MessageType.Error);
 
             EditorGUI.BeginChangeCheck();
             var token = EditorGUILayout.PasswordField(new GUIContent("Token", "Sent as 'authorization: Bearer TOKEN'; empty = none"),
@@ -104,32 +108,25 @@ namespace ProtoRes.Posing.Editor
                 settings.LocalServerWorkingDirectory = workingDirectory;
                 settings.RestartLocalServerAfterReload = restart;
             }
-            try
-            {
-                LocalServerCommand.Parse(settings.LocalServerCommandLine);
-            }
-            catch (FormatException error)
-            {
-                EditorGUILayout.HelpBox(error.Message, MessageType.Error);
-            }
+            if (checks.CommandError != null)
+                EditorGUILayout.HelpBox(checks.CommandError, MessageType.Error);
 
-            var server = LocalServerHost.Current;
             using (new EditorGUILayout.HorizontalScope())
             {
-                using (new EditorGUI.DisabledScope(LocalServerHost.IsRunning))
+                using (new EditorGUI.DisabledScope(server.IsRunning))
                 {
                     if (GUILayout.Button("Start"))
                         LocalServerHost.Start();
                 }
-                using (new EditorGUI.DisabledScope(!LocalServerHost.IsRunning))
+                using (new EditorGUI.DisabledScope(!server.IsRunning))
                 {
                     if (GUILayout.Button("Stop"))
                         LocalServerHost.Stop();
                 }
             }
-            if (LocalServerHost.StartError != null)
-                EditorGUILayout.HelpBox(LocalServerHost.StartError, MessageType.Error);
-            if (server == null)
+            if (server.StartError != null)
+                EditorGUILayout.HelpBox(server.StartError, MessageType.Error);
+            if (!server.HasServer)
                 return;
 
             EditorGUILayout.LabelField("State", server.State + (server.ProcessId.HasValue ? "  (pid " + server.ProcessId.Value + ")" : ""));
@@ -140,12 +137,12 @@ namespace ProtoRes.Posing.Editor
                 if (!SameAddress(ready, settings.ServerAddress) && GUILayout.Button("Use " + ready + " as the server address"))
                     settings.ServerAddress = ready.ToString().TrimEnd('/');
             }
-            if (server.State == LocalServerState.Failed && server.Ready.Exception != null)
-                EditorGUILayout.HelpBox(server.Ready.Exception.InnerException?.Message ?? server.Ready.Exception.Message, MessageType.Error);
+            if (server.Failure != null)
+                EditorGUILayout.HelpBox(server.Failure, MessageType.Error);
 
             EditorGUILayout.LabelField("Log (newest last)");
             _logScroll = EditorGUILayout.BeginScrollView(_logScroll, GUILayout.Height(200f));
-            EditorGUILayout.SelectableLabel(server.Log.TailText(60), EditorStyles.wordWrappedMiniLabel, GUILayout.ExpandHeight(true));
+            EditorGUILayout.SelectableLabel(server.LogTail, EditorStyles.wordWrappedMiniLabel, GUILayout.ExpandHeight(true));
             EditorGUILayout.EndScrollView();
         }
 
