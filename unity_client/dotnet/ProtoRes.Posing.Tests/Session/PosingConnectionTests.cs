@@ -7,6 +7,7 @@ using System.Net.Http;
 using System.Numerics;
 using System.Threading;
 using System.Threading.Tasks;
+using ProtoRes.Posing.Client;
 using ProtoRes.Posing.Session;
 using ProtoRes.Posing.Kinematics;
 using ProtoRes.Posing.Retargeting;
@@ -66,7 +67,7 @@ namespace ProtoRes.Posing.Tests.Session
         {
             using var connection = await ConnectAsync();
             Assert.False(string.IsNullOrEmpty(connection.ModelId));
-            Assert.Equal("Connected", connection.Status.State);
+            Assert.Equal(ConnectionState.Connected, connection.Status.State);
             Assert.True(PosingConnectionRegistry.Count >= 1);
             Assert.False(connection.TryTakePose(out _));
 
@@ -151,7 +152,7 @@ namespace ProtoRes.Posing.Tests.Session
             Assert.True(clock.Elapsed < TimeSpan.FromSeconds(5), "took " + clock.Elapsed); // contract: about 1 s; generous here
             Assert.True(closed >= 1);
             Assert.True(connection.IsDisposed);
-            Assert.Equal("Closed", connection.Status.State);
+            Assert.Equal(ConnectionState.Closed, connection.Status.State);
             Assert.Throws<ObjectDisposedException>(() => connection.BeginDrag());
             connection.Dispose(); // twice is fine
         }

@@ -52,6 +52,7 @@ namespace ProtoRes.Posing.Client
             _model = model;
             Stub = new PoseService.PoseServiceClient(channel);
             _headers = MakeHeaders(options.Token);
+            PoseClientRegistry.Add(this);
         }
 
         /// <summary>
@@ -138,6 +139,7 @@ namespace ProtoRes.Posing.Client
                 sessions = _sessions.ToArray();
                 _sessions.Clear();
             }
+            PoseClientRegistry.Remove(this);
             foreach (var session in sessions)
                 session.Dispose();
             _channel.Dispose();

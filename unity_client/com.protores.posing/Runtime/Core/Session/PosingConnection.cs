@@ -39,9 +39,10 @@ namespace ProtoRes.Posing.Session
         private long _nextStamp;
         private long _storedStamp = -1;
         private RetargetedPose? _pending;
-        private double _latencyMs = -1;
+        // The drag session whose own counters the status shows (the open one, else the last).
+        private DragSession? _countersFrom;
+        private TimeSpan? _roundTrip;
         private string? _lastError;
-        private ulong _sent, _answered, _skipped, _dropped;
         private bool _disposed;
 
         private PosingConnection(PoseClient client, HttpMessageHandler handler, Retargeter retargeter, HumanoidRig rig, JointMap jointMap)
@@ -131,7 +132,6 @@ namespace ProtoRes.Posing.Session
                 session.Faulted += error => OnFaulted(state, error);
                 _drag = session;
                 _dragState = state;
-                _sent = _answered = _skipped = _dropped = 0;
             }
             previous?.Dispose();
             RaiseChanged();
@@ -272,11 +272,9 @@ namespace ProtoRes.Posing.Session
             {
                 lock (_gate)
                 {
-                    if (_drag != null)
-                        CopyCountersLocked(_drag);
-                    var state = _disposed ? "Closed" : _drag != null ? _drag.State.ToString() : "Connected";
-                    return new PosingConnectionStatus(state, _client.Info.ModelId, _latencyMs, _sent, _answered, _skipped, _dropped,
-                        _lastError);
+                    var state = _disposed ? ConnectionState.Closed : _drag != null ? _drag.State : ConnectionState.Connected;
+                    var counters = (_drag ?? _countersFrom)?.Counters;
+                    return new PosingConnectionStatus(state, _client.Info.ModelId, _roundTrip, counters, _lastError);
                 }
             }
         }
@@ -325,13 +323,12 @@ namespace ProtoRes.Posing.Session
             {
                 SetError(error);
             }
-            long stamp, sentTicks;
+            long stamp;
             lock (_gate)
             {
                 if (!state.InFlight.TryGetValue(pose.Sequence, out var entry))
                     entry = (_nextStamp, _clock.ElapsedTicks);
                 stamp = entry.Stamp;
-                sentTicks = entry.SentTicks;
                 // Everything up to this answer is answered, skipped or dropped: forget it (keeps the map small).
                 var done = new List<ulong>();
                 foreach (var sequence in state.InFlight.Keys)
@@ -342,8 +339,9 @@ namespace ProtoRes.Posing.Session
                 if (_drag == session)
                     CopyCountersLocked(session);
             }
+            // The session timed the round trip already (set before it raised Answered): no second clock.
             if (retargeted != null)
-                Store(retargeted, stamp, sentTicks);
+                Store(retargeted, stamp, session.LastRoundTrip);
             lock (_gate)
             {
                 if (pose.Sequence > state.Handled)
@@ -352,7 +350,11 @@ namespace ProtoRes.Posing.Session
             }
         }
 
-        private void Store(RetargetedPose pose, long stamp, long sentTicks)
+        // A one-off solve's answer: timed from its start (there is no session to time it).
+        private void Store(RetargetedPose pose, long stamp, long sentTicks) =>
+            Store(pose, stamp, TimeSpan.FromSeconds((_clock.ElapsedTicks - sentTicks) / (double)Stopwatch.Frequency));
+
+        private void Store(RetargetedPose pose, long stamp, TimeSpan? roundTrip)
         {
             lock (_gate)
             {
@@ -360,7 +362,7 @@ namespace ProtoRes.Posing.Session
                     return;
                 _storedStamp = stamp;
                 _pending = pose;
-                _latencyMs = (_clock.ElapsedTicks - sentTicks) * 1000.0 / Stopwatch.Frequency;
+                _roundTrip = roundTrip;
                 _lastError = null;
             }
             RaiseChanged();
@@ -391,13 +393,10 @@ namespace ProtoRes.Posing.Session
                 CopyCountersLocked(session);
         }
 
+        // The status reads the session's own counters; this only remembers which session.
         private void CopyCountersLocked(DragSession session)
         {
-            var counters = session.Counters;
-            _sent = counters.Sent;
-            _answered = counters.Answered;
-            _skipped = counters.Skipped;
-            _dropped = counters.Dropped;
+            _countersFrom = session;
         }
 
         private void RaiseChanged()
@@ -428,6 +427,8 @@ namespace ProtoRes.Posing.Session
                     return;
                 _disposed = true;
                 session = _drag;
+                if (session != null)
+                    _countersFrom = session;
                 _drag = null;
                 _dragState = null;
                 _pending = null;

@@ -1,11 +1,14 @@
 #nullable enable
 using System;
 using System.Collections.Generic;
+using ProtoRes.Posing.Client;
 
 namespace ProtoRes.Posing.Session
 {
     /// <summary>
-    /// Every live <see cref="PosingConnection"/>, so one call can close them all. The editor calls
+    /// Every live <see cref="PosingConnectionOwner"/> and <see cref="PosingConnection"/>, so one call
+    /// can close every channel the package opened, a bare <see cref="PoseClient"/> made by a user's
+    /// own script included (see <see cref="PoseClientRegistry"/>). The editor calls
     /// <see cref="DisposeAll"/> before a domain reload, on play-mode changes and on quit: a gRPC
     /// channel (YAHH's native runtime) left open across a domain reload hangs the editor in
     /// "Reloading Domain". Players close theirs on <c>Application.quitting</c> (see
@@ -16,6 +19,7 @@ namespace ProtoRes.Posing.Session
     {
         private static readonly object Gate = new object();
         private static readonly HashSet<PosingConnection> Live = new HashSet<PosingConnection>();
+        private static readonly HashSet<PosingConnectionOwner> Owners = new HashSet<PosingConnectionOwner>();
 
         /// <summary>How many connections are open.</summary>
         public static int Count
@@ -35,12 +39,47 @@ namespace ProtoRes.Posing.Session
                 Live.Remove(connection);
         }
 
+        internal static void AddOwner(PosingConnectionOwner owner)
+        {
+            lock (Gate)
+                Owners.Add(owner);
+        }
+
+        internal static void RemoveOwner(PosingConnectionOwner owner)
+        {
+            lock (Gate)
+                Owners.Remove(owner);
+        }
+
         /// <summary>
-        /// Disposes every open connection (each returns within about a second); returns how many.
-        /// A connection that throws does not keep the others open: its error goes to <paramref name="onError"/>.
+        /// Closes every channel: disconnects every owner (cancelling its attempt in flight, which
+        /// then disposes what it made; the owner can connect again later), disposes every open
+        /// connection (each returns within about a second), then every other
+        /// <see cref="PoseClient"/> (<see cref="PoseClientRegistry.DisposeAll"/>). Returns how many
+        /// connections and bare clients it closed. One that throws does not keep the others open:
+        /// its error goes to <paramref name="onError"/>.
         /// </summary>
         public static int DisposeAll(Action<Exception>? onError = null)
         {
+            PosingConnectionOwner[] owners;
+            lock (Gate)
+            {
+                owners = new PosingConnectionOwner[Owners.Count];
+                Owners.CopyTo(owners);
+            }
+            var closed = 0;
+            foreach (var owner in owners)
+            {
+                try
+                {
+                    if (owner.Close())
+                        closed++;
+                }
+                catch (Exception error)
+                {
+                    onError?.Invoke(error);
+                }
+            }
             PosingConnection[] all;
             lock (Gate)
             {
@@ -59,7 +98,7 @@ namespace ProtoRes.Posing.Session
                     onError?.Invoke(error);
                 }
             }
-            return all.Length;
+            return closed + all.Length + PoseClientRegistry.DisposeAll(onError);
         }
     }
 }
