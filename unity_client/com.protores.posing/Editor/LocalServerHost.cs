@@ -12,11 +12,20 @@ namespace ProtoRes.Posing.Editor
     /// <see cref="ProtoResPosingSettings"/>. A domain reload would orphan the process and close
     /// the pipes it writes its log to, so it is stopped before each reload and, when
     /// <see cref="ProtoResPosingSettings.RestartLocalServerAfterReload"/> is on, started again after
-    /// (costing the model's load time); it is stopped on quit.
+    /// (costing the model's load time); it is stopped on quit. Those stops run on the main thread,
+    /// which Unity does not let continue until they return, so they are capped at
+    /// <see cref="MainThreadStopCap"/> (<see cref="LocalServerProcess.StopWithin"/>: SIGTERM, then a
+    /// kill); the settings page's Stop button stops on a pool thread with the full grace period.
     /// </summary>
     public static class LocalServerHost
     {
         private const string RestartKey = "ProtoResPosing.RestartLocalServer";
+
+        /// <summary>
+        /// The longest a reload, quit or restart waits on the main thread for the server to leave
+        /// after SIGTERM before killing it. Every channel is closed first, so a kill loses nothing.
+        /// </summary>
+        public static readonly TimeSpan MainThreadStopCap = TimeSpan.FromSeconds(1);
 
         /// <summary>The current (or last) local server, or null when none was started in this domain.</summary>
         public static LocalServerProcess? Current { get; private set; }
@@ -114,8 +123,11 @@ namespace ProtoRes.Posing.Editor
         {
             var server = Current;
             Current = null;
-            // Blocking: at most the grace period, normally well under a second after SIGTERM.
-            server?.Dispose();
+            if (server == null)
+                return;
+            // Blocks at most about the cap (normally well under it: the server leaves on SIGTERM).
+            server.StopWithin(MainThreadStopCap);
+            server.Dispose(); // the handle only: it was stopped or killed just now
         }
     }
 }

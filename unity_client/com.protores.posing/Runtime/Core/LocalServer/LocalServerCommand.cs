@@ -127,49 +127,11 @@ namespace ProtoRes.Posing.LocalServer
         }
 
         /// <summary>
-        /// The arguments joined into one string by the rules <c>ProcessStartInfo.Arguments</c> is
-        /// split with (Windows' MSVCRT rules, which .NET also uses on macOS and Linux): words with
-        /// whitespace or quotes go in double quotes, a quote becomes <c>\"</c>, and backslashes
-        /// are doubled only where they precede a quote. Used when a runtime lacks
-        /// <c>ProcessStartInfo.ArgumentList</c>.
+        /// The arguments joined into one <c>ProcessStartInfo.Arguments</c> string that splits back
+        /// into the same words (see <see cref="ProcessArguments.Join"/>); what a runtime without
+        /// <c>ProcessStartInfo.ArgumentList</c> is given.
         /// </summary>
-        public string ArgumentsAsProcessString()
-        {
-            var text = new StringBuilder();
-            foreach (var argument in Arguments)
-            {
-                if (text.Length > 0)
-                    text.Append(' ');
-                AppendProcessArgument(text, argument);
-            }
-            return text.ToString();
-        }
-
-        private static void AppendProcessArgument(StringBuilder text, string argument)
-        {
-            if (argument.Length > 0 && argument.IndexOfAny(new[] { ' ', '\t', '\n', '\v', '"' }) < 0)
-            {
-                text.Append(argument);
-                return;
-            }
-            text.Append('"');
-            var backslashes = 0;
-            foreach (var c in argument)
-            {
-                if (c == '\\')
-                {
-                    backslashes++;
-                    continue;
-                }
-                // Backslashes before a quote are escapes; elsewhere they are literal.
-                text.Append('\\', c == '"' ? 2 * backslashes + 1 : backslashes);
-                text.Append(c);
-                backslashes = 0;
-            }
-            // Before the closing quote they must be doubled.
-            text.Append('\\', 2 * backslashes);
-            text.Append('"');
-        }
+        public string ArgumentsAsProcessString() => ProcessArguments.Join(Arguments);
 
         private static string Quote(string word)
         {

@@ -49,6 +49,8 @@ namespace ProtoRes.Posing.LocalServer
         private bool _exited;
         private bool _finishing;
         private bool _disposed;
+        private bool _killed;
+        private bool _stopRequested;
         private string? _address;
         private int? _exitCode;
         private int? _processId;
@@ -145,16 +147,10 @@ namespace ProtoRes.Posing.LocalServer
                 RedirectStandardInput = false,
                 CreateNoWindow = true,
             };
-            try
-            {
-                AddArgumentList(start, command.Arguments);
-            }
-            catch (Exception missing) when (missing is MissingMethodException || missing is NotSupportedException
-                                            || missing is NotImplementedException)
-            {
-                // A runtime without ArgumentList (an old Mono): one string, split by the same rules.
-                start.Arguments = command.ArgumentsAsProcessString();
-            }
+            // ArgumentList where the runtime has it, else one string split by the same rules (U2:
+            // Unity's ".NET Framework" API level may lack ArgumentList).
+            if (!ProcessArguments.Apply(start, command.Arguments))
+                Note("this runtime has no ProcessStartInfo.ArgumentList: passing the arguments as one string");
             if (!string.IsNullOrEmpty(Options.WorkingDirectory))
                 start.WorkingDirectory = Options.WorkingDirectory;
             if (!Options.Environment.ContainsKey("PYTHONUNBUFFERED"))
@@ -204,14 +200,6 @@ namespace ProtoRes.Posing.LocalServer
                 if (Fail($"'{command}' printed no ready line within {Options.ReadyTimeout.TotalSeconds:0.#} s; it was killed", null, null))
                     KillNow();
             }, TaskScheduler.Default);
-        }
-
-        // Separate and never inlined, so a runtime lacking ArgumentList fails here, where the caller catches it.
-        [System.Runtime.CompilerServices.MethodImpl(System.Runtime.CompilerServices.MethodImplOptions.NoInlining)]
-        private static void AddArgumentList(ProcessStartInfo start, System.Collections.Generic.IReadOnlyList<string> arguments)
-        {
-            foreach (var argument in arguments)
-                start.ArgumentList.Add(argument);
         }
 
         private void OnLine(string? line, bool isStdout)
@@ -339,7 +327,22 @@ namespace ProtoRes.Posing.LocalServer
         /// Blocks until the process is gone (or 5 s after the kill). Returns true when it left
         /// without being killed (or had already exited). Safe to call more than once.
         /// </summary>
-        public bool Stop()
+        public bool Stop() => StopCore(Options.StopGracePeriod, TimeSpan.FromSeconds(5), PipeDrainTimeout + TimeSpan.FromSeconds(1));
+
+        /// <summary>
+        /// Stops the server blocking the caller at most about <paramref name="cap"/> (plus a few
+        /// tens of milliseconds to start <c>kill</c> and deliver the kill): the graceful request,
+        /// up to <paramref name="cap"/> to leave, then a kill, whose exit it does not wait for. For
+        /// a main thread that must not hang (before a domain reload, on quit), when no calls are in
+        /// flight (the editor closes its channels first), so a server that is slow to leave loses
+        /// nothing by being killed. Returns true when it left without being killed (or had already exited).
+        /// </summary>
+        public bool StopWithin(TimeSpan cap) =>
+            StopCore(cap < TimeSpan.Zero ? TimeSpan.Zero : cap, TimeSpan.FromMilliseconds(50), TimeSpan.FromMilliseconds(50));
+
+        // The graceful request and `grace` to leave (the `kill` helper's own run included), then a kill
+        // and up to `afterKill` for the exit, then up to `drain` for the exit to be reported.
+        private bool StopCore(TimeSpan grace, TimeSpan afterKill, TimeSpan drain)
         {
             Process? process;
             lock (_gate)
@@ -347,6 +350,7 @@ namespace ProtoRes.Posing.LocalServer
                 process = _process;
                 if (process == null || _exited)
                     return true;
+                _stopRequested = true;
             }
             if (State == LocalServerState.Starting)
                 Fail("it was stopped before it was ready", null, null);
@@ -354,26 +358,28 @@ namespace ProtoRes.Posing.LocalServer
                 SetState(LocalServerState.Stopping);
             CancelReadyTimeout();
 
+            var clock = Stopwatch.StartNew();
             var graceful = false;
-            if (!RuntimeInformation.IsOSPlatform(OSPlatform.Windows) && RequestTermination(process))
-                graceful = WaitForExit(process, Options.StopGracePeriod);
+            if (!RuntimeInformation.IsOSPlatform(OSPlatform.Windows) && RequestTermination(process, grace))
+                graceful = WaitForExit(process, grace - clock.Elapsed);
             if (!graceful)
             {
                 Note(RuntimeInformation.IsOSPlatform(OSPlatform.Windows)
                     ? "killing (Windows has no graceful stop for a console child)"
-                    : $"still running {Options.StopGracePeriod.TotalSeconds:0.#} s after SIGTERM: killing");
+                    : $"still running {grace.TotalSeconds:0.#} s after SIGTERM: killing");
                 KillNow();
-                WaitForExit(process, TimeSpan.FromSeconds(5));
+                WaitForExit(process, afterKill);
             }
             // Let the exit be reported (pipes drained, state Exited) before returning.
-            _finished.Task.Wait(PipeDrainTimeout + TimeSpan.FromSeconds(1));
+            _finished.Task.Wait(drain);
             return graceful;
         }
 
         /// <summary><see cref="Stop"/> on a pool thread, so a UI thread is never blocked.</summary>
         public Task<bool> StopAsync() => Task.Run(Stop);
 
-        private bool RequestTermination(Process process)
+        // Runs `kill -TERM PID`, waiting at most `wait` for it (it takes milliseconds).
+        private bool RequestTermination(Process process, TimeSpan wait)
         {
             int pid;
             try
@@ -386,19 +392,18 @@ namespace ProtoRes.Posing.LocalServer
             }
             try
             {
-                var start = new ProcessStartInfo("kill")
+                // Two plain words: one Arguments string, no ArgumentList needed on any runtime (U2).
+                var start = new ProcessStartInfo("kill", "-TERM " + pid.ToString(System.Globalization.CultureInfo.InvariantCulture))
                 {
                     UseShellExecute = false,
                     CreateNoWindow = true,
                     RedirectStandardOutput = true,
                     RedirectStandardError = true,
                 };
-                start.ArgumentList.Add("-TERM");
-                start.ArgumentList.Add(pid.ToString(System.Globalization.CultureInfo.InvariantCulture));
                 using var kill = Process.Start(start);
                 if (kill == null)
                     return false;
-                if (!kill.WaitForExit(5000))
+                if (!WaitForExit(kill, wait))
                     return false;
                 Note("sent SIGTERM");
                 return kill.ExitCode == 0;
@@ -426,7 +431,10 @@ namespace ProtoRes.Posing.LocalServer
         {
             Process? process;
             lock (_gate)
+            {
                 process = _process;
+                _killed = true;
+            }
             try
             {
                 if (process != null && !process.HasExited)
@@ -442,16 +450,22 @@ namespace ProtoRes.Posing.LocalServer
             }
         }
 
-        /// <summary>Stops the server (see <see cref="Stop"/>) and releases the process handle.</summary>
+        /// <summary>
+        /// Stops the server (see <see cref="Stop"/>; not again once a stop or a kill was already
+        /// asked for, e.g. by <see cref="StopWithin"/>) and releases the process handle.
+        /// </summary>
         public void Dispose()
         {
+            bool stopped;
             lock (_gate)
             {
                 if (_disposed)
                     return;
                 _disposed = true;
+                stopped = _killed || _stopRequested;
             }
-            Stop();
+            if (!stopped)
+                Stop();
             Process? process;
             lock (_gate)
                 process = _process;
