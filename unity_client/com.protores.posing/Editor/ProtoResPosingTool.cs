@@ -18,6 +18,13 @@ namespace ProtoRes.Posing.Editor
     /// whole drag (pins and bones) is one undo step. Opening the tool on a rig with no pins pins
     /// both feet (position and rotation).
     /// </summary>
+    /// <remarks>
+    /// The tool only borrows the rig's connection (<see cref="ProtoResPosingRig.ConnectionOwner"/>):
+    /// Unity destroys and re-creates it on every inspector rebuild (each selection change), so it
+    /// never disconnects; the rig closes the connection when it is disabled or destroyed, on its
+    /// Disconnect button, or after the owner's idle timeout once no tool borrows it. It does
+    /// nothing in play mode, where the rig's own LateUpdate applies answers.
+    /// </remarks>
     [EditorTool("ProtoRes Posing", typeof(ProtoResPosingRig))]
     public sealed class ProtoResPosingTool : EditorTool
     {
@@ -34,18 +41,25 @@ namespace ProtoRes.Posing.Editor
         private string? _toolError;
         private volatile bool _repaintRequested;
         private PosingConnection? _watched;
+        private IDisposable? _lease;
+        // Bumped by every Attach and Detach: a connect that finishes later knows it is stale.
+        private int _activation;
 
         /// <summary>The tool's toolbar entry.</summary>
         public override GUIContent toolbarIcon => new GUIContent("ProtoRes", "ProtoRes Posing: pin joints and drag");
 
-        /// <summary>Opens: pins the feet on a rig without pins, connects, starts applying answers.</summary>
+        /// <summary>Opens (not in play mode): pins the feet on a rig without pins, borrows the rig's connection (connecting if needed), starts applying answers.</summary>
         public override void OnActivated()
         {
+            // Unity re-activates the tool after entering play mode; there the rig's LateUpdate
+            // drives the pose, and the tool would compete with it and record Undo.
+            if (EditorApplication.isPlaying)
+                return;
             EditorApplication.update += OnEditorUpdate;
             Attach(target as ProtoResPosingRig);
         }
 
-        /// <summary>Closes: finishes a drag in progress and closes the connection.</summary>
+        /// <summary>Closes: finishes a drag in progress and returns the borrowed connection, which stays open.</summary>
         public override void OnWillBeDeactivated()
         {
             EditorApplication.update -= OnEditorUpdate;
@@ -54,17 +68,20 @@ namespace ProtoRes.Posing.Editor
 
         private void Attach(ProtoResPosingRig? rig)
         {
+            _activation++;
             _rig = rig;
             _activeBone = null;
             _toolError = null;
             if (rig == null)
                 return;
+            var pinned = false;
             try
             {
                 if (rig.Pins.Count == 0)
                 {
                     Undo.RecordObject(rig, "ProtoRes Posing pin feet");
                     rig.PinFeet();
+                    pinned = true;
                 }
             }
             catch (InvalidOperationException error)
@@ -72,35 +89,40 @@ namespace ProtoRes.Posing.Editor
                 _toolError = error.Message;
                 return;
             }
-            Connect(rig);
+            _lease = rig.ConnectionOwner.Borrow();
+            Connect(rig, pinned);
         }
 
         private void Detach()
         {
+            _activation++;
             var rig = _rig;
-            if (rig != null)
-            {
-                if (_dragging)
-                    EndDrag(rig);
-                rig.Disconnect();
-            }
+            if (rig != null && _dragging)
+                EndDrag(rig);
+            // Not rig.Disconnect(): the next tool instance (a selection change away) borrows it again.
+            _lease?.Dispose();
+            _lease = null;
             Unwatch();
             _rig = null;
         }
 
-        private void Connect(ProtoResPosingRig rig)
+        private void Connect(ProtoResPosingRig rig, bool pinsChanged)
         {
+            var activation = _activation;
+            // Already open (the tool was re-created): the pose on screen is its answer; no solve needed.
+            var alreadyOpen = rig.Connection != null;
             rig.ConnectAsync(ProtoResPosingSettings.Token).ContinueWith(task =>
             {
-                // Unity's context: back on the main thread.
+                // Unity's context: back on the main thread. The tool may since have been deactivated,
+                // re-attached or destroyed (`this == null`: a destroyed ScriptableObject is fake null).
+                _ = task.Exception;
+                if (this == null || activation != _activation || rig == null)
+                    return;
                 if (task.Status == System.Threading.Tasks.TaskStatus.RanToCompletion)
                 {
                     Watch(task.Result);
-                    PosingEditorSolver.SolveNow(rig);
-                }
-                else
-                {
-                    _ = task.Exception;
+                    if (!alreadyOpen || pinsChanged)
+                        PosingEditorSolver.SolveNow(rig);
                 }
                 SceneView.RepaintAll();
             }, System.Threading.Tasks.TaskScheduler.FromCurrentSynchronizationContext());
@@ -126,7 +148,8 @@ namespace ProtoRes.Posing.Editor
         private void OnEditorUpdate()
         {
             var rig = _rig;
-            if (rig == null)
+            // Play mode (entered with the tool active, without a domain reload): the rig drives itself.
+            if (rig == null || EditorApplication.isPlaying)
                 return;
             // A handle let go outside the scene view never delivers MouseUp to us.
             if (_dragging && GUIUtility.hotControl == 0)
@@ -142,7 +165,7 @@ namespace ProtoRes.Posing.Editor
         /// <summary>Draws dots, handles and the panel; streams while a handle is dragged.</summary>
         public override void OnToolGUI(EditorWindow window)
         {
-            if (!(window is SceneView))
+            if (!(window is SceneView) || EditorApplication.isPlaying)
                 return;
             var rig = target as ProtoResPosingRig;
             if (rig == null)

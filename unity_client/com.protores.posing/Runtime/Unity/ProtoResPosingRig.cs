@@ -11,11 +11,19 @@ namespace ProtoRes.Posing.Unity
     /// <summary>
     /// Poses a Humanoid character with the ProtoRes pose service: holds the pins (serialized, so
     /// Undo covers them), the joint-map overrides and the "exact" switch, builds the
-    /// <see cref="HumanoidRigBinding"/> from the avatar's rest pose, and owns the
-    /// <see cref="PosingConnection"/>. In the editor the ProtoRes Posing tool drives it (and writes
-    /// bones through Undo); in play mode it streams whenever pin targets move and re-applies the
-    /// newest pose in LateUpdate, after the Animator.
+    /// <see cref="HumanoidRigBinding"/> from the avatar's rest pose, and owns the connection through
+    /// its <see cref="PosingConnectionOwner"/>. In the editor the ProtoRes Posing tool drives it
+    /// (and writes bones through Undo), borrowing the connection: Unity destroys and re-creates the
+    /// tool on every selection change, and that costs no handshake. In play mode it streams
+    /// whenever pin targets move and re-applies the newest pose in LateUpdate, after the Animator.
     /// </summary>
+    /// <remarks>
+    /// <c>[ExecuteAlways]</c> so that OnDisable and OnDestroy also run in edit mode: disabling or
+    /// deleting the rig (or closing its scene) then closes its connection at once. Its play-mode
+    /// methods check <c>Application.IsPlaying(this)</c> (false for edit-mode objects, and for a
+    /// prefab being edited, even while the editor plays).
+    /// </remarks>
+    [ExecuteAlways]
     [RequireComponent(typeof(Animator))]
     [DisallowMultipleComponent]
     [AddComponentMenu("ProtoRes/ProtoRes Posing Rig")]
@@ -47,8 +55,9 @@ namespace ProtoRes.Posing.Unity
 
         private Animator? _animator;
         private HumanoidRigBinding? _binding;
-        private PosingConnection? _connection;
-        private Task<PosingConnection>? _connecting;
+        private PosingConnectionOwner? _owner;
+        private string? _token;
+        private string? _refusal;
         private RetargetedPose? _lastPose;
         private PosingConnection? _playModeSentOn;
         private Retargeter? _drivenFor;
@@ -98,23 +107,28 @@ namespace ProtoRes.Posing.Unity
         /// <summary>The bound rig, built on first use (and rebuilt by <see cref="Rebind"/>).</summary>
         public HumanoidRigBinding Binding => _binding ??= HumanoidRigBuilder.Build(Animator);
 
-        /// <summary>The open connection, or null.</summary>
-        public PosingConnection? Connection
+        /// <summary>
+        /// The owner of this rig's connection (made on first use; lives as long as the component).
+        /// Borrow it (<see cref="PosingConnectionOwner.Borrow"/>) while showing or driving the rig.
+        /// </summary>
+        public PosingConnectionOwner ConnectionOwner
         {
             get
             {
-                // Closed behind our back (domain reload, play-mode change): forget it, reconnect on demand.
-                if (_connection != null && _connection.IsDisposed)
-                    _connection = null;
-                return _connection;
+                if (_owner == null || _owner.IsDisposed)
+                    _owner = new PosingConnectionOwner(OpenConnectionAsync);
+                return _owner;
             }
         }
 
-        /// <summary>Whether a connection attempt is under way.</summary>
-        public bool IsConnecting => _connecting != null && !_connecting.IsCompleted;
+        /// <summary>The open connection, or null (one closed behind our back, e.g. by a domain reload, is forgotten).</summary>
+        public PosingConnection? Connection => _owner?.Connection;
 
-        /// <summary>Why the last connection attempt failed, or null.</summary>
-        public string? ConnectionError { get; private set; }
+        /// <summary>Whether a connection attempt is under way.</summary>
+        public bool IsConnecting => _owner != null && _owner.IsConnecting;
+
+        /// <summary>Why the last connection attempt failed or was refused, or null.</summary>
+        public string? ConnectionError => _refusal ?? _owner?.LastError;
 
         /// <summary>Rebuilds the rig from the avatar (after changing the avatar or the hierarchy); disconnects.</summary>
         public void Rebind()
@@ -163,51 +177,45 @@ namespace ProtoRes.Posing.Unity
         }
 
         /// <summary>
-        /// Connects (once; a second call returns the same attempt). Continues on the caller's
-        /// context, so in the editor and in play mode it resumes on the main thread.
+        /// The open connection, the attempt under way, or a new attempt (see
+        /// <see cref="PosingConnectionOwner.ConnectAsync"/>). Call it on the main thread; awaiting it
+        /// there resumes there. Refused (a faulted task) while the component is disabled or its
+        /// GameObject inactive; disabling it while connecting closes what the attempt made.
         /// </summary>
         public Task<PosingConnection> ConnectAsync(string? token = null)
         {
-            var open = Connection;
-            if (open != null)
-                return Task.FromResult(open);
-            if (_connecting != null && !_connecting.IsCompleted)
-                return _connecting;
-            _connecting = ConnectCoreAsync(token ?? PosingServerDefaults.Token);
-            return _connecting;
+            // Not isActiveAndEnabled: that is only true in edit mode for [ExecuteAlways] scripts,
+            // and enabled/activeInHierarchy mean the same in both modes.
+            if (!enabled || !gameObject.activeInHierarchy)
+            {
+                _refusal = "the rig is disabled (or its GameObject inactive): enable it to connect";
+                return Task.FromException<PosingConnection>(new InvalidOperationException(_refusal));
+            }
+            _refusal = null;
+            _token = token ?? PosingServerDefaults.Token;
+            return ConnectionOwner.ConnectAsync();
         }
 
-        private async Task<PosingConnection> ConnectCoreAsync(string? token)
+        /// <summary>Closes the connection and connects again (e.g. after <see cref="ServerAddress"/> changed).</summary>
+        public Task<PosingConnection> ReconnectAsync(string? token = null)
         {
-            ConnectionError = null;
-            try
-            {
-                var binding = Binding;
-                var address = EffectiveServerAddress;
-                var connection = await PosingConnection.ConnectAsync(address, token, PosingHttpHandlers.Create(), binding.Rig, BuildJointMap());
-                if (this == null || !isActiveAndEnabled)
-                {
-                    // Disabled or destroyed while connecting: do not leave a channel behind.
-                    connection.Dispose();
-                    throw new InvalidOperationException("the rig was disabled while connecting");
-                }
-                _connection = connection;
-                return connection;
-            }
-            catch (Exception error)
-            {
-                ConnectionError = error.Message;
-                throw;
-            }
+            Disconnect();
+            return ConnectAsync(token);
         }
 
-        /// <summary>Closes the connection (if any).</summary>
+        // The owner calls this on the thread that called ConnectAsync (the main thread), so the
+        // binding is built and the settings read there; only the handshake runs in the background.
+        private Task<PosingConnection> OpenConnectionAsync(System.Threading.CancellationToken cancellationToken)
+        {
+            var binding = Binding;
+            return PosingConnection.ConnectAsync(EffectiveServerAddress, _token, PosingHttpHandlers.Create(), binding.Rig,
+                BuildJointMap(), cancellationToken);
+        }
+
+        /// <summary>Closes the connection (if any) and cancels an attempt under way; the next <see cref="ConnectAsync"/> connects again.</summary>
         public void Disconnect()
         {
-            var connection = _connection;
-            _connection = null;
-            _connecting = null;
-            connection?.Dispose();
+            _owner?.Disconnect();
         }
 
         /// <summary>The enabled pins as the core takes them (character space; target Transforms resolved).</summary>
@@ -259,8 +267,11 @@ namespace ProtoRes.Posing.Unity
             if (existing != null)
                 return existing;
             var binding = Binding;
-            var transform = binding.TransformOf(bone)
-                            ?? throw new ArgumentException($"the avatar has no {bone} bone", nameof(bone));
+            // `== null`, never `??`/`?.`, on a UnityEngine.Object: a destroyed one is only "fake
+            // null" (Unity's == says null, C#'s null checks do not), and would throw later instead.
+            var transform = binding.TransformOf(bone);
+            if (transform == null)
+                throw new ArgumentException($"the avatar has no {bone} bone (or it was destroyed)", nameof(bone));
             var pin = new PosingPinData
             {
                 bone = bone,
@@ -321,7 +332,7 @@ namespace ProtoRes.Posing.Unity
 
         private void Start()
         {
-            if (Application.isPlaying && followTargetsInPlayMode)
+            if (Application.IsPlaying(this) && followTargetsInPlayMode)
                 ConnectAsync().ContinueWith(t =>
                 {
                     // ConnectionError already says why; observe the fault so it is not reported twice.
@@ -332,7 +343,7 @@ namespace ProtoRes.Posing.Unity
         private void LateUpdate()
         {
             // Edit mode is driven by the editor tool (EditorApplication.update), with Undo.
-            if (!Application.isPlaying)
+            if (!Application.IsPlaying(this))
                 return;
             var connection = Connection;
             if (connection == null)
@@ -378,9 +389,16 @@ namespace ProtoRes.Posing.Unity
             return moved;
         }
 
+        // [ExecuteAlways]: also in edit mode (disabled, deleted, scene closed, before a domain reload).
         private void OnDisable()
         {
             Disconnect();
+        }
+
+        private void OnDestroy()
+        {
+            _owner?.Dispose();
+            _owner = null;
         }
     }
 }

@@ -167,6 +167,7 @@ namespace UnityEditor
         public delegate void CallbackFunction();
         public static CallbackFunction? update;
         public static CallbackFunction? delayCall;
+        public static bool isPlaying => throw new NotImplementedException("compile-check stub");
         public static event Action<PlayModeStateChange> playModeStateChanged;
         public static event Action quitting;
     }

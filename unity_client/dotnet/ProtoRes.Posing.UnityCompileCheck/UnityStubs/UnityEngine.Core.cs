@@ -17,7 +17,13 @@ namespace UnityEngine
     public class Component : Object
     {
         public Transform transform => throw new NotImplementedException("compile-check stub");
+        public GameObject gameObject => throw new NotImplementedException("compile-check stub");
         public T GetComponent<T>() => throw new NotImplementedException("compile-check stub");
+    }
+
+    public sealed class GameObject : Object
+    {
+        public bool activeInHierarchy => throw new NotImplementedException("compile-check stub");
     }
 
     public class Behaviour : Component
@@ -151,6 +157,7 @@ namespace UnityEngine
     public class Application
     {
         public static bool isPlaying => throw new NotImplementedException("compile-check stub");
+        public static bool IsPlaying(Object obj) => throw new NotImplementedException("compile-check stub");
         public static string dataPath => throw new NotImplementedException("compile-check stub");
         public static event Action quitting;
     }
@@ -179,6 +186,11 @@ namespace UnityEngine
     public sealed class RequireComponent : Attribute
     {
         public RequireComponent(Type requiredComponent) => throw new NotImplementedException("compile-check stub");
+    }
+
+    [AttributeUsage(AttributeTargets.Class)]
+    public sealed class ExecuteAlways : Attribute
+    {
     }
 
     [AttributeUsage(AttributeTargets.Class)]
