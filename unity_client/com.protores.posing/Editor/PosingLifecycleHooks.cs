@@ -7,8 +7,12 @@ namespace ProtoRes.Posing.Editor
 {
     /// <summary>
     /// Closes every gRPC channel before a domain reload, on play-mode changes and on quit (open
-    /// YAHH channels across a reload hang the editor in "Reloading Domain"), stops the local
-    /// server around reloads, and loads the project settings into the runtime defaults.
+    /// YAHH channels across a reload hang the editor in "Reloading Domain"): every rig's
+    /// connection and connect in flight, and every bare <c>PoseClient</c> a user's script made
+    /// (<see cref="PosingConnectionRegistry.DisposeAll"/>). Stops the local server around reloads
+    /// and on quit without holding the main thread longer than
+    /// <see cref="LocalServerHost.MainThreadStopCap"/>, and loads the project settings into the
+    /// runtime defaults.
     /// </summary>
     [InitializeOnLoad]
     public static class PosingLifecycleHooks
@@ -26,6 +30,7 @@ namespace ProtoRes.Posing.Editor
 
         private static void OnBeforeAssemblyReload()
         {
+            // Channels first, so the server has no calls in flight when it is asked to stop.
             PosingConnectionRegistry.DisposeAll(UnityEngine.Debug.LogException);
             LocalServerHost.StopForReload();
         }

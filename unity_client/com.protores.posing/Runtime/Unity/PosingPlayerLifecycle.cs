@@ -4,7 +4,10 @@ using UnityEngine;
 
 namespace ProtoRes.Posing.Unity
 {
-    /// <summary>Closes every connection when a player quits (the editor has its own hooks in Editor/).</summary>
+    /// <summary>
+    /// Closes every connection (rigs' and bare <c>PoseClient</c>s alike) when a player quits; the
+    /// editor has its own hooks in Editor/.
+    /// </summary>
     internal static class PosingPlayerLifecycle
     {
         private static bool _hooked;

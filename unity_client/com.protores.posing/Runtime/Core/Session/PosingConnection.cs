@@ -23,7 +23,9 @@ namespace ProtoRes.Posing.Session
     /// Answers arrive on pool threads; they are retargeted there (pure math) and only parked in
     /// a latest-wins slot. Transforms are written by the caller on the main thread
     /// (<see cref="TryTakePose"/>). Every instance registers in <see cref="PosingConnectionRegistry"/>
-    /// so the editor can close all channels before a domain reload.
+    /// so the editor can close all channels before a domain reload. A rig holds its connection
+    /// through a <see cref="PosingConnectionOwner"/>, which makes, replaces and closes it.
+    /// <see cref="Status"/> shows the drag session's own counters and round trip (no second copy).
     /// </remarks>
     public sealed class PosingConnection : IDisposable
     {
