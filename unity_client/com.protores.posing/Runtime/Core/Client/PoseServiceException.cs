@@ -7,7 +7,7 @@ namespace ProtoRes.Posing.Client
     /// A call to the pose service failed. <see cref="StatusCode"/> is the gRPC status and
     /// <see cref="Detail"/> the server's own message, e.g. <c>effectors[3].rotation: zero quaternion</c>.
     /// </summary>
-    public sealed class PoseServiceException : Exception
+    public sealed class PoseServiceException : ProtoResException
     {
         /// <summary>The gRPC status code (e.g. <see cref="Grpc.Core.StatusCode.InvalidArgument"/>).</summary>
         public StatusCode StatusCode { get; }

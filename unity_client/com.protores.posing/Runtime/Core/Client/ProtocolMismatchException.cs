@@ -3,7 +3,7 @@ using System;
 namespace ProtoRes.Posing.Client
 {
     /// <summary>The server speaks another major version of the protocol than this client.</summary>
-    public sealed class ProtocolMismatchException : Exception
+    public sealed class ProtocolMismatchException : ProtoResException
     {
         /// <summary>The server's <c>protocol_major</c>.</summary>
         public uint ServerMajor { get; }

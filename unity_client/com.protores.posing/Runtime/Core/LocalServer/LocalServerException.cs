@@ -4,7 +4,7 @@ using System;
 namespace ProtoRes.Posing.LocalServer
 {
     /// <summary>A local server that did not become ready; the message ends with the tail of its log.</summary>
-    public sealed class LocalServerException : Exception
+    public sealed class LocalServerException : ProtoResException
     {
         /// <summary>The newest log lines at the time of the failure.</summary>
         public string LogTail { get; }
