@@ -1,5 +1,7 @@
-// Compile check only: declarations written from Unity's public docs; never shipped; proves nothing about Unity's real signatures or behaviour.
-// (Only the members the ProtoRes Unity layer uses; every body throws.)
+// Compile check only: declarations written from Unity's public docs and the signatures in its C#
+// reference source (2022.3); never shipped; proves nothing about Unity's behaviour.
+// Only the members the ProtoRes Unity layer uses, each method with ALL its public overloads
+// (so overload resolution and ambiguities match Unity's); every body throws. See ../README.md.
 #pragma warning disable CS0067, CS0660, CS0661, CS8618, CS1591
 using System;
 using System.Collections.Generic;
@@ -21,6 +23,7 @@ namespace UnityEditor
     public sealed class CustomEditor : Attribute
     {
         public CustomEditor(Type inspectedType) => throw new NotImplementedException("compile-check stub");
+        public CustomEditor(Type inspectedType, bool editorForChildClasses) => throw new NotImplementedException("compile-check stub");
     }
 
     public class SerializedObject
@@ -88,34 +91,90 @@ namespace UnityEditor
         public class IndentLevelScope : GUI.Scope
         {
             public IndentLevelScope() => throw new NotImplementedException("compile-check stub");
+            public IndentLevelScope(int increment) => throw new NotImplementedException("compile-check stub");
             protected override void CloseScope() => throw new NotImplementedException("compile-check stub");
         }
     }
 
     public sealed class EditorGUILayout
     {
+        public static void LabelField(string label, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static void LabelField(string label, GUIStyle style, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static void LabelField(GUIContent label, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static void LabelField(GUIContent label, GUIStyle style, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
         public static void LabelField(string label, string label2, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
         public static void LabelField(string label, string label2, GUIStyle style, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
-        public static void LabelField(string label, GUIStyle style, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
-        public static void LabelField(string label, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static void LabelField(GUIContent label, GUIContent label2, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static void LabelField(GUIContent label, GUIContent label2, GUIStyle style, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
         public static void HelpBox(string message, MessageType type) => throw new NotImplementedException("compile-check stub");
+        public static void HelpBox(string message, MessageType type, bool wide) => throw new NotImplementedException("compile-check stub");
+        public static void HelpBox(GUIContent content, bool wide = true) => throw new NotImplementedException("compile-check stub");
+        public static bool Toggle(bool value, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static bool Toggle(string label, bool value, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
         public static bool Toggle(GUIContent label, bool value, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static bool Toggle(bool value, GUIStyle style, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static bool Toggle(string label, bool value, GUIStyle style, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static bool Toggle(GUIContent label, bool value, GUIStyle style, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
         public static bool ToggleLeft(string label, bool value, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static bool ToggleLeft(GUIContent label, bool value, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static bool ToggleLeft(string label, bool value, GUIStyle labelStyle, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static bool ToggleLeft(GUIContent label, bool value, GUIStyle labelStyle, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static float Slider(float value, float leftValue, float rightValue, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
         public static float Slider(string label, float value, float leftValue, float rightValue, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
         public static float Slider(GUIContent label, float value, float leftValue, float rightValue, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static void Slider(SerializedProperty property, float leftValue, float rightValue, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static void Slider(SerializedProperty property, float leftValue, float rightValue, string label, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static void Slider(SerializedProperty property, float leftValue, float rightValue, GUIContent label, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        [Obsolete("obsolete in Unity 2022.3: pass allowSceneObjects")]
+        public static Object ObjectField(Object? obj, Type objType, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static Object ObjectField(Object? obj, Type objType, Object targetBeingEdited, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static Object ObjectField(Object? obj, Type objType, bool allowSceneObjects, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        [Obsolete("obsolete in Unity 2022.3: pass allowSceneObjects")]
+        public static Object ObjectField(string label, Object? obj, Type objType, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static Object ObjectField(string label, Object? obj, Type objType, Object targetBeingEdited, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
         public static Object ObjectField(string label, Object? obj, Type objType, bool allowSceneObjects, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        [Obsolete("obsolete in Unity 2022.3: pass allowSceneObjects")]
+        public static Object ObjectField(GUIContent label, Object? obj, Type objType, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static Object ObjectField(GUIContent label, Object? obj, Type objType, Object targetBeingEdited, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static Object ObjectField(GUIContent label, Object? obj, Type objType, bool allowSceneObjects, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static void ObjectField(SerializedProperty property, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static void ObjectField(SerializedProperty property, GUIContent label, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static void ObjectField(SerializedProperty property, Type objType, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static void ObjectField(SerializedProperty property, Type objType, GUIContent label, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static string DelayedTextField(string text, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static string DelayedTextField(string text, GUIStyle style, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static string DelayedTextField(string label, string text, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static string DelayedTextField(string label, string text, GUIStyle style, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
         public static string DelayedTextField(GUIContent label, string text, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static string DelayedTextField(GUIContent label, string text, GUIStyle style, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static void DelayedTextField(SerializedProperty property, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static void DelayedTextField(SerializedProperty property, GUIContent label, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static string PasswordField(string password, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static string PasswordField(string password, GUIStyle style, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static string PasswordField(string label, string password, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static string PasswordField(string label, string password, GUIStyle style, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
         public static string PasswordField(GUIContent label, string password, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static string PasswordField(GUIContent label, string password, GUIStyle style, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
         public static bool PropertyField(SerializedProperty property, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static bool PropertyField(SerializedProperty property, GUIContent label, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
         public static bool PropertyField(SerializedProperty property, bool includeChildren, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static bool PropertyField(SerializedProperty property, GUIContent label, bool includeChildren, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static void SelectableLabel(string text, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
         public static void SelectableLabel(string text, GUIStyle style, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
         public static Vector2 BeginScrollView(Vector2 scrollPosition, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static Vector2 BeginScrollView(Vector2 scrollPosition, bool alwaysShowHorizontal, bool alwaysShowVertical, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static Vector2 BeginScrollView(Vector2 scrollPosition, GUIStyle horizontalScrollbar, GUIStyle verticalScrollbar, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static Vector2 BeginScrollView(Vector2 scrollPosition, GUIStyle style, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static Vector2 BeginScrollView(Vector2 scrollPosition, bool alwaysShowHorizontal, bool alwaysShowVertical, GUIStyle horizontalScrollbar, GUIStyle verticalScrollbar, GUIStyle background, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
         public static void EndScrollView() => throw new NotImplementedException("compile-check stub");
         public static void Space() => throw new NotImplementedException("compile-check stub");
+        public static void Space(float width) => throw new NotImplementedException("compile-check stub");
+        public static void Space(float width, bool expand) => throw new NotImplementedException("compile-check stub");
 
         public class HorizontalScope : GUI.Scope
         {
             public HorizontalScope(params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+            public HorizontalScope(GUIStyle style, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
             protected override void CloseScope() => throw new NotImplementedException("compile-check stub");
         }
     }
@@ -124,11 +183,22 @@ namespace UnityEditor
     {
         public static Color color { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
         public static Vector3 PositionHandle(Vector3 position, Quaternion rotation) => throw new NotImplementedException("compile-check stub");
+        public static Vector3 PositionHandle(PositionHandleIds ids, Vector3 position, Quaternion rotation) => throw new NotImplementedException("compile-check stub");
         public static Quaternion RotationHandle(Quaternion rotation, Vector3 position) => throw new NotImplementedException("compile-check stub");
+        public static Quaternion RotationHandle(RotationHandleIds ids, Quaternion rotation, Vector3 position) => throw new NotImplementedException("compile-check stub");
         public static void DotHandleCap(int controlID, Vector3 position, Quaternion rotation, float size, EventType eventType) => throw new NotImplementedException("compile-check stub");
         public static void DrawDottedLine(Vector3 p1, Vector3 p2, float screenSpaceSize) => throw new NotImplementedException("compile-check stub");
         public static void BeginGUI() => throw new NotImplementedException("compile-check stub");
+        public static void BeginGUI(Rect position) => throw new NotImplementedException("compile-check stub");
         public static void EndGUI() => throw new NotImplementedException("compile-check stub");
+
+        public struct PositionHandleIds
+        {
+        }
+
+        public struct RotationHandleIds
+        {
+        }
     }
 
     public sealed class HandleUtility
@@ -137,6 +207,7 @@ namespace UnityEditor
         public static float GetHandleSize(Vector3 position) => throw new NotImplementedException("compile-check stub");
         public static void AddControl(int controlId, float distance) => throw new NotImplementedException("compile-check stub");
         public static float DistanceToCircle(Vector3 position, float radius) => throw new NotImplementedException("compile-check stub");
+        public static float DistanceToCircle(CameraProjectionCache projection, Vector3 position, float radius) => throw new NotImplementedException("compile-check stub");
     }
 
     public class Undo
@@ -204,6 +275,7 @@ namespace UnityEditor
 
     public sealed class EditorPrefs
     {
+        public static string GetString(string key) => throw new NotImplementedException("compile-check stub");
         public static string GetString(string key, string defaultValue) => throw new NotImplementedException("compile-check stub");
         public static void SetString(string key, string value) => throw new NotImplementedException("compile-check stub");
         public static void DeleteKey(string key) => throw new NotImplementedException("compile-check stub");
@@ -250,32 +322,6 @@ namespace UnityEditor.EditorTools
     public sealed class EditorToolAttribute : Attribute
     {
         public EditorToolAttribute(string displayName, Type? componentToolTarget = null) => throw new NotImplementedException("compile-check stub");
-    }
-}
-
-namespace UnityEditor.Build
-{
-    public interface IOrderedCallback
-    {
-        int callbackOrder { get; }
-    }
-
-    public interface IUnityLinkerProcessor : IOrderedCallback
-    {
-        string GenerateAdditionalLinkXmlFile(UnityEditor.Build.Reporting.BuildReport report, UnityEditor.UnityLinker.UnityLinkerBuildPipelineData data);
-    }
-}
-
-namespace UnityEditor.Build.Reporting
-{
-    public sealed class BuildReport : UnityEngine.Object
-    {
-    }
-}
-
-namespace UnityEditor.UnityLinker
-{
-    public sealed class UnityLinkerBuildPipelineData
-    {
+        public EditorToolAttribute(string displayName, Type? componentToolTarget, Type? editorToolContext) => throw new NotImplementedException("compile-check stub");
     }
 }

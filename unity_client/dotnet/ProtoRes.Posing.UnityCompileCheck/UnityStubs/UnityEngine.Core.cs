@@ -1,5 +1,7 @@
-// Compile check only: declarations written from Unity's public docs; never shipped; proves nothing about Unity's real signatures or behaviour.
-// (Only the members the ProtoRes Unity layer uses; every body throws.)
+// Compile check only: declarations written from Unity's public docs and the signatures in its C#
+// reference source (2022.3); never shipped; proves nothing about Unity's behaviour.
+// Only the members the ProtoRes Unity layer uses, each method with ALL its public overloads
+// (so overload resolution and ambiguities match Unity's); every body throws. See ../README.md.
 #pragma warning disable CS0067, CS0660, CS0661, CS8618, CS1591
 using System;
 using System.Diagnostics.CodeAnalysis;
@@ -17,7 +19,9 @@ namespace UnityEngine
     public class Component : Object
     {
         public Transform transform => throw new NotImplementedException("compile-check stub");
+        public Component GetComponent(Type type) => throw new NotImplementedException("compile-check stub");
         public T GetComponent<T>() => throw new NotImplementedException("compile-check stub");
+        public Component GetComponent(string type) => throw new NotImplementedException("compile-check stub");
     }
 
     public class Behaviour : Component
@@ -43,7 +47,9 @@ namespace UnityEngine
         public Vector3 localScale => throw new NotImplementedException("compile-check stub");
         public Transform parent => throw new NotImplementedException("compile-check stub");
         public Vector3 TransformPoint(Vector3 position) => throw new NotImplementedException("compile-check stub");
+        public Vector3 TransformPoint(float x, float y, float z) => throw new NotImplementedException("compile-check stub");
         public Vector3 InverseTransformPoint(Vector3 position) => throw new NotImplementedException("compile-check stub");
+        public Vector3 InverseTransformPoint(float x, float y, float z) => throw new NotImplementedException("compile-check stub");
     }
 
     public class Animator : Behaviour
@@ -99,6 +105,7 @@ namespace UnityEngine
         public float y;
         public float z;
         public Vector3(float x, float y, float z) => throw new NotImplementedException("compile-check stub");
+        public Vector3(float x, float y) => throw new NotImplementedException("compile-check stub");
         public static Vector3 operator +(Vector3 a, Vector3 b) => throw new NotImplementedException("compile-check stub");
         public static bool operator ==(Vector3 lhs, Vector3 rhs) => throw new NotImplementedException("compile-check stub");
         public static bool operator !=(Vector3 lhs, Vector3 rhs) => throw new NotImplementedException("compile-check stub");
@@ -112,6 +119,7 @@ namespace UnityEngine
         public float w;
         public Quaternion(float x, float y, float z, float w) => throw new NotImplementedException("compile-check stub");
         public static Quaternion identity => throw new NotImplementedException("compile-check stub");
+        public static Quaternion operator *(Quaternion lhs, Quaternion rhs) => throw new NotImplementedException("compile-check stub");
         public static Vector3 operator *(Quaternion rotation, Vector3 point) => throw new NotImplementedException("compile-check stub");
         public static bool operator ==(Quaternion lhs, Quaternion rhs) => throw new NotImplementedException("compile-check stub");
         public static bool operator !=(Quaternion lhs, Quaternion rhs) => throw new NotImplementedException("compile-check stub");
@@ -120,11 +128,15 @@ namespace UnityEngine
     public struct Color
     {
         public Color(float r, float g, float b, float a) => throw new NotImplementedException("compile-check stub");
+        public Color(float r, float g, float b) => throw new NotImplementedException("compile-check stub");
+        public static implicit operator Color(Vector4 v) => throw new NotImplementedException("compile-check stub");
     }
 
     public struct Rect
     {
         public Rect(float x, float y, float width, float height) => throw new NotImplementedException("compile-check stub");
+        public Rect(Vector2 position, Vector2 size) => throw new NotImplementedException("compile-check stub");
+        public Rect(Rect source) => throw new NotImplementedException("compile-check stub");
     }
 
     public struct Mathf
@@ -138,9 +150,11 @@ namespace UnityEngine
     public class Debug
     {
         public static void Log(object message) => throw new NotImplementedException("compile-check stub");
+        public static void Log(object message, Object context) => throw new NotImplementedException("compile-check stub");
         public static void LogWarning(object message) => throw new NotImplementedException("compile-check stub");
         public static void LogWarning(object message, Object context) => throw new NotImplementedException("compile-check stub");
         public static void LogException(Exception exception) => throw new NotImplementedException("compile-check stub");
+        public static void LogException(Exception exception, Object context) => throw new NotImplementedException("compile-check stub");
     }
 
     public class Time

@@ -1,5 +1,7 @@
-// Compile check only: declarations written from Unity's public docs; never shipped; proves nothing about Unity's real signatures or behaviour.
-// (Only the members the ProtoRes Unity layer uses; every body throws.)
+// Compile check only: declarations written from Unity's public docs and the signatures in its C#
+// reference source (2022.3); never shipped; proves nothing about Unity's behaviour.
+// Only the members the ProtoRes Unity layer uses, each method with ALL its public overloads
+// (so overload resolution and ambiguities match Unity's); every body throws. See ../README.md.
 #pragma warning disable CS0067, CS0660, CS0661, CS8618, CS1591
 using System;
 
@@ -37,12 +39,24 @@ namespace UnityEngine
     public class GUIUtility
     {
         public static int hotControl => throw new NotImplementedException("compile-check stub");
+        public static int GetControlID(int hint, FocusType focusType, Rect rect) => throw new NotImplementedException("compile-check stub");
         public static int GetControlID(FocusType focus) => throw new NotImplementedException("compile-check stub");
+        public static int GetControlID(GUIContent contents, FocusType focus) => throw new NotImplementedException("compile-check stub");
+        public static int GetControlID(FocusType focus, Rect position) => throw new NotImplementedException("compile-check stub");
+        public static int GetControlID(GUIContent contents, FocusType focus, Rect position) => throw new NotImplementedException("compile-check stub");
+        public static int GetControlID(int hint, FocusType focus) => throw new NotImplementedException("compile-check stub");
     }
 
     public class GUIContent
     {
+        public GUIContent() => throw new NotImplementedException("compile-check stub");
+        public GUIContent(string text) => throw new NotImplementedException("compile-check stub");
+        public GUIContent(Texture image) => throw new NotImplementedException("compile-check stub");
+        public GUIContent(string text, Texture image) => throw new NotImplementedException("compile-check stub");
         public GUIContent(string text, string tooltip) => throw new NotImplementedException("compile-check stub");
+        public GUIContent(Texture image, string tooltip) => throw new NotImplementedException("compile-check stub");
+        public GUIContent(string text, Texture image, string tooltip) => throw new NotImplementedException("compile-check stub");
+        public GUIContent(GUIContent src) => throw new NotImplementedException("compile-check stub");
     }
 
     public sealed class GUIStyle
@@ -64,10 +78,26 @@ namespace UnityEngine
 
     public class GUILayout
     {
+        public static bool Button(Texture image, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
         public static bool Button(string text, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
         public static bool Button(GUIContent content, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static bool Button(Texture image, GUIStyle style, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static bool Button(string text, GUIStyle style, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static bool Button(GUIContent content, GUIStyle style, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static void Label(Texture image, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static void Label(string text, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static void Label(GUIContent content, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static void Label(Texture image, GUIStyle style, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
         public static void Label(string text, GUIStyle style, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+        public static void Label(GUIContent content, GUIStyle style, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
         public static void BeginArea(Rect screenRect) => throw new NotImplementedException("compile-check stub");
+        public static void BeginArea(Rect screenRect, string text) => throw new NotImplementedException("compile-check stub");
+        public static void BeginArea(Rect screenRect, Texture image) => throw new NotImplementedException("compile-check stub");
+        public static void BeginArea(Rect screenRect, GUIContent content) => throw new NotImplementedException("compile-check stub");
+        public static void BeginArea(Rect screenRect, GUIStyle style) => throw new NotImplementedException("compile-check stub");
+        public static void BeginArea(Rect screenRect, string text, GUIStyle style) => throw new NotImplementedException("compile-check stub");
+        public static void BeginArea(Rect screenRect, Texture image, GUIStyle style) => throw new NotImplementedException("compile-check stub");
+        public static void BeginArea(Rect screenRect, GUIContent content, GUIStyle style) => throw new NotImplementedException("compile-check stub");
         public static void EndArea() => throw new NotImplementedException("compile-check stub");
         public static GUILayoutOption Width(float width) => throw new NotImplementedException("compile-check stub");
         public static GUILayoutOption Height(float height) => throw new NotImplementedException("compile-check stub");
@@ -75,7 +105,11 @@ namespace UnityEngine
 
         public class VerticalScope : GUI.Scope
         {
+            public VerticalScope(params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
             public VerticalScope(GUIStyle style, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+            public VerticalScope(string text, GUIStyle style, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+            public VerticalScope(Texture image, GUIStyle style, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
+            public VerticalScope(GUIContent content, GUIStyle style, params GUILayoutOption[] options) => throw new NotImplementedException("compile-check stub");
             protected override void CloseScope() => throw new NotImplementedException("compile-check stub");
         }
     }

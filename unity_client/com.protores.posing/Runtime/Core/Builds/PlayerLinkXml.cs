@@ -1,4 +1,5 @@
 #nullable enable
+using System.Collections.Generic;
 using System.IO;
 using System.Text;
 
@@ -17,7 +18,7 @@ namespace ProtoRes.Posing.Builds
         /// invokers are reached through reflection and generic instantiation, and the core holds
         /// the generated message types, which nothing else in a player may name statically.
         /// </summary>
-        public static readonly string[] PreservedAssemblies =
+        public static IReadOnlyList<string> PreservedAssemblies { get; } = new[]
         {
             "Google.Protobuf",
             "Grpc.Core.Api",
