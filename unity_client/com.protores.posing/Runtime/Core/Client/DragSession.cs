@@ -1,8 +1,6 @@
 using System;
 using System.Collections.Generic;
 using System.Diagnostics;
-using System.IO;
-using System.Net.Http;
 using System.Threading;
 using System.Threading.Tasks;
 using Grpc.Core;
@@ -32,11 +30,16 @@ namespace ProtoRes.Posing.Client
     /// server is away, <see cref="CompleteAsync"/> waits for the reconnect (or for the policy
     /// to give up); <see cref="Dispose"/> never waits more than a moment.
     /// </para>
+    /// <para>
+    /// Parts, each tested alone: <see cref="LatestWinsSlot{T}"/> (the one unsent request),
+    /// <see cref="DragAccounting"/> (the counters and their invariant), <see cref="RoundTripTimer"/>
+    /// and <see cref="StreamReconnector"/> (backoff and handshake); this class owns the lock,
+    /// the stream's reader and writer loops and the state.
+    /// </para>
     /// </summary>
     public sealed class DragSession : IDisposable
     {
         private static readonly TimeSpan DisposeGrace = TimeSpan.FromMilliseconds(300);
-        private const int MaxTimedInFlight = 1024;
 
         private readonly PoseClient _client;
         private readonly DragSessionOptions _options;
@@ -44,22 +47,18 @@ namespace ProtoRes.Posing.Client
         private readonly object _gate = new object();
         private readonly CancellationTokenSource _lifetime = new CancellationTokenSource();
         private readonly List<Waiter> _waiters = new List<Waiter>();
-        private readonly Random _random = new Random();
+        // The slot, the accounting and the timer are guarded by _gate.
+        private readonly LatestWinsSlot<SolveRequest> _unsent = new LatestWinsSlot<SolveRequest>();
+        private readonly DragAccounting _accounting = new DragAccounting();
+        private readonly RoundTripTimer _timer = new RoundTripTimer();
+        private readonly StreamReconnector _reconnector;
         private readonly Task _run;
 
-        private SolveRequest? _unsent;
-        private long _unsentAt;
         private SolveRequest? _lastWritten;
         private long _lastWrittenAt;
-        private readonly Queue<(ulong Sequence, long SentAt)> _inFlight = new Queue<(ulong, long)>();
-        private ulong _lastTimed;
-        private TimeSpan? _lastRoundTrip;
         private TaskCompletionSource<bool>? _writerWake;
         private AsyncDuplexStreamingCall<SolveRequest, SolveResponse>? _call;
         private ulong _nextSequence;
-        private ulong _sent, _answered, _skipped, _dropped, _written;
-        private ulong _writtenOnStream, _accountedOnStream;
-        private int _reconnects, _attempt;
         private SolvedPose? _latest;
         // The newest answer on the current stream: sent back as current_pose (see DragSessionOptions).
         private SolvedPose? _onStream;
@@ -87,7 +86,7 @@ namespace ProtoRes.Posing.Client
         /// <summary>The round trip of the newest timed answer (see <see cref="AnsweredWithRoundTrip"/>), else null.</summary>
         public TimeSpan? LastRoundTrip
         {
-            get { lock (_gate) return _lastRoundTrip; }
+            get { lock (_gate) return _timer.Last; }
         }
 
         /// <summary>Raised once, on a pool thread, when the session fails for good (see <see cref="Failure"/>).</summary>
@@ -102,14 +101,14 @@ namespace ProtoRes.Posing.Client
             get
             {
                 lock (_gate)
-                    return new DragCounters(_sent, _answered, _skipped, _dropped, _written, _unsent == null ? 0 : 1, _reconnects);
+                    return _accounting.Snapshot(_unsent.Count);
             }
         }
 
         /// <summary>Requests waiting to be written: 0 or 1, by construction.</summary>
         public int UnsentCount
         {
-            get { lock (_gate) return _unsent == null ? 0 : 1; }
+            get { lock (_gate) return _unsent.Count; }
         }
 
         /// <summary>The sequence number of the newest <see cref="Send"/>, 0 before the first.</summary>
@@ -141,6 +140,7 @@ namespace ProtoRes.Posing.Client
             _client = client;
             _options = options;
             _defaultOptions = (options.DefaultOptions ?? new SolveOptions { ReturnGlobal = true }).Clone();
+            _reconnector = new StreamReconnector(client.Options.Reconnect, client.Options.Clock, client.HandshakeAgainAsync);
             _run = Task.Run(RunAsync);
         }
 
@@ -167,11 +167,7 @@ namespace ProtoRes.Posing.Client
                 request.Sequence = sequence;
                 if (_options.SendCurrentPose && _onStream != null)
                     request.CurrentPose = ToCurrentPose(_onStream);
-                _sent++;
-                if (_unsent != null)
-                    _dropped++;
-                _unsent = request;
-                _unsentAt = Stopwatch.GetTimestamp();
+                _accounting.Sent(replacedUnsent: _unsent.Put(request, Stopwatch.GetTimestamp()));
                 wake = _writerWake;
                 _writerWake = null;
             }
@@ -312,7 +308,7 @@ namespace ProtoRes.Posing.Client
                         return;
                     lock (_gate)
                         _lastBreak = outcome;
-                    if (!_options.Reconnect || !_client.Options.Reconnect.Enabled || !IsReconnectable(outcome))
+                    if (!_options.Reconnect || !_client.Options.Reconnect.Enabled || !StreamBreaks.IsReconnectable(outcome))
                     {
                         Fail(outcome);
                         return;
@@ -365,8 +361,7 @@ namespace ProtoRes.Posing.Client
                 token.ThrowIfCancellationRequested();
                 call = _client.Stub.SolveStream(_client.Headers, null, token);
                 _call = call;
-                _writtenOnStream = 0;
-                _accountedOnStream = 0;
+                _accounting.StreamStarted();
                 _lastWritten = null;
                 _onStream = null;
             }
@@ -397,7 +392,7 @@ namespace ProtoRes.Posing.Client
                 {
                     outcome = PoseServiceException.FromRpc("SolveStream", error);
                 }
-                catch (Exception error) when (!token.IsCancellationRequested && IsTransportError(error))
+                catch (Exception error) when (!token.IsCancellationRequested && StreamBreaks.IsTransportError(error))
                 {
                     outcome = new PoseServiceException("SolveStream", StatusCode.Unavailable, error.Message, error);
                 }
@@ -433,22 +428,13 @@ namespace ProtoRes.Posing.Client
                 {
                     if (token.IsCancellationRequested)
                         return;
-                    if (_unsent != null)
+                    if (_unsent.TryTake(out var taken, out var sentAt))
                     {
-                        next = _unsent;
-                        _unsent = null;
+                        next = taken;
                         _lastWritten = next;
-                        _lastWrittenAt = _unsentAt;
-                        if (next.Sequence > _lastTimed)
-                        {
-                            // A resend keeps its first entry (and so its first send time).
-                            _lastTimed = next.Sequence;
-                            _inFlight.Enqueue((next.Sequence, _unsentAt));
-                            if (_inFlight.Count > MaxTimedInFlight)
-                                _inFlight.Dequeue();
-                        }
-                        _writtenOnStream++;
-                        _written++;
+                        _lastWrittenAt = sentAt;
+                        _timer.Written(next.Sequence, sentAt);
+                        _accounting.Written();
                     }
                     else if (_completing)
                     {
@@ -498,17 +484,9 @@ namespace ProtoRes.Posing.Client
             {
                 if (_disposed)
                     return;
-                while (_inFlight.Count > 0 && _inFlight.Peek().Sequence < pose.Sequence)
-                    _inFlight.Dequeue();
-                if (_inFlight.Count > 0 && _inFlight.Peek().Sequence == pose.Sequence)
-                {
-                    roundTrip = TimeSpan.FromSeconds((arrived - _inFlight.Dequeue().SentAt) / (double)Stopwatch.Frequency);
-                    _lastRoundTrip = roundTrip;
-                }
-                _answered++;
-                _skipped += response.Skipped;
-                _accountedOnStream += 1 + (ulong)response.Skipped;
-                _attempt = 0;
+                roundTrip = _timer.Answered(pose.Sequence, arrived);
+                _accounting.Answered(response.Skipped);
+                _reconnector.ResetAttempts();
                 if (_latest == null || pose.Sequence >= _latest.Sequence)
                     _latest = pose;
                 if (_onStream == null || pose.Sequence >= _onStream.Sequence)
@@ -546,17 +524,10 @@ namespace ProtoRes.Posing.Client
         {
             lock (_gate)
             {
-                var unaccounted = _writtenOnStream > _accountedOnStream ? _writtenOnStream - _accountedOnStream : 0;
                 var newest = _lastWritten;
-                if (_unsent == null && newest != null && (_latest == null || _latest.Sequence < newest.Sequence) && unaccounted > 0)
-                {
-                    _unsent = newest;
-                    _unsentAt = _lastWrittenAt;
-                    unaccounted--;
-                }
-                _dropped += unaccounted;
-                _writtenOnStream = 0;
-                _accountedOnStream = 0;
+                var canResend = _unsent.Count == 0 && newest != null && (_latest == null || _latest.Sequence < newest.Sequence);
+                if (_accounting.SettleBreak(canResend))
+                    _unsent.PutBackIfEmpty(newest!, _lastWrittenAt);
                 _lastWritten = null;
             }
         }
@@ -565,75 +536,14 @@ namespace ProtoRes.Posing.Client
         private async Task<Exception?> ReconnectAsync(Exception cause, CancellationToken token)
         {
             SetState(ConnectionState.Reconnecting);
-            var policy = _client.Options.Reconnect;
-            var last = cause;
-            while (true)
-            {
-                int attempt;
-                lock (_gate)
-                    attempt = _attempt;
-                if (policy.MaxAttempts.HasValue && attempt >= policy.MaxAttempts.Value)
-                    return new PoseServiceException("SolveStream", StatusCode.Unavailable,
-                        $"gave up reconnecting after {attempt} attempt(s); last error: {last.Message}", last);
-                var delay = policy.DelayBefore(attempt, _random);
-                lock (_gate)
-                    _attempt = attempt + 1;
-                await _client.Options.Clock.Delay(delay, token).ConfigureAwait(false);
-                token.ThrowIfCancellationRequested();
-                try
-                {
-                    await _client.HandshakeAgainAsync(token).ConfigureAwait(false);
-                }
-                catch (PoseServiceException error) when (IsReconnectable(error) && !token.IsCancellationRequested)
-                {
-                    last = error;
-                    continue;
-                }
-                catch (Exception error) when (!(error is OperationCanceledException) && !token.IsCancellationRequested)
-                {
-                    return error;
-                }
-                lock (_gate)
-                    _reconnects++;
-                SetState(ConnectionState.Connected);
-                return null;
-            }
+            var failure = await _reconnector.RunAsync(cause, token).ConfigureAwait(false);
+            if (failure != null)
+                return failure;
+            lock (_gate)
+                _accounting.Reconnected();
+            SetState(ConnectionState.Connected);
+            return null;
         }
-
-        private static bool IsReconnectable(Exception error)
-        {
-            if (!(error is PoseServiceException service))
-                return false;
-            switch (service.StatusCode)
-            {
-                case StatusCode.Unavailable:
-                case StatusCode.Aborted:
-                    return true;
-                case StatusCode.Internal:
-                case StatusCode.Unknown:
-                case StatusCode.Cancelled:
-                    // The transport's own failures (connection reset, server gone) come
-                    // through as these with an I/O or HTTP exception inside.
-                    return HasTransportCause(service);
-                default:
-                    return false;
-            }
-        }
-
-        private static bool HasTransportCause(Exception error)
-        {
-            for (var e = error.InnerException; e != null; e = e.InnerException)
-            {
-                if (IsTransportError(e))
-                    return true;
-                if (e is RpcException rpc && rpc.Status.DebugException != null && IsTransportError(rpc.Status.DebugException))
-                    return true;
-            }
-            return false;
-        }
-
-        private static bool IsTransportError(Exception error) =>
-            error is IOException || error is HttpRequestException || error is System.Net.Sockets.SocketException;
 
         private void MarkConnected()
         {
