@@ -13,6 +13,7 @@ shipped=PublicAPI.Shipped.txt
 unshipped=PublicAPI.Unshipped.txt
 printf '#nullable enable\n' > "$shipped"
 printf '#nullable enable\n' > "$unshipped"
+dotnet restore ProtoRes.Posing.Core.csproj -v q
 # The code fix writes every undeclared public symbol into the Unshipped file.
 dotnet format analyzers ProtoRes.Posing.Core.csproj --diagnostics RS0016 --severity info -v q
 { printf '#nullable enable\n'; tail -n +2 "$unshipped" | LC_ALL=C sort -u; } > "$shipped"

@@ -11,7 +11,7 @@ namespace ProtoRes.Posing.Tests.CompileCheck
 {
     /// <summary>
     /// Each compile-check project references exactly what its asmdef gives the assembly in Unity,
-    /// and every asmdef of the package's Unity layer has one (ProtoRes.Posing.UnityCompileCheck/README.md).
+    /// and every asmdef of the package has one (ProtoRes.Posing.UnityCompileCheck/README.md).
     /// </summary>
     public class AsmdefReferencesTests
     {
@@ -77,11 +77,10 @@ namespace ProtoRes.Posing.Tests.CompileCheck
             CheckProjects().Where(p => p.Asmdef != null).Select(p => new object[] { p.AssemblyName });
 
         [Fact]
-        public void EveryAsmdefOfTheUnityLayerHasACheckProject()
+        public void EveryAsmdefOfThePackageHasACheckProject()
         {
             var asmdefs = Directory.GetFiles(Package, "*.asmdef", SearchOption.AllDirectories)
                 .Select(p => System.IO.Path.GetRelativePath(Package, p).Replace('\\', '/'))
-                .Where(p => p != "Runtime/Core/ProtoRes.Posing.Core.asmdef") // ProtoRes.Posing.Core's own project
                 .OrderBy(p => p).ToList();
             var checkedOnes = CheckProjects().Where(p => p.Asmdef != null).Select(p => p.Asmdef!).OrderBy(p => p).ToList();
             Assert.Equal(asmdefs, checkedOnes);
