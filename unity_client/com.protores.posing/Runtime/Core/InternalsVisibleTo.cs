@@ -1,3 +1,4 @@
+#nullable enable
 using System.Runtime.CompilerServices;
 
 // The .NET test suite (unity_client/dotnet/ProtoRes.Posing.Tests) tests the drag session's
