@@ -33,9 +33,10 @@ namespace ProtoRes.Posing.Client
     /// </para>
     /// <para>
     /// Parts, each tested alone: <see cref="LatestWinsSlot{T}"/> (the one unsent request),
-    /// <see cref="DragAccounting"/> (the counters and their invariant), <see cref="RoundTripTimer"/>
+    /// <see cref="DragAccounting"/> (the counters and their invariant), <see cref="RoundTripTimer"/>,
+    /// <see cref="AnswerWaiters"/> (who waits for which answer), <see cref="ConnectionStateRules"/>
     /// and <see cref="StreamReconnector"/> (backoff and handshake); this class owns the lock,
-    /// the stream's reader and writer loops and the state.
+    /// the stream's reader and writer loops and the events.
     /// </para>
     /// </summary>
     public sealed class DragSession : IDisposable
@@ -47,7 +48,7 @@ namespace ProtoRes.Posing.Client
         private readonly SolveOptions _defaultOptions;
         private readonly object _gate = new object();
         private readonly CancellationTokenSource _lifetime = new CancellationTokenSource();
-        private readonly List<Waiter> _waiters = new List<Waiter>();
+        private readonly AnswerWaiters _waiters = new AnswerWaiters();
         // The slot, the accounting and the timer are guarded by _gate.
         private readonly LatestWinsSlot<SolveRequest> _unsent = new LatestWinsSlot<SolveRequest>();
         private readonly DragAccounting _accounting = new DragAccounting();
@@ -185,7 +186,7 @@ namespace ProtoRes.Posing.Client
         /// </summary>
         public async Task<SolvedPose> WaitForAnswerAsync(ulong sequence, TimeSpan timeout, CancellationToken cancellationToken = default)
         {
-            Waiter waiter;
+            AnswerWaiters.Waiter waiter;
             lock (_gate)
             {
                 if (_latest != null && _latest.Sequence >= sequence)
@@ -196,8 +197,7 @@ namespace ProtoRes.Posing.Client
                     throw new ObjectDisposedException(nameof(DragSession));
                 if (_state == ConnectionState.Closed)
                     throw new InvalidOperationException($"the session is closed; sequence {sequence} was never answered");
-                waiter = new Waiter(sequence);
-                _waiters.Add(waiter);
+                waiter = _waiters.Add(sequence);
             }
             using (var timer = new CancellationTokenSource(timeout))
             using (var linked = CancellationTokenSource.CreateLinkedTokenSource(timer.Token, cancellationToken))
@@ -250,7 +250,7 @@ namespace ProtoRes.Posing.Client
         public void Dispose()
         {
             AsyncDuplexStreamingCall<SolveRequest, SolveResponse>? call;
-            Waiter[] waiters;
+            AnswerWaiters.Waiter[] waiters;
             TaskCompletionSource<bool>? wake;
             lock (_gate)
             {
@@ -259,8 +259,7 @@ namespace ProtoRes.Posing.Client
                 _disposed = true;
                 call = _call;
                 _call = null;
-                waiters = _waiters.ToArray();
-                _waiters.Clear();
+                waiters = _waiters.TakeAll();
                 wake = _writerWake;
                 _writerWake = null;
             }
@@ -478,7 +477,7 @@ namespace ProtoRes.Posing.Client
         {
             var pose = SolvedPose.FromMessage(response);
             var arrived = Stopwatch.GetTimestamp();
-            List<Waiter>? ready = null;
+            List<AnswerWaiters.Waiter>? ready;
             var connected = false;
             TimeSpan? roundTrip = null;
             lock (_gate)
@@ -492,14 +491,7 @@ namespace ProtoRes.Posing.Client
                     _latest = pose;
                 if (_onStream == null || pose.Sequence >= _onStream.Sequence)
                     _onStream = pose;
-                foreach (var waiter in _waiters)
-                {
-                    if (waiter.Sequence <= pose.Sequence)
-                        (ready ??= new List<Waiter>()).Add(waiter);
-                }
-                if (ready != null)
-                    foreach (var waiter in ready)
-                        _waiters.Remove(waiter);
+                ready = _waiters.TakeSatisfiedBy(pose.Sequence);
                 connected = _state == ConnectionState.Connecting;
             }
             if (connected)
@@ -559,10 +551,7 @@ namespace ProtoRes.Posing.Client
         {
             lock (_gate)
             {
-                if (_state == state || _state == ConnectionState.Failed ||
-                    (_state == ConnectionState.Closed && state != ConnectionState.Closed))
-                    return;
-                if (_disposed && state != ConnectionState.Closed)
+                if (!ConnectionStateRules.Moves(_state, state, _disposed))
                     return;
                 _state = state;
             }
@@ -586,15 +575,14 @@ namespace ProtoRes.Posing.Client
 
         private void Fail(Exception error)
         {
-            Waiter[] waiters;
+            AnswerWaiters.Waiter[] waiters;
             lock (_gate)
             {
                 if (_disposed || _failure != null)
                     return;
                 _failure = error;
                 _state = ConnectionState.Failed;
-                waiters = _waiters.ToArray();
-                _waiters.Clear();
+                waiters = _waiters.TakeAll();
             }
             foreach (var waiter in waiters)
                 waiter.Completion.TrySetException(error);
@@ -611,19 +599,6 @@ namespace ProtoRes.Posing.Client
                     // a handler's bug must not hide the failure
                 }
             }
-        }
-
-        private sealed class Waiter
-        {
-            public Waiter(ulong sequence)
-            {
-                Sequence = sequence;
-                Completion = new TaskCompletionSource<SolvedPose>(TaskCreationOptions.RunContinuationsAsynchronously);
-            }
-
-            public ulong Sequence { get; }
-
-            public TaskCompletionSource<SolvedPose> Completion { get; }
         }
     }
 }
