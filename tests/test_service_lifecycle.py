@@ -89,12 +89,12 @@ def test_bad_options_are_clear_errors(capsys, args, message):
 def test_no_jit_reaches_the_solver_as_eager():
     import argparse
 
-    from protores.service import server as service_server
+    from protores.service import config as service_server
 
     parser = argparse.ArgumentParser()
     service_server.configure_parser(parser)
-    assert service_server._config_from_args(parser.parse_args([])).jit is True
-    assert service_server._config_from_args(parser.parse_args(["--no-jit"])).jit is False
+    assert service_server.config_from_args(parser.parse_args([])).jit is True
+    assert service_server.config_from_args(parser.parse_args(["--no-jit"])).jit is False
 
 
 def test_a_busy_port_is_one_error_line_before_the_model_loads():
@@ -114,13 +114,13 @@ def test_a_busy_port_is_one_error_line_before_the_model_loads():
 def test_default_refine_iterations_flag_and_its_old_name():
     import argparse
 
-    from protores.service import server as service_server
+    from protores.service import config as service_server
 
     parser = argparse.ArgumentParser()
     service_server.configure_parser(parser)
 
     def config(*args):
-        return service_server._config_from_args(parser.parse_args(list(args)))
+        return service_server.config_from_args(parser.parse_args(list(args)))
 
     assert config().default_refine_iterations == service_server.SERVE_DEFAULT_REFINE_ITERATIONS == 0
     assert config("--default-refine-iterations", "3").default_refine_iterations == 3

@@ -35,7 +35,7 @@ class Command:
 
 
 COMMANDS: Dict[str, Command] = {
-    "serve": Command("protores.service.server", "serve a model over gRPC (the shipped model by default)"),
+    "serve": Command("protores.service.command", "serve a model over gRPC (the shipped model by default)"),
     "solve": Command("protores.solve_cli", "solve a pose for effectors in a JSON file via a server"),
     "render": Command("protores.render", "draw a solved pose and its effectors to a PNG"),
 }

@@ -34,7 +34,7 @@ from .errors import ProtoresError
 from .skeleton import Skeleton
 from .v1 import protores_pb2 as pb
 from .v1 import protores_pb2_grpc as pb_grpc
-from .wire import PROTOCOL_MAJOR, effector_to_message, skeleton_from_message
+from .wire import PROTOCOL_MAJOR, decode_response, encode_request, skeleton_from_message
 
 __all__ = [
     "PoseClient",
@@ -180,14 +180,6 @@ def effectors_from_json(data, where: str = "effectors") -> List["pb.Effector"]:
     return [effector_from_dict(e, f"{where}: effectors[{i}]") for i, e in enumerate(data["effectors"])]
 
 
-def _to_message(effector: EffectorLike) -> "pb.Effector":
-    if isinstance(effector, pb.Effector):
-        return effector
-    if isinstance(effector, Effector):
-        return effector_to_message(effector)
-    raise ProtoresError(f"expected a protores.v1.Effector or protores.effectors.Effector, got {effector!r}")
-
-
 # ---------------------------------------------------------------- results
 @dataclass
 class Pose:
@@ -210,38 +202,9 @@ class Pose:
 
     @classmethod
     def from_message(cls, message: "pb.SolveResponse") -> "Pose":
-        def arr(values, width):
-            return np.asarray(values, dtype=np.float32).reshape(-1, width) if len(values) else None
-
-        return cls(
-            sequence=int(message.sequence),
-            skipped=int(message.skipped),
-            root_position=np.asarray(message.root_position, dtype=np.float32),
-            local_rotations=arr(message.local_rotations, 4),
-            global_positions=arr(message.global_positions, 3),
-            global_rotations=arr(message.global_rotations, 4),
-            model_id=message.model_id,
-            solve_seconds=float(message.solve_seconds),
-            batch_size=int(message.batch_size),
-            refine_iterations=int(message.refine_iterations),
-            unmet_effectors=tuple(int(i) for i in message.unmet_effectors),
-        )
-
-
-def _request(effectors: Iterable[EffectorLike], sequence: int, return_global: bool,
-             refine_iterations: int, free_feet: bool = False,
-             current_pose: Optional["Pose"] = None) -> "pb.SolveRequest":
-    request = pb.SolveRequest(
-        sequence=int(sequence),
-        effectors=[_to_message(e) for e in effectors],
-        options=pb.SolveOptions(return_global=bool(return_global), refine_iterations=int(refine_iterations),
-                                free_feet=bool(free_feet)),
-    )
-    if current_pose is not None:
-        request.current_pose.root_position.extend(np.asarray(current_pose.root_position, np.float32).ravel().tolist())
-        request.current_pose.local_rotations.extend(
-            np.asarray(current_pose.local_rotations, np.float32).ravel().tolist())
-    return request
+        """The pose of a ``SolveResponse`` (:func:`protores.wire.decode_response`)."""
+        fields = decode_response(message)
+        return cls(**{name: fields[name] for name in cls.__dataclass_fields__ if name in fields})
 
 
 # ---------------------------------------------------------------- the client
@@ -335,7 +298,7 @@ class PoseClient:
         with ``root_position`` (3,) and ``local_rotations`` (J, 4)) is the pose on
         screen, refined from so a drag moves as little as its effectors need."""
         seq = self._next_sequence() if sequence is None else int(sequence)
-        request = _request(effectors, seq, return_global, refine_iterations, free_feet, current_pose)
+        request = encode_request(effectors, seq, return_global, refine_iterations, free_feet, current_pose)
         return Pose.from_message(self._call(self._stub.Solve, request, "Solve"))
 
     def stream(self, return_global: bool = True, refine_iterations: int = 0,
@@ -418,7 +381,7 @@ class DragSession:
                 raise ServiceError(grpc.StatusCode.FAILED_PRECONDITION, "send after close")
             self.last_sent += 1
             self.sent += 1
-            self._unsent.append(_request(effectors, self.last_sent, *self._options, current_pose=current_pose))
+            self._unsent.append(encode_request(effectors, self.last_sent, *self._options, current_pose=current_pose))
             if len(self._unsent) > self._max_unsent:
                 self._unsent.popleft()
                 self.dropped += 1

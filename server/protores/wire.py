@@ -1,6 +1,10 @@
 """The wire protocol's Python side, shared by the server (:mod:`protores.service`) and
 the client (:mod:`protores.client`): its version, the effector-type mapping, and
-conversion between messages and the runtime's objects (skeletons, poses, effectors).
+conversion between messages and the runtime's objects (skeletons, poses, effectors),
+both directions on each side: the client encodes requests (:func:`encode_request`) and
+decodes responses (:func:`decode_response`), the server decodes requests
+(:func:`decode_request`, then :mod:`protores.service.validation`'s checks) and encodes
+responses (:func:`encode_response`).
 
 Depends only on the generated code (:mod:`protores.v1`) and the runtime's data types,
 never on the service package, so a client does not load the server.
@@ -16,6 +20,7 @@ from typing import Optional
 import numpy as np
 
 from .effectors import LOOK_AT, POSITION, ROTATION, Effector
+from .errors import ProtoresError
 from .skeleton import Skeleton
 from .v1 import protores_pb2 as pb
 
@@ -28,7 +33,12 @@ __all__ = [
     "skeleton_to_message",
     "skeleton_from_message",
     "effector_to_message",
-    "fill_response",
+    "encode_request",
+    "decode_request",
+    "encode_response",
+    "decode_response",
+    "lenient_parser",
+    "Undecodable",
 ]
 
 # A client refuses a server whose GetInfo reports another major version.
@@ -89,22 +99,111 @@ def effector_to_message(effector: Effector, joint_name: Optional[str] = None) ->
     return message
 
 
-def fill_response(
-    response: "pb.SolveResponse",
-    root_position: np.ndarray,
-    local_rotations: np.ndarray,
-    global_positions: Optional[np.ndarray] = None,
-    global_rotations: Optional[np.ndarray] = None,
-) -> "pb.SolveResponse":
-    """Write one pose's arrays into ``response`` (packed, joint-major, float32).
+def encode_request(effectors, sequence: int = 0, return_global: bool = True, refine_iterations: int = 0,
+                   free_feet: bool = False, current_pose=None) -> "pb.SolveRequest":
+    """A ``SolveRequest`` (the client's side).
 
-    ``root_position`` ``(3,)``, ``local_rotations`` ``(J, 4)`` xyzw, and optionally
-    ``global_positions`` ``(J, 3)`` and ``global_rotations`` ``(J, 4)``.
+    ``effectors``: wire ``Effector`` messages or runtime :class:`Effector` s (by index).
+    ``refine_iterations``: 0 = the server's default, -1 = off, N > 0 = up to N.
+    ``current_pose``: anything with ``root_position`` (3,) and ``local_rotations``
+    (J, 4) xyzw (e.g. a client ``Pose``), or None.
     """
-    response.root_position.extend(root_position.ravel().tolist())
-    response.local_rotations.extend(local_rotations.ravel().tolist())
-    if global_positions is not None:
-        response.global_positions.extend(global_positions.ravel().tolist())
-    if global_rotations is not None:
-        response.global_rotations.extend(global_rotations.ravel().tolist())
-    return response
+    request = pb.SolveRequest(
+        sequence=int(sequence),
+        effectors=[effector if isinstance(effector, pb.Effector) else _effector_message(effector)
+                   for effector in effectors],
+        options=pb.SolveOptions(return_global=bool(return_global), refine_iterations=int(refine_iterations),
+                                free_feet=bool(free_feet)),
+    )
+    if current_pose is not None:
+        request.current_pose.root_position.extend(np.asarray(current_pose.root_position, np.float32).ravel().tolist())
+        request.current_pose.local_rotations.extend(
+            np.asarray(current_pose.local_rotations, np.float32).ravel().tolist())
+    return request
+
+
+def _effector_message(effector) -> "pb.Effector":
+    if isinstance(effector, Effector):
+        return effector_to_message(effector)
+    raise ProtoresError(f"expected a protores.v1.Effector or protores.effectors.Effector, got {effector!r}")
+
+
+class Undecodable:
+    """Stands in for a request whose bytes are not a valid message (see :func:`decode_request`)."""
+
+    def __init__(self, type_name: str, error: Exception):
+        self.message = f"request: not a valid {type_name} ({type(error).__name__})"
+
+
+def lenient_parser(message_class):
+    """A deserializer for ``message_class`` that never raises: bad bytes give an :class:`Undecodable`.
+
+    gRPC answers a deserializer's exception with INTERNAL; garbage from a client is the
+    client's error, which the server answers with INVALID_ARGUMENT.
+    """
+    type_name = message_class.DESCRIPTOR.full_name
+    from_string = message_class.FromString
+
+    def parse(data: bytes):
+        try:
+            return from_string(data)
+        except Exception as exc:  # DecodeError, or anything the parser raises
+            return Undecodable(type_name, exc)
+
+    return parse
+
+
+# The server's side of a request: bytes -> message (or Undecodable); the checks that
+# turn the message into solver input are protores.service.validation's.
+decode_request = lenient_parser(pb.SolveRequest)
+
+
+def encode_response(pose, sequence: int, skipped: int, model_id: str, return_global: bool) -> "pb.SolveResponse":
+    """A ``SolveResponse`` for one solved pose (the server's side).
+
+    ``pose`` has ``root_position`` (3,), ``local_rotations`` (J, 4), ``global_positions``
+    (J, 3), ``global_rotations`` (J, 4) (float32 numpy), ``solve_seconds``,
+    ``batch_size``, ``refine_iterations`` and ``unmet_effectors``; the world arrays are
+    sent only with ``return_global``. (One constructor call: field by field costs more.)
+    """
+    if return_global:
+        return pb.SolveResponse(
+            sequence=sequence, skipped=skipped, model_id=model_id, solve_seconds=pose.solve_seconds,
+            batch_size=pose.batch_size, refine_iterations=pose.refine_iterations,
+            unmet_effectors=pose.unmet_effectors, root_position=pose.root_position.tolist(),
+            local_rotations=pose.local_rotations.ravel().tolist(),
+            global_positions=pose.global_positions.ravel().tolist(),
+            global_rotations=pose.global_rotations.ravel().tolist())
+    return pb.SolveResponse(
+        sequence=sequence, skipped=skipped, model_id=model_id, solve_seconds=pose.solve_seconds,
+        batch_size=pose.batch_size, refine_iterations=pose.refine_iterations,
+        unmet_effectors=pose.unmet_effectors, root_position=pose.root_position.tolist(),
+        local_rotations=pose.local_rotations.ravel().tolist())
+
+
+# Widths of the packed pose arrays of a SolveResponse (values per joint).
+_POSE_ARRAYS = {"local_rotations": 4, "global_positions": 3, "global_rotations": 4}
+
+
+def decode_response(message: "pb.SolveResponse") -> dict:
+    """Every field of a ``SolveResponse`` as Python values (the client's side).
+
+    Pose arrays become float32 numpy: ``root_position`` (3,), the per-joint ones
+    ``(J, width)``, or None when empty (world arrays not asked for); other repeated
+    fields become tuples, scalars Python numbers and strings.
+    """
+    out = {}
+    for descriptor in message.DESCRIPTOR.fields:
+        name = descriptor.name
+        value = getattr(message, name)
+        if name == "root_position":
+            out[name] = np.asarray(value, dtype=np.float32)
+        elif name in _POSE_ARRAYS:
+            out[name] = np.asarray(value, dtype=np.float32).reshape(-1, _POSE_ARRAYS[name]) if len(value) else None
+        elif descriptor.label == descriptor.LABEL_REPEATED:
+            out[name] = tuple(value)
+        elif descriptor.type == descriptor.TYPE_FLOAT or descriptor.type == descriptor.TYPE_DOUBLE:
+            out[name] = float(value)
+        else:
+            out[name] = value
+    return out

@@ -1,35 +1,40 @@
 """Dynamic batching: one worker thread turns concurrent requests into one forward pass.
 
-Handlers :meth:`Batcher.submit` a :class:`SolveJob` (one validated request) and wait
-for it. The worker takes the oldest job, then gathers more — those already queued, and
+Handlers ``await batcher.solve(job)`` (:class:`~.jobs.SolveJob`, one checked request);
+that one call decides where the job runs. The worker takes the oldest job, then gathers more — those already queued, and
 for up to ``window_s`` more when the previous pass was shared (so a lone client never
 waits for company that is not coming) — up to ``max_batch``; it pads them to one
 :class:`EffectorBatch` with :meth:`EffectorBatch.concatenate` and calls
 ``Solver.solve`` once per distinct refinement setting. ``max_batch = 1`` solves one
 request at a time.
 
-A lone unary call takes a shortcut (:meth:`Batcher.try_solve_alone`): when no pass is
-running, nothing is queued and the last pass was not shared, the calling thread — the
-server's event loop — solves its own job (one lock keeps passes one at a time), saving
-two thread hand-offs, which on a busy machine cost more than the bookkeeping of a pass.
+A lone call is solved on the event loop itself (inline): when no other call arrived
+with it, no pass is running, nothing is queued, the last pass was not shared, and a
+pass like it recently took at most :data:`INLINE_BUDGET_S`, the loop solves the job
+(one lock keeps passes one at a time), saving two thread hand-offs, which on a busy
+machine cost more than the bookkeeping of a pass. Everything else is queued for the
+worker thread, so concurrent calls share a pass and a long refinement never holds the
+loop (and the health checks on it).
 
 A stream's job may come without its request: ``prepare`` fills it in when the job is
 gathered into a pass, so the stream answers the newest request it has at that moment,
 not the one it had when it joined the queue (latest wins up to the last instant; see
-:mod:`.servicer`). A ``prepare`` that raises finishes that job with the error.
+:mod:`.stream`). A ``prepare`` that raises finishes that job with the error; a job whose
+caller went away (``cancelled``, or ``prepare`` raising ``JobCancelled``) is dropped
+unsolved.
 
 The queue needs no bound of its own: every unary call waiting on it counts against the
 server's concurrent-call limit (``--workers``) and every stream has at most one job
-queued or in flight (see :mod:`.servicer`).
+queued or in flight (see :mod:`.stream`).
 """
 from __future__ import annotations
 
+import asyncio
 import logging
 import queue
 import threading
 import time
-from dataclasses import dataclass, field
-from typing import Callable, Dict, List, Optional, Tuple
+from typing import Dict, List, Optional
 
 import numpy as np
 import torch
@@ -37,61 +42,15 @@ import torch
 from ..effectors import EffectorBatch
 from ..errors import ProtoresError
 from ..posing import FREE_FEET_POSING, CurrentPose
+from .jobs import JobCancelled, NonFiniteSolution, SolvedPose, SolveJob
 
-__all__ = ["SolveJob", "SolvedPose", "Batcher", "NonFiniteSolution"]
+__all__ = ["Batcher", "SolveJob", "SolvedPose", "NonFiniteSolution", "INLINE_BUDGET_S", "call_on_loop"]
+
+# The longest a lone solve may hold the event loop (health checks and every other call
+# wait meanwhile): a job expected to take longer goes to the worker thread.
+INLINE_BUDGET_S = 0.02
 
 log = logging.getLogger("protores.service")
-
-
-class NonFiniteSolution(RuntimeError):
-    """The network (or refinement) gave NaN or infinity: the server's fault, never sent as OK."""
-
-
-@dataclass
-class SolvedPose:
-    """One request's answer as CPU float32 numpy arrays (see ``SolveResult``)."""
-
-    root_position: np.ndarray  # (3,)
-    local_rotations: np.ndarray  # (J, 4) xyzw
-    global_positions: np.ndarray  # (J, 3)
-    global_rotations: np.ndarray  # (J, 4) xyzw
-    solve_seconds: float  # the whole forward pass (+ refinement) this request shared
-    batch_size: int  # requests in that pass
-    refine_iterations: int  # refinement iterations this pose ran (0: not refined)
-    unmet_effectors: Tuple[int, ...] = ()  # strict effectors refinement could not meet with the others
-
-
-@dataclass
-class SolveJob:
-    """One request on its way through the batcher.
-
-    ``refine_iterations`` is already resolved (0 = none). ``on_done`` (optional) is
-    called from the worker thread when the job finishes; otherwise wait on :attr:`done`.
-    ``prepare`` (optional) is called on the worker thread just before the job's pass and
-    sets ``batch`` and the other request fields (a stream's newest request).
-    """
-
-    batch: Optional[EffectorBatch]
-    refine_iterations: int
-    free_feet: bool = False
-    current_pose: Optional[Tuple[np.ndarray, np.ndarray]] = None  # (J, 4) xyzw, (3,)
-    sequence: int = 0
-    return_global: bool = False
-    skipped: int = 0
-    on_done: Optional[Callable[["SolveJob"], None]] = None
-    prepare: Optional[Callable[["SolveJob"], None]] = None
-    done: threading.Event = field(default_factory=threading.Event)
-    result: Optional[SolvedPose] = None
-    error: Optional[BaseException] = None
-
-    def finish(self, result: Optional[SolvedPose] = None, error: Optional[BaseException] = None) -> None:
-        self.result, self.error = result, error
-        self.done.set()
-        if self.on_done is not None:
-            try:
-                self.on_done(self)
-            except Exception:  # a broken callback must not kill the worker
-                log.exception("solve job callback failed")
 
 
 _STOP = object()
@@ -105,7 +64,8 @@ def _group_key(job: SolveJob) -> tuple:
 class Batcher:
     """The solve worker. ``start()`` it, ``submit()`` jobs, ``stop()`` when done."""
 
-    def __init__(self, solver, max_batch: int = 64, window_s: float = 0.001):
+    def __init__(self, solver, max_batch: int = 64, window_s: float = 0.001,
+                 inline_budget_s: float = INLINE_BUDGET_S):
         if max_batch < 1:
             raise ProtoresError(f"--max-batch must be >= 1, got {max_batch}")
         self.solver = solver
@@ -115,8 +75,14 @@ class Batcher:
         self._thread = threading.Thread(target=self._run, name="protores-batcher", daemon=True)
         self._last_batch_size = 1
         self._solving = threading.Lock()  # one forward pass at a time
+        self.inline_budget_s = float(inline_budget_s)
+        # Seconds the latest pass of each refinement budget took: the inline policy's estimate.
+        self._recent_seconds: Dict[int, float] = {}
+        self._arriving = 0  # solve() calls between arrival and their choice of path (loop only)
         self.passes = 0  # forward passes run (for tests and the benchmark)
         self.solved = 0  # requests answered
+        self.inline = 0  # jobs solved on the calling thread (for tests)
+        self.dropped = 0  # jobs dropped unsolved because their caller went away
 
     def start(self) -> "Batcher":
         self._thread.start()
@@ -131,19 +97,50 @@ class Batcher:
         self._queue.put(job)
         return job
 
+    async def solve(self, job: SolveJob) -> SolveJob:
+        """Solve ``job`` (on the running event loop): inline when alone and short, else on
+        the worker thread; returns it finished (``result`` or ``error``). If the awaiting
+        call is cancelled first, a job still queued is dropped unsolved."""
+        # Calls that arrived together all get past this sleep(0) before any goes on, so
+        # they see each other and share a pass instead of being solved one by one here.
+        self._arriving += 1
+        try:
+            await asyncio.sleep(0)
+            alone = self._arriving == 1
+        finally:
+            self._arriving -= 1
+        if alone and self.fits_inline(job) and self.try_solve_alone(job):
+            return job
+        loop = asyncio.get_running_loop()
+        finished = loop.create_future()
+        job.on_done = lambda _job: call_on_loop(loop, _resolve, finished)
+        self.submit(job)
+        try:
+            await finished
+        except asyncio.CancelledError:
+            job.cancelled = True  # not gathered yet: never solved
+            raise
+        return job
+
+    def fits_inline(self, job: SolveJob) -> bool:
+        """Whether a pass like ``job``'s recently took at most the inline budget (unknown: no)."""
+        seconds = self._recent_seconds.get(job.refine_iterations)
+        return seconds is not None and seconds <= self.inline_budget_s
+
     def try_solve_alone(self, job: SolveJob) -> bool:
         """Solve ``job`` on the calling thread if the worker is idle and was last solving
-        alone (the shortcut above); False, with nothing done, otherwise."""
+        alone; False, with nothing done, otherwise."""
         if self._last_batch_size == 1 and self._queue.empty() and self._solving.acquire(blocking=False):
             try:
                 self._solve_group([job], job.refine_iterations)
             finally:
                 self._solving.release()
+            self.inline += 1
             return True
         return False
 
     def solve_now(self, job: SolveJob, timeout: Optional[float] = None) -> SolveJob:
-        """Solve ``job`` and wait for it, blocking (the warm-up, tests); see the shortcut above."""
+        """Solve ``job`` and wait for it, blocking (the warm-up, tests)."""
         if not self.try_solve_alone(job):
             self.submit(job)
             job.done.wait(timeout)
@@ -190,14 +187,20 @@ class Batcher:
                         for ready in self._prepared([job]):
                             self._solve_group([ready], ready.refine_iterations)
 
-    @staticmethod
-    def _prepared(jobs: List[SolveJob]) -> List[SolveJob]:
-        """``jobs`` with their requests filled in; one whose ``prepare`` fails is finished."""
+    def _prepared(self, jobs: List[SolveJob]) -> List[SolveJob]:
+        """``jobs`` with their requests filled in; one whose ``prepare`` fails is finished,
+        one whose caller went away is dropped."""
         ready = []
         for job in jobs:
+            if job.cancelled:
+                self.dropped += 1
+                continue
             if job.prepare is not None:
                 try:
                     job.prepare(job)
+                except JobCancelled:
+                    self.dropped += 1
+                    continue
                 except Exception as exc:  # e.g. RequestError: that stream's caller reports it
                     job.finish(error=exc)
                     continue
@@ -207,12 +210,14 @@ class Batcher:
     def _solve_group(self, jobs: List[SolveJob], iterations: int) -> None:
         """Solve jobs that share :func:`_group_key` in one pass."""
         try:
-            batch = jobs[0].batch if len(jobs) == 1 else EffectorBatch.concatenate([j.batch for j in jobs])
-            posing = FREE_FEET_POSING if jobs[0].free_feet else None
+            requests = [job.request for job in jobs]
+            first = requests[0]
+            batch = first.batch if len(jobs) == 1 else EffectorBatch.concatenate([r.batch for r in requests])
+            posing = FREE_FEET_POSING if first.free_feet else None
             current = None
-            if jobs[0].current_pose is not None and iterations > 0:
-                current = CurrentPose(torch.from_numpy(np.stack([j.current_pose[0] for j in jobs])),
-                                      torch.from_numpy(np.stack([j.current_pose[1] for j in jobs])))
+            if first.current_pose is not None and iterations > 0:
+                current = CurrentPose(torch.from_numpy(np.stack([r.current_pose[0] for r in requests])),
+                                      torch.from_numpy(np.stack([r.current_pose[1] for r in requests])))
             result = self.solver.solve(batch, refine_iterations=iterations, posing=posing, current_pose=current)
             unmet = [()] * len(jobs) if result.demoted is None else [
                 tuple(int(k) for k in row.nonzero().flatten().tolist()) for row in result.demoted]
@@ -222,19 +227,36 @@ class Batcher:
             rotations = result.global_rotations.detach().cpu().numpy()
             ran = result.refine_iterations
             ran = [0] * len(jobs) if ran is None else ran.tolist()
+            # One check per array for the whole pass; per pose only where one failed.
+            finite = (np.isfinite(root).all(axis=1) & np.isfinite(local).all(axis=(1, 2))
+                      & np.isfinite(positions).all(axis=(1, 2)) & np.isfinite(rotations).all(axis=(1, 2)))
         except Exception as exc:  # reported to each caller; the worker lives on
             if not isinstance(exc, ProtoresError):
                 log.exception("solve failed for a batch of %d", len(jobs))
             for job in jobs:
                 job.finish(error=exc)
             return
+        seconds = float(result.solve_seconds)
+        self._recent_seconds[iterations] = seconds
         self.passes += 1
         self.solved += len(jobs)
         for i, job in enumerate(jobs):
-            if not (np.isfinite(root[i]).all() and np.isfinite(local[i]).all() and np.isfinite(positions[i]).all()
-                    and np.isfinite(rotations[i]).all()):
+            if not finite[i]:
                 job.finish(error=NonFiniteSolution("the solver produced non-finite values (NaN or infinity); "
                                                    "nothing was sent"))
                 continue
             job.finish(SolvedPose(root[i], local[i], positions[i], rotations[i],
-                                  float(result.solve_seconds), len(jobs), int(ran[i]), unmet[i]))
+                                  seconds, len(jobs), int(ran[i]), unmet[i]))
+
+
+def _resolve(future: "asyncio.Future") -> None:
+    if not future.done():  # the awaiting call may have been cancelled meanwhile
+        future.set_result(None)
+
+
+def call_on_loop(loop: asyncio.AbstractEventLoop, callback, *args) -> None:
+    """From the worker thread onto the loop; a loop already closed (server stopped) drops it."""
+    try:
+        loop.call_soon_threadsafe(callback, *args)
+    except RuntimeError:
+        pass

@@ -43,7 +43,8 @@ import time
 from typing import List, Optional
 
 from ..errors import ProtoresError
-from .server import ServiceConfig, _check_config, _format_address, probe_port, serve
+from .config import ServiceConfig, check_config, format_address, probe_port
+from .lifecycle import serve
 
 __all__ = ["serve_processes"]
 
@@ -59,13 +60,13 @@ PR_SET_PDEATHSIG = 1
 
 def serve_processes(config: ServiceConfig) -> int:
     """Run ``config.processes`` workers on one port until SIGINT/SIGTERM; the exit status."""
-    _check_config(config)
+    check_config(config)
     received: List[int] = []
     previous = {signum: signal.getsignal(signum) for signum in STOP_SIGNALS}
     with _reserve_port(config.host, config.port) as port:
         for signum in STOP_SIGNALS:  # record only, as in serve(): the main loop acts on it
             signal.signal(signum, lambda signum, frame: received.append(signum))
-        address = _format_address(config.host, port)
+        address = format_address(config.host, port)
         worker_config = dataclasses.replace(config, port=port, processes=1)
         group = _WorkerGroup(worker_config, config.processes)
         log.info("protores serve: started %d processes on %s (pids %s); each loads the model",
@@ -88,7 +89,7 @@ def serve_processes(config: ServiceConfig) -> int:
 @contextlib.contextmanager
 def _reserve_port(host: str, port: int):
     """Check that ``host:port`` is free, then hold it (``SO_REUSEPORT``, not listening)."""
-    address = _format_address(host, port)
+    address = format_address(host, port)
     busy = ProtoresError(f"cannot listen on {address} (address in use or not available)")
     # An ordinary bind, as a single-process server makes: it fails if anyone listens on
     # the port, another --processes group included. For port 0 it picks the port.
