@@ -76,10 +76,11 @@ def run_echo_server(reply_bytes: int, workers: int, api: str = "sync") -> int:
 
 
 def example_request() -> bytes:
-    from protores.client import _request, effectors_from_json
+    from protores.client import effectors_from_json
+    from protores.wire import encode_request
 
     effectors = effectors_from_json(json.loads((REPO / "examples" / "effectors.json").read_text()))
-    return _request(effectors, 1, True, -1).SerializeToString()  # refinement off
+    return encode_request(effectors, 1, True, -1).SerializeToString()  # refinement off
 
 
 def time_round_trips(calls: dict, count: int) -> dict:
@@ -100,28 +101,29 @@ def in_process_parts(checkpoint: str, threads: int, request: bytes, count: int) 
     """Mean ms of each part of a unary Solve that runs inside the server, one after another."""
     from protores.cpu_threads import set_cpu_threads
     from protores.service.batching import Batcher
-    from protores.service.servicer import PoseServicer
+    from protores.service.jobs import JobMaker
     from protores.solver import Solver
-    from protores.v1 import protores_pb2 as pb
+    from protores.wire import decode_request
 
     set_cpu_threads(threads)
     solver = Solver.load(checkpoint, threads=threads)
     batcher = Batcher(solver)  # not started: try_solve_alone solves on this thread
-    servicer = PoseServicer(solver, batcher)
-    message = pb.SolveRequest.FromString(request)
-    job = servicer.make_job(message)
+    jobs = JobMaker({name: i for i, name in enumerate(solver.skeleton.names)}, solver.max_effectors, 0,
+                    solver.model_id)
+    message = decode_request(request)
+    job = jobs.make_job(message)
     batcher.try_solve_alone(job)
-    response = servicer.make_response(job)
+    response = jobs.response(job)
 
     def solve_job():
-        batcher.try_solve_alone(servicer.make_job(message))
+        batcher.try_solve_alone(jobs.make_job(message))
 
     parts = {
-        "parse the request": lambda: pb.SolveRequest.FromString(request),
-        "validate it": lambda: servicer.make_job(message),
+        "parse the request": lambda: decode_request(request),
+        "validate it": lambda: jobs.make_job(message),
         "solver.solve": lambda: solver.solve(job.batch, refine_iterations=0),
         "validate + solve as the batcher does": solve_job,
-        "build the response": lambda: servicer.make_response(job),
+        "build the response": lambda: jobs.response(job),
         "serialise it": response.SerializeToString,
     }
     out = {}

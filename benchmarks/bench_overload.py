@@ -65,10 +65,11 @@ class Server(ServerProcess):
 
 # ---------------------------------------------------------------- client side
 def _base_request():
-    from protores.client import _request, effectors_from_json
+    from protores.client import effectors_from_json
+    from protores.wire import encode_request
 
     effectors = effectors_from_json(json.loads((REPO / "examples" / "effectors.json").read_text()))
-    return _request(effectors, 0, True, 0)
+    return encode_request(effectors, 0, True, 0)
 
 
 class PacedStream:

@@ -147,11 +147,11 @@ def bench_throughput(address, clients, seconds):
     """Closed loop: ``clients`` calls outstanding at all times; returns solves per second."""
     import grpc
 
-    from protores.client import _request
     from protores.v1 import protores_pb2_grpc as pb_grpc
+    from protores.wire import encode_request
 
     effectors = _request_effectors()
-    requests = [_request(_varied(effectors, k), k, True, 0) for k in range(clients)]
+    requests = [encode_request(_varied(effectors, k), k, True, 0) for k in range(clients)]
     channels = [grpc.insecure_channel(address) for _ in range(min(clients, 8))]
     stubs = [pb_grpc.PoseServiceStub(c) for c in channels]
     lock = threading.Lock()

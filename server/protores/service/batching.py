@@ -34,7 +34,7 @@ import logging
 import queue
 import threading
 import time
-from typing import Dict, List, Optional
+from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 import torch
@@ -54,6 +54,7 @@ log = logging.getLogger("protores.service")
 
 
 _STOP = object()
+Outcome = Tuple[SolveJob, Optional[SolvedPose], Optional[BaseException]]
 
 
 def _group_key(job: SolveJob) -> tuple:
@@ -132,10 +133,11 @@ class Batcher:
         alone; False, with nothing done, otherwise."""
         if self._last_batch_size == 1 and self._queue.empty() and self._solving.acquire(blocking=False):
             try:
-                self._solve_group([job], job.refine_iterations)
+                outcomes = self._solve_group([job], job.refine_iterations)
             finally:
                 self._solving.release()
             self.inline += 1
+            _finish(outcomes)
             return True
         return False
 
@@ -168,14 +170,18 @@ class Batcher:
             first = self._queue.get()
             if first is _STOP:
                 return
+            outcomes: List[Outcome] = []
             with self._solving:
                 jobs, stopping = self._gather(first)
                 self._last_batch_size = len(jobs)
                 groups: Dict[tuple, List[SolveJob]] = {}
-                for job in self._prepared(jobs):
+                for job in self._prepared(jobs, outcomes):
                     groups.setdefault(_group_key(job), []).append(job)
                 for group in groups.values():
-                    self._solve_group(group, group[0].refine_iterations)
+                    outcomes += self._solve_group(group, group[0].refine_iterations)
+            # Answers go out once the lock is free, so a caller woken by its answer
+            # finds the worker idle and may take the inline path at once.
+            _finish(outcomes)
             if stopping:
                 # drain what arrived before the stop so no caller waits forever
                 while True:
@@ -184,12 +190,14 @@ class Batcher:
                     except queue.Empty:
                         return
                     if job is not _STOP:
-                        for ready in self._prepared([job]):
-                            self._solve_group([ready], ready.refine_iterations)
+                        outcomes = []
+                        for ready in self._prepared([job], outcomes):
+                            outcomes += self._solve_group([ready], ready.refine_iterations)
+                        _finish(outcomes)
 
-    def _prepared(self, jobs: List[SolveJob]) -> List[SolveJob]:
-        """``jobs`` with their requests filled in; one whose ``prepare`` fails is finished,
-        one whose caller went away is dropped."""
+    def _prepared(self, jobs: List[SolveJob], outcomes: List[Outcome]) -> List[SolveJob]:
+        """``jobs`` with their requests filled in; one whose ``prepare`` fails goes to
+        ``outcomes`` with its error, one whose caller went away is dropped."""
         ready = []
         for job in jobs:
             if job.cancelled:
@@ -202,13 +210,13 @@ class Batcher:
                     self.dropped += 1
                     continue
                 except Exception as exc:  # e.g. RequestError: that stream's caller reports it
-                    job.finish(error=exc)
+                    outcomes.append((job, None, exc))
                     continue
             ready.append(job)
         return ready
 
-    def _solve_group(self, jobs: List[SolveJob], iterations: int) -> None:
-        """Solve jobs that share :func:`_group_key` in one pass."""
+    def _solve_group(self, jobs: List[SolveJob], iterations: int) -> List[Outcome]:
+        """Solve jobs that share :func:`_group_key` in one pass; their outcomes, to :func:`_finish`."""
         try:
             requests = [job.request for job in jobs]
             first = requests[0]
@@ -233,20 +241,25 @@ class Batcher:
         except Exception as exc:  # reported to each caller; the worker lives on
             if not isinstance(exc, ProtoresError):
                 log.exception("solve failed for a batch of %d", len(jobs))
-            for job in jobs:
-                job.finish(error=exc)
-            return
+            return [(job, None, exc) for job in jobs]
         seconds = float(result.solve_seconds)
         self._recent_seconds[iterations] = seconds
         self.passes += 1
         self.solved += len(jobs)
+        outcomes = []
         for i, job in enumerate(jobs):
             if not finite[i]:
-                job.finish(error=NonFiniteSolution("the solver produced non-finite values (NaN or infinity); "
-                                                   "nothing was sent"))
-                continue
-            job.finish(SolvedPose(root[i], local[i], positions[i], rotations[i],
-                                  seconds, len(jobs), int(ran[i]), unmet[i]))
+                outcomes.append((job, None, NonFiniteSolution(
+                    "the solver produced non-finite values (NaN or infinity); nothing was sent")))
+            else:
+                outcomes.append((job, SolvedPose(root[i], local[i], positions[i], rotations[i],
+                                                 seconds, len(jobs), int(ran[i]), unmet[i]), None))
+        return outcomes
+
+
+def _finish(outcomes: List[Outcome]) -> None:
+    for job, result, error in outcomes:
+        job.finish(result, error)
 
 
 def _resolve(future: "asyncio.Future") -> None:
