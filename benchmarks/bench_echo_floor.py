@@ -18,8 +18,9 @@ One client in this process sends the same pre-serialised ``SolveRequest`` (the R
 example's effectors) to all three, call by call in turn, so the machine's other load hits
 them alike, and receives raw bytes (no client-side parsing in any row). Prints the CPU
 model and load average, p50/p99 per server and each round trip / echo floor ratio (both
-floors); then the mean time of each part of the call that runs inside the server
-(parsing, validation, the solve, the batcher's bookkeeping, the response), measured in
+floors) and each server's own ``solve_seconds`` (p50: the solve inside the server); then
+the mean time of each part of the call that runs inside the server (parsing, validation,
+the solve, the batcher's bookkeeping, the response), measured in
 this process.
 """
 from __future__ import annotations
@@ -95,6 +96,18 @@ def time_round_trips(calls: dict, count: int) -> dict:
             call()
             times[name].append(time.perf_counter() - start)
     return {name: (float(np.percentile(v, 50)) * 1e3, float(np.percentile(v, 99)) * 1e3) for name, v in times.items()}
+
+
+def server_solve_ms(calls: dict, count: int) -> dict:
+    """p50 of each server's own ``solve_seconds`` (the solver's whole call, inside the
+    server), in ms: what of the round trip is the solve."""
+    from protores.v1 import protores_pb2 as pb
+
+    out = {}
+    for name, call in calls.items():
+        seconds = [pb.SolveResponse.FromString(call()).solve_seconds for _ in range(count)]
+        out[name] = float(np.percentile(seconds, 50)) * 1e3
+    return out
 
 
 def in_process_parts(checkpoint: str, threads: int, request: bytes, count: int) -> dict:
@@ -179,8 +192,10 @@ def main() -> int:
             channel = grpc.insecure_channel(servers[name].address)
             channels.append(channel)
             echo_calls[name] = (lambda method: lambda: method(request, timeout=30))(channel.unary_unary(ECHO_METHOD))
+        solve_calls = calls
         calls = {**echo_calls, **calls}
         results = time_round_trips(calls, args.calls)
+        solve_ms = server_solve_ms(solve_calls, min(args.calls, 500))
     finally:
         for channel in channels:
             channel.close()
@@ -194,10 +209,12 @@ def main() -> int:
           f"torch {torch.__version__}, {args.threads} torch thread(s)")
     print(f"unary round trip, one client, {args.calls} calls per server interleaved; request {len(request)} B, "
           f"reply {reply_bytes} B")
-    print("| server | p50 ms | p99 ms | p50 / echo floor | p50 / aio echo floor |\n| --- | ---: | ---: | ---: | ---: |")
+    print("| server | p50 ms | p99 ms | p50 / echo floor | p50 / aio echo floor | its solve_seconds p50 ms |\n"
+          "| --- | ---: | ---: | ---: | ---: | ---: |")
     for name in ["echo", "echo, aio", "protores, traced", "protores, eager"] + [n for n in results if args.compare and args.compare in n]:
         p50, p99 = results[name]
-        print(f"| {name} | {p50:.3f} | {p99:.3f} | {p50 / floor:.2f}x | {p50 / aio_floor:.2f}x |")
+        solve = f"{solve_ms[name]:.3f}" if name in solve_ms else ""
+        print(f"| {name} | {p50:.3f} | {p99:.3f} | {p50 / floor:.2f}x | {p50 / aio_floor:.2f}x | {solve} |")
     parts = in_process_parts(checkpoint, args.threads, request, args.calls)
     print(f"\nin the server's process (mean of {args.calls} calls each):")
     print("| part | ms |\n| --- | ---: |")

@@ -227,15 +227,16 @@ class Batcher:
                 current = CurrentPose(torch.from_numpy(np.stack([r.current_pose[0] for r in requests])),
                                       torch.from_numpy(np.stack([r.current_pose[1] for r in requests])))
             result = self.solver.solve(batch, refine_iterations=iterations, posing=posing, current_pose=current)
-            unmet = [()] * len(jobs) if result.demoted is None else [
-                tuple(int(k) for k in row.nonzero().flatten().tolist()) for row in result.demoted]
+            demoted = result.demoted
+            unmet = [()] * len(jobs) if demoted is None or not bool(demoted.any()) else [
+                tuple(int(k) for k in row.nonzero().flatten().tolist()) for row in demoted]
             root = result.root_positions.detach().cpu().numpy()
             local = result.local_rotations.detach().cpu().numpy()
             positions = result.global_positions.detach().cpu().numpy()
             rotations = result.global_rotations.detach().cpu().numpy()
             ran = result.refine_iterations
             ran = [0] * len(jobs) if ran is None else ran.tolist()
-            # One check per array for the whole pass; per pose only where one failed.
+            # Four array checks for the whole pass, not four per pose.
             finite = (np.isfinite(root).all(axis=1) & np.isfinite(local).all(axis=(1, 2))
                       & np.isfinite(positions).all(axis=(1, 2)) & np.isfinite(rotations).all(axis=(1, 2)))
         except Exception as exc:  # reported to each caller; the worker lives on

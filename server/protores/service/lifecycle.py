@@ -10,6 +10,7 @@ A signal during start-up (the model loading) is a clean exit 0 too.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import logging
 import os
 import signal
@@ -43,7 +44,10 @@ async def _serve(config: ServiceConfig, announce, reuse_port: bool) -> bool:
     # Installed before the model loads: a signal meanwhile is held (the loop's wakeup
     # fd) until the loop runs again, then stops the server cleanly.
     for signum in STOP_SIGNALS:
-        loop.add_signal_handler(signum, stop.set)
+        try:
+            loop.add_signal_handler(signum, stop.set)
+        except NotImplementedError:  # Windows' event loops: a plain handler hands it to the loop
+            signal.signal(signum, lambda *_: loop.call_soon_threadsafe(stop.set))
     try:
         if hasattr(signal, "pthread_sigmask"):
             # A --processes supervisor starts its workers with these blocked, so that a
@@ -65,5 +69,6 @@ async def _serve(config: ServiceConfig, announce, reuse_port: bool) -> bool:
         # Stopping or stopped: late signals must not turn exit 0 into death by signal
         # while the interpreter shuts down (it restores default handlers, but keeps "ignore").
         for signum in STOP_SIGNALS:
-            loop.remove_signal_handler(signum)
+            with contextlib.suppress(NotImplementedError):
+                loop.remove_signal_handler(signum)
             signal.signal(signum, signal.SIG_IGN)
