@@ -8,7 +8,7 @@ import numpy as np
 import torch
 
 from ..effectors import EffectorBatch
-from .levenberg_marquardt import _refine_rescued, _world_of, out_of_reach as _out_of_reach
+from .levenberg_marquardt import _ChunkResult, _refine_rescued, _world_of, out_of_reach as _out_of_reach
 from .objective import _numpy
 from .settings import _DEFAULT_SETTINGS, RECOMMENDED_REFINE_ITERATIONS, RefineSettings
 
@@ -53,7 +53,8 @@ class RefineResult:
 def _refine_arrays(local_rotations: torch.Tensor, root_positions: torch.Tensor, effectors: EffectorBatch,
                    offsets, parents: Sequence[int], iterations: int, settings: Optional[RefineSettings],
                    certain: Optional[torch.Tensor] = None):
-    """Checks, then :func:`_refine_rescued` over chunks; numpy results (see :func:`_refine_chunk`)."""
+    """Checks, then :func:`_refine_rescued` over chunks: one :class:`._ChunkResult`
+    (numpy arrays, ``world`` never None)."""
     settings = settings or _DEFAULT_SETTINGS
     if local_rotations.dim() != 4 or local_rotations.shape[-2:] != (3, 3):
         raise ValueError(f"local_rotations must be (B, J, 3, 3), got {tuple(local_rotations.shape)}")
@@ -67,17 +68,25 @@ def _refine_arrays(local_rotations: torch.Tensor, root_positions: torch.Tensor, 
     iterations = max(0, int(iterations))
     local, root = _numpy(local_rotations), _numpy(root_positions)
     if b <= settings.chunk_size:
-        return _refine_rescued(local, root, effectors, offsets, parents, iterations, settings,
-                             None if certain is None else _numpy(certain, bool))
+        chunks = [(local, root, effectors, certain)]
+    else:
+        chunks = [(local[start:start + settings.chunk_size], root[start:start + settings.chunk_size],
+                   effectors.rows(slice(start, start + settings.chunk_size)),
+                   None if certain is None else certain[start:start + settings.chunk_size])
+                  for start in range(0, b, settings.chunk_size)]
     parts = []
-    for start in range(0, b, settings.chunk_size):
-        end = min(b, start + settings.chunk_size)
-        parts.append(_refine_rescued(local[start:end], root[start:end], effectors.rows(slice(start, end)), offsets,
-                                   parents, iterations, settings, None if certain is None else _numpy(certain[start:end], bool)))
-    worlds = [part[6] if part[6] is not None else _world_of(part[0], part[1], offsets, parents) for part in parts]
+    for chunk_local, chunk_root, chunk_effectors, chunk_certain in chunks:
+        part = _refine_rescued(chunk_local, chunk_root, chunk_effectors, offsets, parents, iterations, settings,
+                               None if chunk_certain is None else _numpy(chunk_certain, bool))
+        if part.world is None:
+            part = part._replace(world=_world_of(part.local_rotations, part.root_positions, offsets, parents))
+        parts.append(part)
+    if len(parts) == 1:
+        return parts[0]
     width = effectors.joint_ids.shape[1]
-    return tuple(np.concatenate(field_parts) for field_parts in zip(*[part[:6] for part in parts])) + (
-        np.concatenate(worlds), np.concatenate([part[7].reshape(-1, width) for part in parts]))
+    return _ChunkResult(*(np.concatenate([getattr(part, name) for part in parts])
+                          for name in _ChunkResult._fields[:7]),
+                        demoted=np.concatenate([part.demoted.reshape(-1, width) for part in parts]))
 
 
 def _as_like(array: np.ndarray, like: torch.Tensor) -> torch.Tensor:
@@ -112,21 +121,19 @@ def refine_pose(local_rotations: torch.Tensor, root_positions: torch.Tensor, eff
         return RefineResult(local_rotations.clone(), root_positions.clone(), no_world, no_world[..., 0],
                             empty, empty, empty.long(), empty.long(), torch.zeros(0, effectors.num_effectors,
                                                                                  dtype=torch.bool))
-    local, root, initial, final, accepted, ran, world, demoted = _refine_arrays(local_rotations, root_positions, effectors,
-                                                                       offsets, parents, iterations, settings,
-                                                                       out_of_reach)
-    if world is None:
-        world = _world_of(local, root, offsets, parents)
+    refined = _refine_arrays(local_rotations, root_positions, effectors, offsets, parents, iterations, settings,
+                             out_of_reach)
+    world = refined.world
     return RefineResult(
-        local_rotations=_as_like(local, local_rotations),
-        root_positions=_as_like(root, root_positions),
+        local_rotations=_as_like(refined.local_rotations, local_rotations),
+        root_positions=_as_like(refined.root_positions, root_positions),
         global_rotations=_as_like(world[..., :3], local_rotations),
         global_positions=_as_like(world[..., 3], root_positions),
-        initial_cost=torch.from_numpy(np.asarray(initial)),
-        final_cost=torch.from_numpy(np.asarray(final)),
-        accepted_steps=torch.from_numpy(np.asarray(accepted)),
-        iterations=torch.from_numpy(np.asarray(ran, dtype=np.int64)),
-        demoted=torch.from_numpy(np.asarray(demoted, dtype=bool)),
+        initial_cost=torch.from_numpy(np.asarray(refined.initial_cost)),
+        final_cost=torch.from_numpy(np.asarray(refined.final_cost)),
+        accepted_steps=torch.from_numpy(np.asarray(refined.accepted_steps)),
+        iterations=torch.from_numpy(np.asarray(refined.iterations, dtype=np.int64)),
+        demoted=torch.from_numpy(np.asarray(refined.demoted, dtype=bool)),
     )
 
 

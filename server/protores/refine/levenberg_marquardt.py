@@ -179,24 +179,238 @@ def _pinned(effectors: EffectorBatch, strict: np.ndarray) -> np.ndarray:
     return strict & has_position & has_rotation
 
 
+class _ChunkResult(NamedTuple):
+    """What refining one chunk gives, per pose, joints in joint order."""
+
+    local_rotations: np.ndarray  # (B, J, 3, 3)
+    root_positions: np.ndarray  # (B, 3)
+    initial_cost: np.ndarray  # (B,) the objective at the start
+    final_cost: np.ndarray  # (B,) the objective at the last iterate
+    accepted_steps: np.ndarray  # (B,) int64, iterations whose step was kept
+    iterations: np.ndarray  # (B,) int64, iterations run, kept or not
+    world: Optional[np.ndarray]  # (B, J, 3, 4) FK of the answer; None where refinement left the pose unchanged
+    demoted: np.ndarray  # (B, N) bool, strict effectors refined as best effort
+    # (B,) the worst ρ² of the strict effectors not demoted, where the answer is the last
+    # iterate (NaN where it is an earlier one); None once the second try has been decided.
+    strict_worst: Optional[np.ndarray] = None
+
+
+class _ChunkRefinement:
+    """One chunk's refinement under way: the current iterate and safe answer, each pose's
+    iterations spent, what is demoted; each stage of :func:`_refine_chunk` is a method.
+
+    ``problem`` is the objective as demotions have left it (demoted rows scaled down,
+    the full prior); a stage iterates a variant of it (a weaker prior, silenced rows).
+    """
+
+    def __init__(self, problem: _Problem, effectors: EffectorBatch, iterations: int, settings: RefineSettings):
+        b, num_joints = problem.start_rotations.shape[:2]
+        self.problem = problem
+        self.iterations = iterations
+        self.settings = settings
+        self.batch = b
+        self.done = settings.done_error ** 2
+        self.state = _evaluate(problem, np.zeros((b, 3 * num_joints + 3)), problem.start_rotations,
+                               problem.start_root, with_model=iterations > 0)
+        self.initial_cost = self.state.cost
+        # Never worse: the answer is the last kept iterate whose strict effectors are all
+        # within their start ρ² (or "met"); the start itself qualifies.
+        self.start_bound = self.bound = None
+        if settings.never_worse:
+            self.start_bound = self.bound = np.where(
+                problem.strict, np.maximum(self.state.effector_squared, self.done) * (1.0 + 1e-9), np.inf)
+        self.safe = _Pose(self.state.local_rotations, self.state.root_positions, self.state.world)
+        self.accepted_steps = np.zeros(b, dtype=np.int64)
+        self.iterations_run = np.zeros(b, dtype=np.int64)
+        self.demoted = np.zeros(tuple(effectors.joint_ids.shape), dtype=bool)
+        self.no_effector = np.zeros_like(self.demoted)
+        self.kinds = _numpy(effectors.types, np.int64).reshape(b, -1)
+        self.pinned = _pinned(effectors, problem.strict)
+        self.full_prior = problem.prior_precision
+        self.weak_prior = self.full_prior * settings.polish_prior_scale
+        # A demoted effector's residual is scaled so that it weighs as if its tolerance were
+        # ``demoted_tolerance``.
+        self.factor = settings.tolerance_floor / (settings.demoted_tolerance + settings.tolerance_floor)
+
+    def reevaluate(self, problem: _Problem) -> None:
+        """The current iterate's cost and model under a changed objective."""
+        state = self.state
+        self.state = _evaluate(problem, state.x, state.local_rotations, state.root_positions, with_model=True)
+
+    def stage(self, stage_problem: _Problem, poses: np.ndarray, fresh: bool = True) -> np.ndarray:
+        """Iterate ``poses`` within their remaining budget (at most ``stage_iterations``);
+        returns the poses still improving when the stage's iterations ran out."""
+        left = np.minimum(self.iterations - self.iterations_run, self.settings.stage_iterations)
+        poses = poses & (left > 0)
+        if not poses.any():
+            return poses
+        if fresh:  # a changed objective: its cost and model at the current pose
+            self.reevaluate(stage_problem)
+        # A demoted effector keeps its pose iterating (it is met only if reached after all).
+        self.state, steps, ran, self.safe, unfinished = _iterate(
+            stage_problem, self.state, int(left[poses].max()), self.settings, poses, self.no_effector, self.bound,
+            self.safe, limit=left)
+        self.accepted_steps = self.accepted_steps + steps
+        self.iterations_run = self.iterations_run + ran
+        return unfinished & poses
+
+    def reach(self, stage_problem: _Problem, poses: np.ndarray, fresh: bool = True) -> None:
+        """Stages of ``stage_problem`` for ``poses`` while a pose with a demoted effector
+        still gets closer (reaching for a target out of reach), one stage of the budget
+        kept for the others to settle."""
+        reserve = self.iterations - self.settings.stage_iterations
+        reaching = poses
+        while True:
+            unfinished = self.stage(stage_problem, reaching, fresh=fresh)
+            reaching = unfinished & self.demoted.any(axis=1) & (self.iterations_run < reserve)
+            fresh = True
+            if not reaching.any():
+                return
+
+    def strict_squared(self) -> np.ndarray:
+        """(B, N) ρ² of the strict effectors not demoted (0 elsewhere)."""
+        return np.where(self.problem.strict & ~self.demoted, self.state.effector_squared, 0.0)
+
+    def polish(self) -> None:
+        """Strict effectors still a little off (or positions however far) iterate with the
+        prior ``polish_prior_scale`` times weaker, while they still get closer."""
+        settings = self.settings
+        b = self.batch
+        squared = self.strict_squared()
+        worst = squared.max(axis=1)
+        # Polished: small leftovers, and positions however far (a strict position the
+        # prior resisted — many strict joints on short levers); an angle far off is left
+        # to demotion, so the body does not contort for it. (A pose with a demoted
+        # effector settles without its pull instead, see settle.)
+        position_worst = self.kinds[np.arange(b), squared.argmax(axis=1)] == POSITION
+        small = ((worst > self.done) & ((worst <= settings.polish_limit ** 2) | position_worst)
+                 & ~self.demoted.any(axis=1))
+        if settings.polish_prior_scale < 1.0 and small.any():
+            polished = _soft_weakened(self.problem, settings.polish_prior_scale)._replace(
+                prior_precision=self.weak_prior)
+            # Again (fresh damping) while the budget lasts and it still gets closer: a
+            # stage can stall with its damping run up, one step short of the target.
+            for _ in range(3):
+                before = worst
+                self.stage(polished, small)
+                worst = self.strict_squared().max(axis=1)
+                small &= (worst > self.done) & (worst < 0.5 * before) & (self.iterations_run < self.iterations)
+                if not small.any():
+                    break
+
+    def _mark_demoted(self, which: np.ndarray) -> None:
+        """Refine the effectors ``which`` ``(B, N)`` as best effort from now on."""
+        self.demoted |= which
+        self.problem = _scaled_rows(self.problem, which, self.factor)
+        if self.bound is not None:
+            self.bound = np.where(which, np.inf, self.bound)
+
+    def demote_out_of_reach(self, certain: np.ndarray) -> _Problem:
+        """Demote ``certain`` (strict positions out of reach for certain) before the first
+        iteration; returns the first stage's objective (the weak prior where a pose reaches)."""
+        if not certain.any():
+            return self.problem
+        self._mark_demoted(certain)
+        reach = certain.any(axis=1)[:, None]
+        first_problem = self.problem._replace(prior_precision=np.where(reach, self.weak_prior, self.full_prior))
+        self.reevaluate(first_problem)
+        return first_problem
+
+    def demote(self) -> bool:
+        """One demotion round: per pose not yet judged, the worst strict effector still
+        further off than ``unreachable_error`` is demoted and reached for, and made strict
+        again if it came within ``polish_limit`` (it was only slow). False if no pose had one."""
+        settings = self.settings
+        b = self.batch
+        candidates = self.strict_squared()
+        # A pinned joint (strict position and rotation) outranks a single target: the
+        # worst effector off that is not on one is demoted, a pin only when no other is off.
+        off = candidates > settings.unreachable_error ** 2
+        single = off & ~self.pinned
+        worst_row = np.where(single.any(axis=1)[:, None], np.where(single, candidates, 0.0), candidates).argmax(axis=1)
+        unreachable = off.any(axis=1)
+        # Judged once per pose: after a demotion what is left is slow, not out of reach.
+        unreachable &= (self.iterations_run < self.iterations) & ~self.demoted.any(axis=1)
+        if not unreachable.any():
+            return False
+        demote = np.zeros_like(self.demoted)
+        demote[np.flatnonzero(unreachable), worst_row[unreachable]] = True
+        self._mark_demoted(demote)
+        # A pose reaches for a demoted position (weak prior) but not for a rotation or look-at.
+        demoted_kind = self.kinds[np.arange(b), worst_row]
+        reach = (unreachable & (demoted_kind == POSITION))[:, None]
+        self.reach(self.problem._replace(prior_precision=np.where(reach, self.weak_prior, self.full_prior)),
+                   unreachable)
+        self.problem = self.problem._replace(prior_precision=self.full_prior)
+        back = demote & (self.state.effector_squared <= (settings.polish_limit * self.factor) ** 2)
+        if back.any():  # only slow, not out of reach: strict again
+            self.demoted &= ~back
+            self.problem = _scaled_rows(self.problem, back, 1.0 / self.factor)
+            if self.bound is not None:
+                self.bound = np.where(back, self.start_bound, self.bound)
+            self.reevaluate(self.problem)
+        return True
+
+    def settle(self) -> None:
+        """Where an effector was demoted, polish the others without its pull (which still
+        moves them a little, a fraction of a millimetre, or they are still on their way),
+        while it stays where it got — as long as the budget lasts."""
+        if not self.demoted.any():
+            return
+        settling = _soft_weakened(_scaled_rows(self.problem, self.demoted, 0.0),
+                                  self.settings.polish_prior_scale)._replace(prior_precision=self.weak_prior)
+        fresh_start = True
+        while True:
+            settle = (self.demoted.any(axis=1) & (self.strict_squared().max(axis=1) > self.done)
+                      & (self.iterations_run < self.iterations))
+            if not settle.any():
+                break
+            if fresh_start:
+                # The prior measured from here (x = 0): joints that only served the demoted
+                # effector stay where they got instead of relaxing back.
+                self.state = self.state._replace(x=np.where(settle[:, None], 0.0, self.state.x))
+                fresh_start = False
+            before = self.iterations_run.copy()
+            self.stage(settling, settle)
+            if (self.iterations_run == before).all():
+                break
+
+    def result(self) -> _ChunkResult:
+        """The answer: the last iterate, or where it broke the never-worse bound the last
+        one that kept it."""
+        state = self.state
+        final_strict = self.strict_squared().max(axis=1)
+        if self.bound is not None:
+            final_ok = (np.where(self.demoted, 0.0, state.effector_squared) <= self.bound).all(axis=1)
+            answer = _keep(final_ok, state, self.safe)
+            # The answer's ρ² is known only where it is the final iterate.
+            strict_worst = np.where(final_ok, final_strict, np.nan)
+        else:
+            answer = _Pose(state.local_rotations, state.root_positions, state.world)
+            strict_worst = final_strict
+        slots = self.problem.tables.slot_of_joint
+        return _ChunkResult(answer.local_rotations[:, slots], answer.root_positions, self.initial_cost, state.cost,
+                            self.accepted_steps, self.iterations_run, answer.world[:, slots], self.demoted,
+                            strict_worst)
+
+
 def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effectors: EffectorBatch, offsets,
                   parents, iterations: int, settings: RefineSettings,
-                  certain: Optional[np.ndarray] = None) -> Tuple[np.ndarray, ...]:
-    """Refine one chunk; returns ``(local, root, initial cost, final cost, accepted steps,
-    iterations run, world (B, J, 3, 4) or None, demoted (B, N) bool, worst strict ρ² (B,))``
-    (``world`` is the FK of the result, None if unchanged; the worst strict ρ² of the
-    effectors not demoted is NaN where the answer is an earlier iterate than the last). ``certain``: :func:`out_of_reach` of the
-    effectors if the caller has it already.
+                  certain: Optional[np.ndarray] = None) -> _ChunkResult:
+    """Refine one chunk (see :class:`_ChunkResult`). ``certain``: :func:`out_of_reach` of
+    the effectors if the caller has it already.
 
     ``iterations`` is each pose's budget over all stages; a stage runs at most
-    ``stage_iterations`` of it, and only for the poses that need that stage:
+    ``stage_iterations`` of it, and only for the poses that need that stage (each a
+    method of :class:`_ChunkRefinement`):
 
     0. two strict positions further apart than the bones between their joints cannot
-       both be met: the one in the most such pairs is demoted (see 3) before iterating;
-    1. the objective as documented, until the pose is met or stops improving;
+       both be met: the one in the most such pairs is demoted (see 3) before iterating
+       (``demote_out_of_reach``);
+    1. the objective as documented, until the pose is met or stops improving (``stage``);
     2. **polish**: strict effectors still off by at most ``polish_limit`` (a short lever
        the prior resisted) iterate with the prior ``polish_prior_scale`` times weaker;
-    3. **demotion**: a strict effector still further off than ``unreachable_error``
+    3. **demote**: a strict effector still further off than ``unreachable_error``
        cannot be met with the others; the worst one per pose is refined with
        ``demoted_tolerance`` instead, so the others are met exactly and it gets as close
        as it can (a demoted position with the weaker prior: the body reaches for it; a
@@ -210,169 +424,29 @@ def _refine_chunk(local_rotations: np.ndarray, root_positions: np.ndarray, effec
     (demoted ones aside) is further off than in the network's answer or than
     ``done_error``, whichever is larger.
     """
-    b, num_joints = local_rotations.shape[:2]
+    b = local_rotations.shape[0]
     problem = _make_problem(local_rotations, root_positions, effectors, offsets, parents, settings)
-    demoted = np.zeros(tuple(effectors.joint_ids.shape), dtype=bool)
     if problem is None:  # no effector: the prior alone keeps the pose where it is
         zero = np.zeros(b)
-        return (local_rotations, root_positions, zero, zero, zero.astype(np.int64), zero.astype(np.int64), None,
-                demoted, zero)
-    x = np.zeros((b, 3 * num_joints + 3))
-    state = _evaluate(problem, x, problem.start_rotations, problem.start_root, with_model=iterations > 0)
-    initial_cost = state.cost
-    done = settings.done_error ** 2
-    # Never worse: the answer is the last kept iterate whose strict effectors are all
-    # within their start ρ² (or "met"); the start itself qualifies.
-    start_bound = bound = None
-    if settings.never_worse:
-        start_bound = bound = np.where(problem.strict, np.maximum(state.effector_squared, done) * (1.0 + 1e-9),
-                                       np.inf)
-    safe = _Pose(state.local_rotations, state.root_positions, state.world)
-    accepted_steps = np.zeros(b, dtype=np.int64)
-    iterations_run = np.zeros(b, dtype=np.int64)
-    no_effector = np.zeros_like(demoted)
-    full_prior = problem.prior_precision
-    weak_prior = full_prior * settings.polish_prior_scale
-
-    def stage(stage_problem: _Problem, poses: np.ndarray, fresh: bool = True) -> np.ndarray:
-        """Iterate ``poses`` within their remaining budget (at most ``stage_iterations``);
-        returns the poses still improving when the stage's iterations ran out."""
-        nonlocal state, safe, accepted_steps, iterations_run
-        left = np.minimum(iterations - iterations_run, settings.stage_iterations)
-        poses = poses & (left > 0)
-        if not poses.any():
-            return poses
-        if fresh:  # a changed objective: its cost and model at the current pose
-            state = _evaluate(stage_problem, state.x, state.local_rotations, state.root_positions, with_model=True)
-        # A demoted effector keeps its pose iterating (it is met only if reached after all).
-        state, steps, ran, safe, unfinished = _iterate(stage_problem, state, int(left[poses].max()), settings,
-                                                       poses, no_effector, bound, safe, limit=left)
-        accepted_steps = accepted_steps + steps
-        iterations_run = iterations_run + ran
-        return unfinished & poses
-
-    def strict_squared() -> np.ndarray:
-        """(B, N) ρ² of the strict effectors not demoted (0 elsewhere)."""
-        return np.where(problem.strict & ~demoted, state.effector_squared, 0.0)
-
-    kinds = _numpy(effectors.types, np.int64).reshape(b, -1)
-
-    def polish() -> None:
-        squared = strict_squared()
-        worst = squared.max(axis=1)
-        # Polished: small leftovers, and positions however far (a strict position the
-        # prior resisted — many strict joints on short levers); an angle far off is left
-        # to demotion, so the body does not contort for it. (A pose with a demoted
-        # effector settles without its pull instead, below.)
-        position_worst = kinds[np.arange(b), squared.argmax(axis=1)] == POSITION
-        small = (worst > done) & ((worst <= settings.polish_limit ** 2) | position_worst) & ~demoted.any(axis=1)
-        if settings.polish_prior_scale < 1.0 and small.any():
-            polished = _soft_weakened(problem, settings.polish_prior_scale)._replace(prior_precision=weak_prior)
-            # Again (fresh damping) while the budget lasts and it still gets closer: a
-            # stage can stall with its damping run up, one step short of the target.
-            for _ in range(3):
-                before = worst
-                stage(polished, small)
-                worst = strict_squared().max(axis=1)
-                small &= (worst > done) & (worst < 0.5 * before) & (iterations_run < iterations)
-                if not small.any():
-                    break
-
-    factor = settings.tolerance_floor / (settings.demoted_tolerance + settings.tolerance_floor)
+        return _ChunkResult(local_rotations, root_positions, zero, zero, zero.astype(np.int64),
+                            zero.astype(np.int64), None, np.zeros(tuple(effectors.joint_ids.shape), dtype=bool), zero)
+    chunk = _ChunkRefinement(problem, effectors, iterations, settings)
     rounds = settings.demotion_rounds if math.isfinite(settings.unreachable_error) else 0
     first_problem = problem
-    pinned = _pinned(effectors, problem.strict)
     if rounds and iterations > 0:
         # Out of reach for certain (two strict positions further apart than the bones
         # between them): demoted before the first iteration, and reached for.
         if certain is None:
-            certain = out_of_reach(effectors, problem.strict, offsets, parents, pinned)
-        if certain.any():
-            demoted |= certain
-            problem = _scaled_rows(problem, certain, factor)
-            if bound is not None:
-                bound = np.where(certain, np.inf, bound)
-            reach = certain.any(axis=1)[:, None]
-            first_problem = problem._replace(prior_precision=np.where(reach, weak_prior, full_prior))
-            state = _evaluate(first_problem, state.x, state.local_rotations, state.root_positions, with_model=True)
-    # Reaching for a target out of reach: on while it still gets closer, but one stage of
-    # the budget stays for the others to settle.
-    reserve = iterations - settings.stage_iterations
-
-    def still_reaching(unfinished: np.ndarray) -> np.ndarray:
-        return unfinished & demoted.any(axis=1) & (iterations_run < reserve)
-
-    reaching = still_reaching(stage(first_problem, np.ones(b, dtype=bool), fresh=False))
-    while reaching.any():
-        reaching = still_reaching(stage(first_problem, reaching))
-    polish()
+            certain = out_of_reach(effectors, problem.strict, offsets, parents, chunk.pinned)
+        first_problem = chunk.demote_out_of_reach(certain)
+    chunk.reach(first_problem, np.ones(b, dtype=bool), fresh=False)
+    chunk.polish()
     for _ in range(rounds):
-        candidates = strict_squared()
-        # A pinned joint (strict position and rotation) outranks a single target: the
-        # worst effector off that is not on one is demoted, a pin only when no other is off.
-        off = candidates > settings.unreachable_error ** 2
-        single = off & ~pinned
-        worst_row = np.where(single.any(axis=1)[:, None], np.where(single, candidates, 0.0), candidates).argmax(axis=1)
-        unreachable = off.any(axis=1)
-        # Judged once per pose: after a demotion what is left is slow, not out of reach.
-        unreachable &= (iterations_run < iterations) & ~demoted.any(axis=1)
-        if not unreachable.any():
+        if not chunk.demote():
             break
-        demote = np.zeros_like(demoted)
-        demote[np.flatnonzero(unreachable), worst_row[unreachable]] = True
-        demoted |= demote
-        problem = _scaled_rows(problem, demote, factor)
-        if bound is not None:
-            bound = np.where(demote, np.inf, bound)
-        # A pose reaches for a demoted position (weak prior) but not for a rotation or look-at.
-        demoted_kind = _numpy(effectors.types, np.int64)[np.arange(b), worst_row]
-        reach = (unreachable & (demoted_kind == POSITION))[:, None]
-        round_problem = problem._replace(prior_precision=np.where(reach, weak_prior, full_prior))
-        reaching = still_reaching(stage(round_problem, unreachable))
-        while reaching.any():
-            reaching = still_reaching(stage(round_problem, reaching))
-        problem = problem._replace(prior_precision=full_prior)
-        back = demote & (state.effector_squared <= (settings.polish_limit * factor) ** 2)
-        if back.any():  # only slow, not out of reach: strict again
-            demoted &= ~back
-            problem = _scaled_rows(problem, back, 1.0 / factor)
-            if bound is not None:
-                bound = np.where(back, start_bound, bound)
-            state = _evaluate(problem, state.x, state.local_rotations, state.root_positions, with_model=True)
-        polish()
-    if demoted.any():
-        # The pull of a demoted effector still moves the others a little (a fraction of a
-        # millimetre), or they are still on their way: polishes without it land them while
-        # it stays where it got — as long as the budget lasts.
-        settling = _soft_weakened(_scaled_rows(problem, demoted, 0.0), settings.polish_prior_scale)._replace(
-            prior_precision=weak_prior)
-        fresh_start = True
-        while True:
-            settle = demoted.any(axis=1) & (strict_squared().max(axis=1) > done) & (iterations_run < iterations)
-            if not settle.any():
-                break
-            if fresh_start:
-                # The prior measured from here (x = 0): joints that only served the demoted
-                # effector stay where they got instead of relaxing back.
-                state = state._replace(x=np.where(settle[:, None], 0.0, state.x))
-                fresh_start = False
-            before = iterations_run.copy()
-            stage(settling, settle)
-            if (iterations_run == before).all():
-                break
-    if bound is not None:
-        # Where the final iterate broke the bound, answer the last one that kept it.
-        final_ok = (np.where(demoted, 0.0, state.effector_squared) <= bound).all(axis=1)
-        answer = _keep(final_ok, state, safe)
-    else:
-        answer = _Pose(state.local_rotations, state.root_positions, state.world)
-    slots = problem.tables.slot_of_joint
-    # The worst strict ρ² of the answer where it is the final iterate (NaN where it is an
-    # earlier one, whose ρ² was not kept), for the second try's check.
-    final_strict = np.where(problem.strict & ~demoted, state.effector_squared, 0.0).max(axis=1)
-    strict_worst = final_strict if bound is None else np.where(final_ok, final_strict, np.nan)
-    return (answer.local_rotations[:, slots], answer.root_positions, initial_cost, state.cost, accepted_steps,
-            iterations_run, answer.world[:, slots], demoted, strict_worst)
+        chunk.polish()
+    chunk.settle()
+    return chunk.result()
 
 
 def _strict_squared(local_rotations: np.ndarray, root_positions: np.ndarray, effectors: EffectorBatch, offsets,
@@ -388,7 +462,7 @@ def _strict_squared(local_rotations: np.ndarray, root_positions: np.ndarray, eff
 
 def _refine_rescued(local_rotations: np.ndarray, root_positions: np.ndarray, effectors: EffectorBatch, offsets,
                     parents, iterations: int, settings: RefineSettings,
-                    certain: Optional[np.ndarray] = None) -> Tuple[np.ndarray, ...]:
+                    certain: Optional[np.ndarray] = None) -> _ChunkResult:
     """:func:`_refine_chunk`, and a second try for the poses it left off that have strict angles.
 
     Strict rotations and look-ats can hold a pose in a wrong basin — a twisted pelvis or
@@ -400,13 +474,14 @@ def _refine_rescued(local_rotations: np.ndarray, root_positions: np.ndarray, eff
     leaves every strict effector within its bound (never worse than the network's
     answer, or "met") and the worst of them closer than the first try did. Each try has
     the pose's whole budget, so a rescued pose runs up to three times ``iterations``.
+    The result's ``strict_worst`` is None.
     """
     first = _refine_chunk(local_rotations, root_positions, effectors, offsets, parents, iterations, settings, certain)
-    local, root, initial, final, accepted, ran, world, demoted, strict_worst = first
-    first = first[:8]
+    strict_worst, first = first.strict_worst, first._replace(strict_worst=None)
     if not settings.restart_positions_first or iterations <= 0:
         return first
     done = settings.done_error ** 2
+    demoted = first.demoted
     types = _numpy(effectors.types, np.int64).reshape(demoted.shape)
     weights = _numpy(effectors.weights).reshape(demoted.shape)
     tolerances = _numpy(effectors.tolerances).reshape(demoted.shape)
@@ -419,8 +494,8 @@ def _refine_rescued(local_rotations: np.ndarray, root_positions: np.ndarray, eff
     unknown = np.isnan(worst)
     if unknown.any():  # answered with an earlier iterate: measure it
         rows = candidates[unknown]
-        worst[unknown] = _strict_squared(local[rows], root[rows], effectors.rows(torch.from_numpy(rows)),
-                                         offsets, parents, settings).max(axis=1)
+        worst[unknown] = _strict_squared(first.local_rotations[rows], first.root_positions[rows],
+                                         effectors.rows(torch.from_numpy(rows)), offsets, parents, settings).max(axis=1)
     off = worst > done
     retry, worst = candidates[off], worst[off]
     if retry.size == 0:
@@ -430,23 +505,31 @@ def _refine_rescued(local_rotations: np.ndarray, root_positions: np.ndarray, eff
                                                          torch.zeros_like(subset.weights), subset.weights))
     shaped = _refine_chunk(local_rotations[retry], root_positions[retry], positions_only, offsets, parents,
                            iterations, settings)
-    second = _refine_chunk(shaped[0], shaped[1], subset, offsets, parents, iterations, settings)
+    second = _refine_chunk(shaped.local_rotations, shaped.root_positions, subset, offsets, parents, iterations,
+                           settings)
     start_squared = _strict_squared(local_rotations[retry], root_positions[retry], subset, offsets, parents, settings)
-    second_squared = _strict_squared(second[0], second[1], subset, offsets, parents, settings)
+    second_squared = _strict_squared(second.local_rotations, second.root_positions, subset, offsets, parents,
+                                     settings)
     within = (second_squared <= np.maximum(start_squared, done) * (1.0 + 1e-9)).all(axis=1)
-    better = within & (second_squared.max(axis=1) < worst) & ~second[7].any(axis=1)
+    better = within & (second_squared.max(axis=1) < worst) & ~second.demoted.any(axis=1)
     if not better.any():
         return first
     take = retry[better]
-    local, root, final, accepted, ran = local.copy(), root.copy(), final.copy(), accepted.copy(), ran.copy()
-    world = _world_of(first[0], first[1], offsets, parents) if world is None else world.copy()
-    local[take] = second[0][better]
-    root[take] = second[1][better]
-    world[take] = (second[6] if second[6] is not None else _world_of(second[0], second[1], offsets, parents))[better]
-    final[take] = second[3][better]
-    accepted[take] += shaped[4][better] + second[4][better]
-    ran[take] += shaped[5][better] + second[5][better]
-    return local, root, initial, final, accepted, ran, world, demoted
+    local, root = first.local_rotations.copy(), first.root_positions.copy()
+    final, accepted, ran = first.final_cost.copy(), first.accepted_steps.copy(), first.iterations.copy()
+    world = (_world_of(first.local_rotations, first.root_positions, offsets, parents) if first.world is None
+             else first.world.copy())
+    second_world = second.world
+    if second_world is None:
+        second_world = _world_of(second.local_rotations, second.root_positions, offsets, parents)
+    local[take] = second.local_rotations[better]
+    root[take] = second.root_positions[better]
+    world[take] = second_world[better]
+    final[take] = second.final_cost[better]
+    accepted[take] += shaped.accepted_steps[better] + second.accepted_steps[better]
+    ran[take] += shaped.iterations[better] + second.iterations[better]
+    return first._replace(local_rotations=local, root_positions=root, final_cost=final, accepted_steps=accepted,
+                          iterations=ran, world=world)
 
 
 def _world_of(local: np.ndarray, root: np.ndarray, offsets, parents) -> np.ndarray:
