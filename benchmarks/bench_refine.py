@@ -95,7 +95,7 @@ def accuracy(solver: Solver, file, counts: List[int], max_poses: int, chunk: int
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--checkpoint", default=None, help="checkpoint (default: the shipped model)")
-    parser.add_argument("--bench", default="eval_sets/cmu-test", help="eval-set folder")
+    parser.add_argument("--eval-sets", default="eval_sets/cmu-test", help="eval-set folder")
     parser.add_argument("--files", default="five-point,random-06,random-12,look-at")
     parser.add_argument("--iterations", default="2,4,6,8", help="refinement counts to compare with 0")
     parser.add_argument("--repeats", type=int, default=300, help="timed requests per count")
@@ -108,9 +108,9 @@ def main() -> None:
     from protores_training.eval_sets import load_eval_set
 
     solver = Solver.load(args.checkpoint)
-    _, skeleton, files = load_eval_set(args.bench)
+    _, skeleton, files = load_eval_set(args.eval_set)
     if skeleton.names != solver.skeleton.names or skeleton.parents != solver.skeleton.parents:
-        raise SystemExit(f"{args.bench}: its skeleton is not the checkpoint's")
+        raise SystemExit(f"{args.eval_set}: its skeleton is not the checkpoint's")
     torch.manual_seed(0)
     wanted = [name for name in args.files.split(",") if name]
     files = [f for f in files if f.name in wanted]

@@ -31,7 +31,7 @@ import torch
 
 from protores.cpu_threads import set_cpu_threads
 from protores.effectors import POSITION, Effector, EffectorBatch
-from protores.model import ProtoRes, count_parameters, resolve_config
+from protores.networks import ProtoRes, count_parameters, resolve_config
 from protores.rotations import _shepperd_constants, axis_angle_to_matrix, matrix_to_quaternion
 from protores.skeleton import Skeleton
 from protores.solver import Solver

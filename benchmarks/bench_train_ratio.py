@@ -67,7 +67,7 @@ def from_logs(protores_log: Path, transformer_log: Path) -> str:
 
 def measure(data: str, preset: str, steps: int, batch_size: int, seed: int) -> str:
     import protores.networks  # noqa: F401  (registers the Transformer)
-    from protores.model import count_parameters
+    from protores.networks import count_parameters
     from protores_training.dataset import load_split
     from protores_training.losses import LossScales
     from protores_training.sampling import SamplingConfig

@@ -18,7 +18,7 @@ import torch
 
 from protores.checkpoint import DEFAULT_CHECKPOINT, read_metadata
 from protores.cpu_threads import set_cpu_threads
-from protores.model import ProtoRes, count_parameters, resolve_config
+from protores.networks import ProtoRes, count_parameters, resolve_config
 from protores_training.dataset import load_split
 from protores_training.losses import LossScales
 from protores_training.sampling import SamplingConfig

@@ -34,18 +34,18 @@ def mean_pose_at_centroid(mean_relative: torch.Tensor, effectors: EffectorBatch)
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--checkpoint", default=None, help="checkpoint path (default: the shipped model)")
-    parser.add_argument("--bench", default="eval_sets/cmu-test")
+    parser.add_argument("--eval-sets", default="eval_sets/cmu-test")
     parser.add_argument("--threads", type=int, default=1)
     args = parser.parse_args()
     solver = Solver.load(args.checkpoint, threads=args.threads)
     mean_relative = torch.tensor(solver.metadata["mean_pose_root_relative"], dtype=torch.float32)
-    print(f"FK position MSE (m^2) on {args.bench}, model {solver.model_id} "
+    print(f"FK position MSE (m^2) on {args.eval_set}, model {solver.model_id} "
           f"(steps {solver.metadata.get('steps')}), no refinement")
     print("| files | poses | model | mean pose at centroid | ratio |\n| --- | ---: | ---: | ---: | ---: |")
     for label, names in GROUPS:
         model_sq, trivial_sq = [], []
         for name in names:
-            bench = load_eval_file(f"{args.bench}/{name}.npz", solver.skeleton)
+            bench = load_eval_file(f"{args.eval_set}/{name}.npz", solver.skeleton)
             truth = torch.as_tensor(bench.global_positions)
             solved = solver.solve(bench.effectors).global_positions
             model_sq.append(((solved - truth) ** 2).mean(dim=(1, 2)))

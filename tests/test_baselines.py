@@ -8,7 +8,7 @@ from protores.checkpoint import load_checkpoint, save_checkpoint
 from protores.cli import main as protores_main
 from protores.effectors import POSITION, ROTATION, EffectorBatch
 from protores.kinematics import forward_kinematics
-from protores.model import ARCHITECTURES, ModelOutput
+from protores.networks import ARCHITECTURES, ModelOutput
 from protores.skeleton import Skeleton
 
 import protores.networks as baselines

@@ -14,7 +14,7 @@ from protores.checkpoint import (CHECKPOINT_FORMAT, DEFAULT_CHECKPOINT, checkpoi
                                  save_checkpoint)
 from protores.effectors import POSITION, Effector, EffectorBatch
 from protores.errors import ProtoresError
-from protores.model import ProtoRes, resolve_config
+from protores.networks import ProtoRes, resolve_config
 from protores.skeleton import Skeleton
 
 TINY = {"width": 32, "layers": 1, "encoder_blocks": 2, "gpd_blocks": 1, "ikd_blocks": 1}

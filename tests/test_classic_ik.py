@@ -7,7 +7,7 @@ from protores.effectors import POSITION, EffectorBatch
 from protores.kinematics import forward_kinematics
 from protores.rotations import quaternion_to_matrix
 from protores_training.baselines.classic_ik import ClassicIK, mean_pose, project_to_rotation
-from protores_training.eval_set_maker import find_landmarks
+from protores_training.eval_set_requests import find_landmarks
 from protores_training.dataset import load_split
 
 

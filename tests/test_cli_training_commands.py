@@ -31,8 +31,8 @@ def test_every_train_option_with_a_default_shows_it():
 def test_data_info_and_bench_make_explain_themselves(capsys):
     info = _help(capsys, "data", "info")
     assert "frame counts" in info and "dataset folder made by 'protores data build'" in info
-    make = _help(capsys, "bench", "make")
-    assert "accuracy test files" in make and "benchmark.json" in make
+    make = _help(capsys, "evalset", "make")
+    assert "accuracy test files" in make and "eval_set.json" in make
 
 
 def test_eval_refine_iterations_and_its_old_name():
@@ -40,7 +40,7 @@ def test_eval_refine_iterations_and_its_old_name():
 
     parser = argparse.ArgumentParser()
     evaluate.configure_parser(parser)
-    base = ["--bench", "b"]
+    base = ["--eval-sets", "b"]
     assert parser.parse_args(base).refine_iterations == 0
     assert parser.parse_args(base + ["--refine-iterations", "5"]).refine_iterations == 5
     assert parser.parse_args(base + ["--refine", "4"]).refine_iterations == 4  # the old name

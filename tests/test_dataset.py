@@ -483,8 +483,8 @@ def test_full_shared_datasets_build(tmp_path, mocap_dir, sub, config, fps, joint
 
 def test_reading_a_dataset_does_not_load_the_builder():
     # The format module is what training and evaluation read; the builder (and its BVH
-    # reader) loads only for 'protores data build', or when an old name is asked for.
+    # reader) loads only for 'protores data build'. The builder's names live in the builder.
     code = ("import sys, protores_training.dataset as d; "
-            "print('protores_training.dataset_builder' in sys.modules, d.build_dataset.__module__)")
+            "print('protores_training.dataset_builder' in sys.modules, hasattr(d, 'build_dataset'))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
-    assert out == ["False", "protores_training.dataset_builder"]
+    assert out == ["False", "False"]

@@ -8,7 +8,7 @@ import sys
 
 import torch
 
-from protores.model import ProtoRes, resolve_config
+from protores.networks import ProtoRes, resolve_config
 from protores_training.train import step_seed
 
 TORCH_1 = int(torch.__version__.split(".")[0]) < 2

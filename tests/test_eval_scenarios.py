@@ -18,7 +18,8 @@ from protores.cli import main as protores_main
 from protores.effectors import LOOK_AT, POSITION, ROTATION, effector_errors
 from protores.kinematics import forward_kinematics, rotate_pose_about_vertical
 from protores.rotations import axis_angle_to_matrix, matrix_to_quaternion, quaternion_to_matrix
-from protores_training.eval_set_maker import find_landmarks, make_eval_set
+from protores_training.eval_set_maker import make_eval_set
+from protores_training.eval_set_requests import find_landmarks
 from protores_training.eval_sets import load_eval_set
 from protores_training.metrics import summarize, pose_metric_samples
 from protores_training.posing_metrics import (
@@ -175,7 +176,7 @@ def test_maker_is_deterministic_and_seeded(cmu_small_data, editing_set, tmp_path
 
 def test_cli_writes_the_editing_scenarios(cmu_small_data, tmp_path, capsys):
     out = tmp_path / "cli"
-    assert protores_main(["bench", "make", "--data", str(cmu_small_data), "--out", str(out), "--seed", "1",
+    assert protores_main(["evalset", "make", "--data", str(cmu_small_data), "--out", str(out), "--seed", "1",
                           "--scenarios", "editing", "--max-poses", "80"]) == 0
     assert "wrote the editing scenarios" in capsys.readouterr().out
     index, _, files = load_eval_set(out)
@@ -264,7 +265,7 @@ def test_old_eval_sets_still_load_without_the_new_arrays(cmu_small_data, tmp_pat
 
 
 def test_committed_editing_eval_set_is_intact():
-    index = json.loads((COMMITTED / "benchmark.json").read_text())
+    index = json.loads((COMMITTED / "eval_set.json").read_text())
     assert [e["name"] for e in index["files"]] == list(EDITING_FILES)
     for entry in index["files"]:
         header = json.loads((COMMITTED / f"{entry['name']}.json").read_text())
@@ -287,7 +288,7 @@ def test_committed_editing_eval_set_regenerates_byte_identically(mocap_dir, tmp_
                                joints=REPO / "training" / "protores_training" / "configs" / "cmu.json",
                                fps=30.0, seed=0, progress=False))
     out = tmp_path / "cmu-editing"
-    assert protores_main(["bench", "make", "--data", str(data), "--split", "test", "--out", str(out),
+    assert protores_main(["evalset", "make", "--data", str(data), "--split", "test", "--out", str(out),
                           "--seed", "0", "--scenarios", "editing"]) == 0
     for path in sorted(COMMITTED.iterdir()):
         if path.suffix == ".npz":
@@ -353,7 +354,7 @@ def test_end_to_end_scenario_eval_with_the_shipped_solver(tmp_path, capsys):
     _, skeleton, files = load_eval_set(COMMITTED)
     data = _tiny_dataset(tmp_path / "tiny", skeleton, files)
     out = tmp_path / "out"
-    rc = protores_main(["eval", "--checkpoint", str(shipped_checkpoint()), "--bench", str(COMMITTED),
+    rc = protores_main(["eval", "--checkpoint", str(shipped_checkpoint()), "--eval-sets", str(COMMITTED),
                         "--data", str(data), "--posing", "both", "--refine-iterations", "2",
                         "--max-poses", "12", "--timing-solves", "1", "--out", str(out), "--no-progress"])
     assert rc == 0

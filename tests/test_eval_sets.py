@@ -12,7 +12,8 @@ from protores.effectors import LOOK_AT, POSITION, ROTATION
 from protores.kinematics import forward_kinematics
 from protores.rotations import quaternion_to_matrix
 from protores.skeleton import Skeleton
-from protores_training.eval_set_maker import find_landmarks, limb_groups, make_eval_set
+from protores_training.eval_set_maker import make_eval_set
+from protores_training.eval_set_requests import find_landmarks, limb_groups
 from protores_training.eval_sets import load_eval_set, skeleton_sha256
 from protores_training.metrics import look_at_errors_deg, position_effector_errors_mm, rotation_effector_errors_deg
 
@@ -99,7 +100,7 @@ def test_ground_truth_satisfies_every_effector(cmu_bench):
 
 def test_same_inputs_and_seed_give_identical_files(cmu_small_data, cmu_bench, tmp_path):
     again = tmp_path / "again"
-    assert protores_main(["bench", "make", "--data", str(cmu_small_data), "--out", str(again),
+    assert protores_main(["evalset", "make", "--data", str(cmu_small_data), "--out", str(again),
                           "--seed", "3", "--max-poses", "30"]) == 0
     produced = sorted(p.name for p in cmu_bench.iterdir())
     assert produced == sorted(p.name for p in again.iterdir())
@@ -111,7 +112,7 @@ def test_same_inputs_and_seed_give_identical_files(cmu_small_data, cmu_bench, tm
 
 
 def test_committed_cmu_eval_set_is_intact():
-    index = json.loads((COMMITTED / "benchmark.json").read_text())
+    index = json.loads((COMMITTED / "eval_set.json").read_text())
     assert [e["name"] for e in index["files"]] == FILE_NAMES
     for entry in index["files"]:
         header = json.loads((COMMITTED / f"{entry['name']}.json").read_text())
@@ -122,24 +123,23 @@ def test_committed_cmu_eval_set_is_intact():
 
 
 def test_bad_input_is_a_clear_cli_error(tmp_path, capsys, cmu_bench):
-    assert protores_main(["bench", "make", "--data", str(tmp_path / "nope"), "--out", str(tmp_path / "o")]) == 2
+    assert protores_main(["evalset", "make", "--data", str(tmp_path / "nope"), "--out", str(tmp_path / "o")]) == 2
     assert "no such dataset folder" in capsys.readouterr().err
     broken = tmp_path / "broken"
     broken.mkdir()
     for p in cmu_bench.iterdir():
         (broken / p.name).write_bytes(p.read_bytes())
     (broken / "random-07.npz").write_bytes(b"not a zip")
-    assert protores_main(["eval", "--bench", str(broken), "--classic-ik", "--data", str(tmp_path)]) == 2
+    assert protores_main(["eval", "--eval-sets", str(broken), "--classic-ik", "--data", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert "random-07.npz" in err and "cannot read" in err
 
 
-def test_the_old_module_name_still_imports_the_same_functions():
-    import protores_training.benchmark_files as old
-    from protores_training import eval_set_maker, eval_sets
-
-    assert old.make_benchmark is eval_set_maker.make_eval_set
-    assert old.load_benchmark is eval_sets.load_eval_set
-    assert old.BenchmarkFile is eval_sets.EvalFile
-    assert old.BENCHMARK_FORMAT == "protores.benchmark/1"
-
+def test_a_folder_in_the_earlier_format_is_refused_with_the_command_that_remakes_it(tmp_path, capsys):
+    earlier = tmp_path / "earlier"
+    earlier.mkdir()
+    index = json.loads((COMMITTED / "eval_set.json").read_text())
+    (earlier / "benchmark.json").write_text(json.dumps(dict(index, format="protores.benchmark/1")))
+    assert protores_main(["eval", "--eval-sets", str(earlier), "--classic-ik", "--data", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "earlier format (benchmark.json)" in err and "protores evalset make" in err

@@ -6,7 +6,7 @@ import torch
 
 from protores.checkpoint import save_checkpoint
 from protores.cli import main as protores_main
-from protores.model import ARCHITECTURES, ProtoRes, resolve_config
+from protores.networks import ARCHITECTURES, ProtoRes, resolve_config
 from protores.skeleton import Skeleton
 
 import protores.networks  # noqa: F401  (registers the baselines)
@@ -34,7 +34,7 @@ def test_eval_writes_table_json_and_png(setup, cmu_small_data, capsys):
     root, bench = setup
     out = root / "out"
     rc = protores_main(["eval", "--checkpoint", str(root / "protores.pt"), str(root / "transformer.pt"),
-                        "--bench", str(bench), "--dataset-name", "CMU", "--classic-ik", "--data", str(cmu_small_data),
+                        "--eval-sets", str(bench), "--dataset-name", "CMU", "--classic-ik", "--data", str(cmu_small_data),
                         "--refine", "3", "--timing-solves", "2", "--out", str(out), "--no-progress"])
     assert rc == 0
     printed = capsys.readouterr().out
@@ -62,18 +62,18 @@ def test_eval_writes_table_json_and_png(setup, cmu_small_data, capsys):
 
 def test_eval_user_errors(setup, tmp_path, capsys, bandai_small_data):
     root, bench = setup
-    assert protores_main(["eval", "--bench", str(bench)]) == 2
+    assert protores_main(["eval", "--eval-sets", str(bench)]) == 2
     assert "nothing to score" in capsys.readouterr().err
-    assert protores_main(["eval", "--bench", str(tmp_path / "missing"), "--classic-ik", "--data", "x"]) == 2
+    assert protores_main(["eval", "--eval-sets", str(tmp_path / "missing"), "--classic-ik", "--data", "x"]) == 2
     assert "no such eval-set folder" in capsys.readouterr().err
-    assert protores_main(["eval", "--checkpoint", str(tmp_path / "none.pt"), "--bench", str(bench)]) == 2
+    assert protores_main(["eval", "--checkpoint", str(tmp_path / "none.pt"), "--eval-sets", str(bench)]) == 2
     assert "not found" in capsys.readouterr().err
     # A checkpoint of another skeleton has nothing to be scored on.
     skeleton = Skeleton.load(bandai_small_data / "skeleton.json")
     other = ProtoRes(resolve_config(None, "tiny"), skeleton)
     save_checkpoint(tmp_path / "bandai", other, {"architecture": "protores", "config": other.config})
-    assert protores_main(["eval", "--checkpoint", str(tmp_path / "bandai.pt"), "--bench", str(bench)]) == 2
+    assert protores_main(["eval", "--checkpoint", str(tmp_path / "bandai.pt"), "--eval-sets", str(bench)]) == 2
     assert "no eval-set folder has the skeleton" in capsys.readouterr().err
     # Classic IK needs the dataset the benchmark was made from.
-    assert protores_main(["eval", "--bench", str(bench), "--classic-ik", "--data", str(bandai_small_data)]) == 2
+    assert protores_main(["eval", "--eval-sets", str(bench), "--classic-ik", "--data", str(bandai_small_data)]) == 2
     assert "manifest sha256 matches none" in capsys.readouterr().err

@@ -13,7 +13,7 @@ from protores.checkpoint import DEFAULT_CHECKPOINT
 from protores.cpu_threads import set_cpu_threads
 from protores.effectors import LOOK_AT, POSITION, ROTATION, EffectorBatch
 from protores.fast_forward import FastForward, _with_onednn_linears, eager_pose, pose_difference
-from protores.model import ProtoRes
+from protores.networks import ProtoRes
 from protores.rotations import quaternion_to_matrix
 from protores.solver import Solver
 

@@ -72,7 +72,7 @@ def test_every_runtime_module_and_network_loads_without_training_or_extras(tmp_p
         f"names = {_runtime_modules()!r}\n"
         "for name in names:\n"
         "    importlib.import_module(name)\n"
-        "from protores.model import find_architecture\n"
+        "from protores.networks import find_architecture\n"
         "found = {a: getattr(find_architecture(a), '__name__', None) for a in ('protores', 'transformer', 'masked_fcr')}\n"
         "print(json.dumps({'imported': len(names), 'architectures': found}))\n"
     )
@@ -145,8 +145,8 @@ def test_serves_and_solves_without_training_or_extras(tmp_path):
 def test_the_training_package_registers_its_commands_through_the_entry_point_group():
     pytest.importorskip(TRAINING_PACKAGE, reason="the training package is not installed")
     commands = available_commands()
-    assert list(commands) == ["data", "train", "bench", "eval", "serve", "solve", "render"], (
+    assert list(commands) == ["data", "train", "evalset", "eval", "serve", "solve", "render"], (
         "the protores.commands entry points are missing: re-run 'pip install -e .' for this checkout")
     assert {name: commands[name].module for name in TRAINING_COMMANDS} == {
         "data": "protores_training.data_cli", "train": "protores_training.train",
-        "bench": "protores_training.eval_set_maker", "eval": "protores_training.evaluate"}
+        "evalset": "protores_training.eval_set_cli", "eval": "protores_training.evaluate"}

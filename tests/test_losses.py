@@ -9,7 +9,7 @@ import torch
 
 from protores.effectors import LOOK_AT, POSITION, ROTATION, EffectorBatch
 from protores.kinematics import forward_kinematics
-from protores.model import ModelOutput
+from protores.networks import ModelOutput
 from protores.rotations import axis_rotation, matrix_to_rotation_6d
 from protores.skeleton import Skeleton
 from protores_training.losses import (LossScales, look_at_loss, position_loss, protores_loss,

@@ -1,4 +1,4 @@
-"""Contract tests of the ProtoRes network (protores.model), on the real CMU skeleton.
+"""Contract tests of the ProtoRes network (protores.networks.protores), on the real CMU skeleton.
 
 The poses the requests are taken from are a real CMU clip committed in ``tests/data``
 (conftest's ``cmu_clip``), and the requests are built here from their FK: a runtime test,
@@ -13,7 +13,7 @@ import torch
 
 from protores.effectors import LOOK_AT, POSITION, ROTATION, EffectorBatch
 from protores.kinematics import forward_kinematics
-from protores.model import (ARCHITECTURES, PRESETS, ModelOutput, ProtoRes, count_parameters,
+from protores.networks import (ARCHITECTURES, PRESETS, ModelOutput, ProtoRes, count_parameters,
                             register_architecture, resolve_config, weighted_mean_rows)
 from protores.errors import ProtoresError
 from protores.rotations import matrix_to_rotation_6d

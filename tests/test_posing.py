@@ -173,7 +173,7 @@ def test_refinement_never_increases_a_strict_effectors_error(shipped_solver, nam
 
 
 def test_a_rig_without_feet_is_served_without_grounding():
-    from protores.model import PRESETS, ProtoRes
+    from protores.networks import PRESETS, ProtoRes
     from protores.skeleton import Skeleton
     from protores.solver import Solver
 

@@ -12,7 +12,7 @@ import torch
 
 from protores.client import PoseClient, position
 from protores.effectors import POSITION, Effector, EffectorBatch
-from protores.model import weighted_mean_rows
+from protores.networks import weighted_mean_rows
 from protores.service.validation import validate_request
 from protores.v1 import protores_pb2 as pb
 

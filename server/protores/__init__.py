@@ -6,9 +6,8 @@ Layout (each module can be read on its own):
 * :mod:`protores.skeleton` — the :class:`~protores.skeleton.Skeleton` a model carries.
 * :mod:`protores.kinematics` — forward kinematics, mirroring, vertical rotation.
 * :mod:`protores.effectors` — effectors as objects and as padded tensor batches.
-* :mod:`protores.model` — the ProtoRes network and the architecture registry;
-  :mod:`protores.networks` — the paper's baseline networks; :mod:`protores.checkpoint` —
-  their files.
+* :mod:`protores.networks` — the ProtoRes network, the paper's baselines, their shared
+  blocks and the architecture registry; :mod:`protores.checkpoint` — their files.
 * :mod:`protores.solver` — effectors in, pose out (the network, then optional refinement).
 * :mod:`protores.wire` — the wire protocol's version and message conversion;
   :mod:`protores.service` — the gRPC server; :mod:`protores.client` — its Python client.

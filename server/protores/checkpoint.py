@@ -6,7 +6,7 @@ A checkpoint named ``FILE`` is the pair
   and read with ``torch.load(..., weights_only=True)``, so loading never runs code from
   the file (this works on every torch >= 1.13);
 * ``FILE.json`` — metadata: ``format``, ``architecture`` (a name in
-  :data:`protores.model.ARCHITECTURES`), ``config`` (the model's settings), ``skeleton``
+  :data:`protores.networks.ARCHITECTURES`), ``config`` (the model's settings), ``skeleton``
   (:meth:`protores.skeleton.Skeleton.to_dict`), ``weights_sha256`` (of ``FILE.pt``),
   ``data_manifest_sha256``, ``training_command``, ``steps``, ``batch_size``,
   ``metrics`` and ``project_version`` (whatever the trainer knows; only the first four
@@ -30,7 +30,7 @@ from . import __version__
 from .errors import ProtoresError
 from .files import file_sha256  # re-exported: training and tests import it from here
 from .jsonfile import read_json
-from .model import ARCHITECTURES, find_architecture
+from .networks import ARCHITECTURES, find_architecture
 from .skeleton import Skeleton, SkeletonError
 
 __all__ = [

@@ -6,7 +6,7 @@ for the training stack and ``protores --help`` is instant.
 
 The runtime's own commands (``serve``, ``solve``, ``render``) are listed here. Other
 packages add commands through the entry-point group ``protores.commands``: each entry
-names a :class:`Command` (the training package declares ``data``, ``train``, ``bench``
+names a :class:`Command` (the training package declares ``data``, ``train``, ``evalset``
 and ``eval`` this way in ``pyproject.toml``), so the runtime never names their modules.
 """
 from __future__ import annotations
@@ -41,7 +41,7 @@ COMMANDS: Dict[str, Command] = {
 }
 
 # Commands the training package provides; named only to explain their absence.
-TRAINING_COMMANDS = ("data", "train", "bench", "eval")
+TRAINING_COMMANDS = ("data", "train", "evalset", "eval")
 _TRAINING_MISSING = ("this command comes with the training package, which is not installed or not "
                      "registered: install the repository with  pip install -e '.[train]'  (re-run it "
                      "after updating an older install so the package's commands are registered)")
@@ -83,7 +83,7 @@ def _plugin_commands() -> Dict[str, Command]:
 
 def available_commands() -> Dict[str, Command]:
     """Every command this installation has: the training package's in workflow order (data,
-    train, bench, eval), any other plugin's by name, then the runtime's."""
+    train, evalset, eval), any other plugin's by name, then the runtime's."""
     plugins = _plugin_commands()
     ordered = {name: plugins.pop(name) for name in TRAINING_COMMANDS if name in plugins}
     ordered.update(sorted(plugins.items()))

@@ -8,7 +8,7 @@ from protores.cli import Command
 
 DATA = Command("protores_training.data_cli", "build training datasets from BVH motion capture")
 TRAIN = Command("protores_training.train", "train a ProtoRes model (or a baseline)")
-BENCH = Command("protores_training.eval_set_maker", "make a frozen eval set (accuracy test files) from a dataset split")
+EVALSET = Command("protores_training.eval_set_cli", "make a frozen eval set (accuracy test files) from a dataset split")
 EVAL = Command("protores_training.evaluate", "score checkpoints and baselines on eval sets")
 
-__all__ = ["DATA", "TRAIN", "BENCH", "EVAL"]
+__all__ = ["DATA", "TRAIN", "EVALSET", "EVAL"]

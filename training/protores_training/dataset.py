@@ -123,16 +123,3 @@ def load_split(data_dir: Union[str, Path], split: str) -> PoseSplit:
         manifest=manifest,
         source_frames=arrays.get("source_frames"),
     )
-
-
-# The builder's names, still importable from here for code written before the split.
-_BUILDER_NAMES = {"BuildOptions", "ImportedClip", "build_dataset", "import_clip", "split_clips", "resample_plan",
-                  "nominal_fps", "canonicalise_clip"}
-
-
-def __getattr__(name: str):
-    if name in _BUILDER_NAMES:
-        from . import dataset_builder
-
-        return getattr(dataset_builder, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -455,7 +455,7 @@ def build_dataset(options: BuildOptions, command: Optional[str] = None) -> Dict:
         "format": DATASET_FORMAT,
         # The name from before the builder had its own module: kept so that a dataset
         # built through the API keeps its manifest bytes (eval sets match datasets by them).
-        "created_by": command or "protores_training.dataset.build_dataset",
+        "created_by": command or "protores_training.dataset_builder.build_dataset",
         "options": {
             "bvh": str(options.bvh_dir),
             "joints": str(options.joints) if options.joints else None,

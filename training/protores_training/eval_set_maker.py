@@ -1,10 +1,10 @@
-"""``protores bench make``: write a frozen eval set from a dataset split.
+"""``protores evalset make``: write a frozen eval set from a dataset split.
 
 The format and its reader are :mod:`protores_training.eval_sets`. Files (all effectors
 strict: tolerance 0, weight 1):
 
 * ``random-06`` … ``random-12``: N effectors per pose; first one positional effector on a
-  random joint of each limb group (see :func:`limb_groups`), the rest on other distinct
+  random joint of each limb group (see :func:`.eval_set_requests.limb_groups`), the rest on other distinct
   joints, each a position or a rotation with equal odds.
 * ``five-point``: positions of chest, both hands, both feet (the FinalIK setup).
 * ``six-point``: positions of hips, neck, both hands, both feet.
@@ -17,8 +17,6 @@ Conventions: right-handed, Y up, metres, quaternions ``(x, y, z, w)``.
 """
 from __future__ import annotations
 
-import argparse
-import json
 from pathlib import Path
 from typing import Dict, List, Sequence, Union
 
@@ -30,18 +28,13 @@ from protores.errors import ProtoresError
 from protores.files import file_sha256
 from protores.kinematics import forward_kinematics
 from protores.rotations import matrix_to_rotation_6d, quaternion_to_matrix
-from protores.skeleton import Skeleton, find_joint
+from protores.skeleton import Skeleton
 
-from .eval_sets import ARRAY_ORDER, EVAL_SET_FORMAT, INDEX_FILE, read_eval_json, skeleton_sha256
+from .eval_set_requests import RequestBuilder, find_landmarks, limb_groups, position_row, write_json
+from .eval_sets import ARRAY_ORDER, EVAL_SET_FORMAT, INDEX_FILE, skeleton_sha256
 from .npzfile import write_npz_deterministic
 
-__all__ = [
-    "limb_groups",
-    "find_landmarks",
-    "make_eval_set",
-    "configure_parser",
-    "run",
-]
+__all__ = ["make_eval_set", "DEFAULT_MAX_POSES"]
 
 RANDOM_EFFECTOR_COUNTS = tuple(range(6, 13))
 DEFAULT_MAX_POSES = 1000
@@ -50,129 +43,36 @@ DEFAULT_MAX_POSES = 1000
 LOOK_AT_DISTANCE_RANGE = (0.5, 5.0)
 
 
-def find_landmarks(skeleton: Skeleton) -> Dict[str, int]:
-    """Joint indices of the eval sets' landmarks, found by name patterns.
-
-    Works for CMU (hip, chest, neck, head, lHand, rFoot, …) and Bandai (Hips, Chest,
-    Neck, Head, Hand_L, Foot_R, …) names. ``hips`` is the root.
-    """
-    return {
-        "hips": 0,
-        "chest": find_joint(skeleton, r"chest|spine2|upperchest"),
-        "neck": find_joint(skeleton, r"neck"),
-        "head": find_joint(skeleton, r"^head$|head$"),
-        "left_hand": find_joint(skeleton, r"hand", "left"),
-        "right_hand": find_joint(skeleton, r"hand", "right"),
-        "left_foot": find_joint(skeleton, r"foot", "left"),
-        "right_foot": find_joint(skeleton, r"foot", "right"),
-    }
-
-
-def limb_groups(skeleton: Skeleton) -> List[List[int]]:
-    """Partition the joints into limb groups from the hierarchy alone.
-
-    Each leaf's chain runs up from the leaf to just below the nearest joint with several
-    children (arms, legs, neck-head). Joints on no such chain (the trunk: root, spine)
-    join the chain of the one leaf whose joints have no left/right twin (the head), or
-    form their own group if there is none. Groups are ordered by their first joint.
-    """
-    parents = skeleton.parents
-    child_count = [0] * skeleton.num_joints
-    for p in parents[1:]:
-        child_count[p] += 1
-    paired = {j for pair in skeleton.mirror_pairs for j in pair}
-    chains: List[List[int]] = []
-    for leaf in range(skeleton.num_joints):
-        if child_count[leaf]:
-            continue
-        chain = [leaf]
-        j = parents[leaf]
-        while j >= 0 and child_count[j] == 1:
-            chain.append(j)
-            j = parents[j]
-        chains.append(sorted(chain))
-    assigned = {j for chain in chains for j in chain}
-    trunk = [j for j in range(skeleton.num_joints) if j not in assigned]
-    if trunk:
-        central = [c for c in chains if not any(j in paired for j in c)]
-        if len(central) == 1:
-            central[0].extend(trunk)
-            central[0].sort()
-        else:
-            chains.append(trunk)
-    return sorted(chains, key=lambda c: c[0])
-
-
-def _write_json(path: Path, data: Dict) -> None:
-    path.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n")
-
-
-def _position_row(position: np.ndarray) -> np.ndarray:
-    return np.concatenate((position, np.zeros(3)))
-
-
-class _RequestBuilder:
-    """Collects effector rows for P poses of one file, then packs them padded to N."""
-
-    def __init__(self, num_poses: int):
-        self.rows: List[List[tuple]] = [[] for _ in range(num_poses)]
-
-    def add(self, pose: int, joint: int, kind: int, data: np.ndarray) -> None:
-        self.rows[pose].append((joint, kind, np.asarray(data, dtype=np.float64)))
-
-    def shuffle(self, rng: np.random.Generator) -> None:
-        # Order carries no meaning; shuffling keeps "positions first" from looking like one.
-        self.rows = [[r[k] for k in rng.permutation(len(r))] for r in self.rows]
-
-    def arrays(self) -> Dict[str, np.ndarray]:
-        n = max(len(r) for r in self.rows)
-        p = len(self.rows)
-        joint_ids = np.zeros((p, n), dtype=np.int64)
-        types = np.zeros((p, n), dtype=np.int64)
-        data = np.zeros((p, n, 6), dtype=np.float32)
-        weights = np.zeros((p, n), dtype=np.float32)
-        for i, rows in enumerate(self.rows):
-            for k, (joint, kind, row) in enumerate(rows):
-                joint_ids[i, k], types[i, k], data[i, k], weights[i, k] = joint, kind, row, 1.0
-        return {
-            "joint_ids": joint_ids,
-            "types": types,
-            "data": data,
-            "tolerances": np.zeros((p, n), dtype=np.float32),
-            "weights": weights,
-        }
-
-
 def _random_requests(
     count: int,
     groups: List[List[int]],
     positions: np.ndarray,
     rotations_6d: np.ndarray,
     rng: np.random.Generator,
-) -> _RequestBuilder:
+) -> RequestBuilder:
     """``count`` effectors per pose: one position per limb group, then positions/rotations."""
     num_poses, num_joints = positions.shape[:2]
-    builder = _RequestBuilder(num_poses)
+    builder = RequestBuilder(num_poses)
     for i in range(num_poses):
         chosen = [int(rng.choice(group)) for group in groups[:count]]
         for j in chosen:
-            builder.add(i, j, POSITION, _position_row(positions[i, j]))
+            builder.add(i, j, POSITION, position_row(positions[i, j]))
         others = np.array([j for j in range(num_joints) if j not in chosen])
         extra = rng.choice(others, size=min(count - len(chosen), len(others)), replace=False)
         for j in extra:
             if rng.integers(2) == 0:
-                builder.add(i, int(j), POSITION, _position_row(positions[i, j]))
+                builder.add(i, int(j), POSITION, position_row(positions[i, j]))
             else:
                 builder.add(i, int(j), ROTATION, rotations_6d[i, j])
     builder.shuffle(rng)
     return builder
 
 
-def _fixed_position_requests(joints: Sequence[int], positions: np.ndarray) -> _RequestBuilder:
-    builder = _RequestBuilder(positions.shape[0])
+def _fixed_position_requests(joints: Sequence[int], positions: np.ndarray) -> RequestBuilder:
+    builder = RequestBuilder(positions.shape[0])
     for i in range(positions.shape[0]):
         for j in joints:
-            builder.add(i, j, POSITION, _position_row(positions[i, j]))
+            builder.add(i, j, POSITION, position_row(positions[i, j]))
     return builder
 
 
@@ -182,7 +82,7 @@ def _look_at_requests(
     positions: np.ndarray,
     rotations: np.ndarray,
     rng: np.random.Generator,
-) -> _RequestBuilder:
+) -> RequestBuilder:
     """Positions on ``joints`` plus a look-at on ``head`` along a random local axis.
 
     The local direction is uniform on the sphere; the target lies along the head's true
@@ -293,10 +193,10 @@ def make_eval_set(
             if kind == "look_at":
                 header["look_at_joint"] = skeleton.names[lm["head"]]
                 header["look_at_distance_range_m"] = list(LOOK_AT_DISTANCE_RANGE)
-        _write_json(out_dir / f"{name}.json", header)
+        write_json(out_dir / f"{name}.json", header)
         index_files.append({"name": name, "kind": kind, "num_effectors": header["num_effectors"]})
         written.append(npz_path)
-    _write_json(
+    write_json(
         out_dir / INDEX_FILE,
         dict(
             common,
@@ -307,45 +207,3 @@ def make_eval_set(
         ),
     )
     return written
-
-
-def configure_parser(parser: argparse.ArgumentParser) -> None:
-    sub = parser.add_subparsers(dest="action", metavar="ACTION")
-    sub.required = True
-    make = sub.add_parser("make", help="write a frozen eval set (the accuracy test files 'protores eval' scores) from a dataset split",
-                          description="Write a frozen eval set — accuracy test files (random, five-point, six-point,"
-                          " look-at requests on poses of one dataset split, with their ground truth) and"
-                          " benchmark.json — into --out; 'protores eval' scores solvers on them. With --scenarios editing:"
-                          " the editing-scenario files instead (docs/evaluation.md).")
-    make.add_argument("--data", required=True, help="dataset folder made by 'protores data build'")
-    make.add_argument("--split", default="test", choices=("train", "val", "test"), help="split to draw poses from (default test)")
-    make.add_argument("--out", required=True, help="output folder for the eval set")
-    make.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    make.add_argument("--max-poses", type=int, default=None,
-                      help=f"poses per file, a seeded subset when the split is larger (default {DEFAULT_MAX_POSES}; "
-                           "with --scenarios: poses per sparse and unreachable file, default 200)")
-    make.add_argument("--scenarios", choices=("editing",), default=None,
-                      help="write the editing-scenario files instead (sparse, drag, unreachable, look-around; "
-                           "protores_training.scenario_maker)")
-
-
-def run(args: argparse.Namespace) -> int:
-    if args.action == "make":
-        if args.scenarios:
-            from .scenario_maker import DEFAULT_SCENARIO_POSES, make_editing_eval_set
-
-            max_poses = DEFAULT_SCENARIO_POSES if args.max_poses is None else args.max_poses
-            written = make_editing_eval_set(args.data, args.out, split=args.split, seed=args.seed, max_poses=max_poses)
-            index = read_eval_json(Path(args.out) / INDEX_FILE)
-            print(f"wrote the {args.scenarios} scenarios ({len(written)} files from {index['num_poses']} poses) to {args.out}")
-            for entry, path in zip(index["files"], written):
-                print(f"  {path.name}  {entry['num_requests']} requests  {path.stat().st_size / 1024:.0f} KiB")
-            return 0
-        max_poses = DEFAULT_MAX_POSES if args.max_poses is None else args.max_poses
-        written = make_eval_set(args.data, args.out, split=args.split, seed=args.seed, max_poses=max_poses)
-        index = read_eval_json(Path(args.out) / INDEX_FILE)
-        print(f"wrote an eval set of {len(written)} files ({index['num_poses']} poses each) to {args.out}")
-        for path in written:
-            print(f"  {path.name}  {path.stat().st_size / 1024:.0f} KiB")
-        return 0
-    raise ProtoresError(f"unknown action {args.action!r}")

@@ -1,16 +1,15 @@
 """Eval sets: the frozen accuracy test files that ``protores eval`` scores, and their reader.
 
 An eval set is a folder made once from a dataset split (normally ``test``) with a fixed
-seed (``protores bench make``, :mod:`protores_training.eval_set_maker`) and then never
+seed (``protores evalset make``, :mod:`protores_training.eval_set_maker`) and then never
 changed, so every method is scored on exactly the same requests. (They are not the
-speed scripts ``benchmarks/bench_*.py``; the repository's CMU eval set lives in
-``eval_sets/cmu-test/`` and the on-disk names keep the word "benchmark" from before the
-rename, so existing folders stay loadable.) The format is documented in
-``docs/benchmark-format.md``; in short, each file ``NAME.npz`` holds an
+speed scripts ``benchmarks/bench_*.py``; the repository's CMU eval sets live in
+``eval_sets/cmu-test/`` and ``eval_sets/cmu-editing/``.) The format is documented in
+``docs/eval-set-format.md``; in short, each file ``NAME.npz`` holds an
 :class:`~protores.effectors.EffectorBatch` (``joint_ids``, ``types``, ``data``,
 ``tolerances``, ``weights``) plus the ground-truth pose (``local_rotations`` xyzw,
 ``root_positions``, ``global_positions``) and ``frame_indices`` into the split;
-``NAME.json`` is its header, and ``benchmark.json`` (:data:`INDEX_FILE`) lists the files
+``NAME.json`` is its header, and ``eval_set.json`` (:data:`INDEX_FILE`) lists the files
 with the skeleton they belong to. Editing-scenario files
 (:mod:`protores_training.scenario_maker`) may add the arrays of :data:`OPTIONAL_ARRAYS`
 (``sequence_ids``, ``step_indices``, ``focus_effector``); a file without them loads as
@@ -46,10 +45,10 @@ __all__ = [
     "read_eval_json",
 ]
 
-# On-disk names from before eval sets were called so: changing them would orphan every
-# folder already made (the committed ``eval_sets/cmu-test/`` included).
-EVAL_SET_FORMAT = "protores.benchmark/1"
-INDEX_FILE = "benchmark.json"
+EVAL_SET_FORMAT = "protores.eval_set/1"
+INDEX_FILE = "eval_set.json"
+# What folders made before the format had its name hold instead (refused, with a way out).
+_EARLIER_INDEX_FILE = "benchmark.json"
 # The arrays of one file, in the order the maker writes them.
 ARRAY_ORDER = (
     "joint_ids",
@@ -123,7 +122,7 @@ class EvalFile:
 
 def read_eval_json(path: Path) -> Dict:
     """An eval set's JSON (index or header); a missing file says how to make one."""
-    return read_json(path, missing_hint="make the folder with 'protores bench make'")
+    return read_json(path, missing_hint="make the folder with 'protores evalset make'")
 
 
 def load_eval_file(npz_path: Union[str, Path], skeleton: Optional[Skeleton] = None) -> EvalFile:
@@ -172,18 +171,22 @@ def load_eval_file(npz_path: Union[str, Path], skeleton: Optional[Skeleton] = No
     )
 
 
-def load_eval_set(bench_dir: Union[str, Path]) -> "tuple[Dict, Skeleton, List[EvalFile]]":
+def load_eval_set(eval_set_dir: Union[str, Path]) -> "tuple[Dict, Skeleton, List[EvalFile]]":
     """Read an eval-set folder: ``(index, skeleton, files in index order)``."""
-    bench_dir = Path(bench_dir)
-    if not bench_dir.is_dir():
-        raise ProtoresError(f"{bench_dir}: no such eval-set folder")
-    index = read_eval_json(bench_dir / INDEX_FILE)
+    eval_set_dir = Path(eval_set_dir)
+    if not eval_set_dir.is_dir():
+        raise ProtoresError(f"{eval_set_dir}: no such eval-set folder")
+    if not (eval_set_dir / INDEX_FILE).exists() and (eval_set_dir / _EARLIER_INDEX_FILE).exists():
+        raise ProtoresError(f"{eval_set_dir}: an eval set in the earlier format ({_EARLIER_INDEX_FILE}); make it "
+                            "again with 'protores evalset make' (the same split, options and seed give the same "
+                            "requests)")
+    index = read_eval_json(eval_set_dir / INDEX_FILE)
     if index.get("format") != EVAL_SET_FORMAT:
-        raise ProtoresError(f"{bench_dir / INDEX_FILE}: format {index.get('format')!r}, expected {EVAL_SET_FORMAT!r}")
+        raise ProtoresError(f"{eval_set_dir / INDEX_FILE}: format {index.get('format')!r}, expected {EVAL_SET_FORMAT!r}")
     try:
         skeleton = Skeleton.from_dict(index["skeleton"])
         entries = index["files"]
     except Exception as exc:
-        raise ProtoresError(f"{bench_dir / INDEX_FILE}: bad 'skeleton' or 'files' ({exc})") from None
-    files = [load_eval_file(bench_dir / f"{entry['name']}.npz", skeleton) for entry in entries]
+        raise ProtoresError(f"{eval_set_dir / INDEX_FILE}: bad 'skeleton' or 'files' ({exc})") from None
+    files = [load_eval_file(eval_set_dir / f"{entry['name']}.npz", skeleton) for entry in entries]
     return index, skeleton, files

@@ -17,7 +17,7 @@ Learned models run through :class:`protores.solver.Solver` (the deployed path); 
 :data:`protores.posing.CLASSIC_POSING` (the behaviour before issue 9) instead of the
 defaults, ``--posing both`` gives every learned row in both forms, side by side.
 
-Editing-scenario folders (``protores bench make --scenarios editing``) are scored by
+Editing-scenario folders (``protores evalset make --scenarios editing``) are scored by
 :mod:`protores_training.scenario_eval` — sequences step by step with the previous answer
 as the current pose — and get their own tables; with ``--data`` (the dataset the folder
 came from) their naturalness is measured against its training split.
@@ -97,7 +97,7 @@ class Method:
 
 def _learned_method(path: str, label: Optional[str], refine_iterations: int, posing: str = "default",
                     solver=None) -> Method:
-    from protores.model import count_parameters
+    from protores.networks import count_parameters
     from protores.posing import CLASSIC_POSING, DEFAULT_POSING
     from protores.solver import Solver
 
@@ -195,12 +195,12 @@ def _time_per_solve_ms(jobs: Sequence[Tuple[Method, EvalFile]], count: int) -> L
     return [1000.0 * statistics.median(t) for t in times]
 
 
-def evaluate(methods: Sequence[Method], benches: Sequence[Tuple[str, Dict, Skeleton, List[EvalFile]]],
+def evaluate(methods: Sequence[Method], eval_sets_loaded: Sequence[Tuple[str, Dict, Skeleton, List[EvalFile]]],
              timing_solves: int = 30, progress: bool = True, references: Optional[Dict] = None) -> Dict:
     """Score every method on every eval set whose skeleton it shares.
 
-    ``benches`` are ``(dataset name, index, skeleton, files)``. Returns the JSON-ready
-    results: ``{"datasets": {name: {"benchmark": ..., "methods": {label: ...}}}}``; a
+    ``eval_sets_loaded`` are ``(dataset name, index, skeleton, files)``. Returns the JSON-ready
+    results: ``{"datasets": {name: {"eval_set": ..., "methods": {label: ...}}}}``; a
     method's ``"scenarios"`` holds its editing-scenario summaries
     (:func:`protores_training.scenario_eval.score_scenario_file`) by file name.
     ``references`` maps a dataset name to ``(NaturalnessReference, description)`` for
@@ -209,7 +209,7 @@ def evaluate(methods: Sequence[Method], benches: Sequence[Tuple[str, Dict, Skele
     references = references or {}
     results: Dict = {"datasets": {}}
     jobs = []
-    for dataset, index, skeleton, files in benches:
+    for dataset, index, skeleton, files in eval_sets_loaded:
         for method in methods:
             if skeleton_sha256(method.skeleton) == index["skeleton_sha256"]:
                 jobs.append((dataset, index, files, method))
@@ -221,7 +221,7 @@ def evaluate(methods: Sequence[Method], benches: Sequence[Tuple[str, Dict, Skele
         iterator = tqdm(jobs, desc="eval", unit="method")
     for dataset, index, files, method in iterator:
         entry = results["datasets"].setdefault(dataset, {
-            "benchmark": {k: index.get(k) for k in ("seed", "split", "num_poses", "skeleton_sha256", "source_manifest_sha256")},
+            "eval_set": {k: index.get(k) for k in ("seed", "split", "num_poses", "skeleton_sha256", "source_manifest_sha256")},
             "methods": {},
         })
         chosen = [f for f in files if method.groups is None or _group_of(f) in method.groups]
@@ -405,7 +405,8 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
                         help="checkpoints to score (FILE.pt/.json); each is scored on the eval sets with its skeleton")
     parser.add_argument("--label", nargs="*", default=None, metavar="NAME",
                         help="table names for the checkpoints, in order (default: the architecture's name)")
-    parser.add_argument("--bench", nargs="+", required=True, metavar="DIR", help="eval-set folders ('protores bench make')")
+    parser.add_argument("--eval-sets", nargs="+", required=True, metavar="DIR",
+                        help="eval-set folders ('protores evalset make')")
     parser.add_argument("--dataset-name", nargs="*", default=None, metavar="NAME",
                         help="column names for the eval-set folders, in order (default: the folder's dataset name)")
     parser.add_argument("--classic-ik", action="store_true", help="also score the classic CCD IK (5-/6-point files)")
@@ -417,8 +418,6 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--refine-iterations", type=int, default=0, metavar="N",
                         help="also score each ProtoRes checkpoint with up to N refinement iterations "
                              "(default 0 = no refined row)")
-    parser.add_argument("--refine", dest="refine_iterations", type=int, default=argparse.SUPPRESS,
-                        help=argparse.SUPPRESS)  # the old name
     parser.add_argument("--posing", choices=POSING_CHOICES, default="default",
                         help="how learned methods complete a request: the default posing options, the classic "
                              "(pre-issue-9) behaviour, or both side by side (rows marked '(classic posing)')")
@@ -431,7 +430,7 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
-def _naturalness_references(benches, data_dirs: Sequence[str]) -> Dict:
+def _naturalness_references(eval_sets_loaded, data_dirs: Sequence[str]) -> Dict:
     """For each scenario eval set, the train split of the ``--data`` folder it came from
     (by manifest sha256; else one with the same skeleton, said so), as
     ``{dataset name: (NaturalnessReference, description)}``."""
@@ -448,7 +447,7 @@ def _naturalness_references(benches, data_dirs: Sequence[str]) -> Dict:
         skeleton = Skeleton.load(Path(data_dir) / "skeleton.json")
         candidates.append((data_dir, file_sha256(manifest), skeleton_sha256(skeleton)))
     loaded: Dict[str, object] = {}
-    for name, index, skeleton, files in benches:
+    for name, index, skeleton, files in eval_sets_loaded:
         if not any(is_scenario_file(f) for f in files):
             continue
         match = next((c for c in candidates if c[1] == index.get("source_manifest_sha256")), None)
@@ -473,22 +472,22 @@ def run(args: argparse.Namespace) -> int:
     set_cpu_threads(args.threads)
     if args.label is not None and len(args.label) != len(args.checkpoint):
         raise ProtoresError(f"--label gives {len(args.label)} names for {len(args.checkpoint)} checkpoints")
-    if args.dataset_name is not None and len(args.dataset_name) != len(args.bench):
-        raise ProtoresError(f"--dataset-name gives {len(args.dataset_name)} names for {len(args.bench)} eval-set folders")
+    if args.dataset_name is not None and len(args.dataset_name) != len(args.eval_sets):
+        raise ProtoresError(f"--dataset-name gives {len(args.dataset_name)} names for {len(args.eval_sets)} eval-set folders")
     if args.refine_iterations < 0:
         raise ProtoresError(f"--refine-iterations must be >= 0, got {args.refine_iterations}")
     if not args.checkpoint and not args.classic_ik:
         raise ProtoresError("nothing to score: give --checkpoint FILE... and/or --classic-ik")
 
-    benches = []
-    for k, bench_dir in enumerate(args.bench):
-        index, skeleton, files = load_eval_set(bench_dir)
+    eval_sets_loaded = []
+    for k, eval_set_dir in enumerate(args.eval_sets):
+        index, skeleton, files = load_eval_set(eval_set_dir)
         if args.max_poses is not None:
             files = [f.subset(args.max_poses) for f in files]
-        name = args.dataset_name[k] if args.dataset_name else index.get("dataset") or Path(bench_dir).name
-        if not args.dataset_name and any(name == other for other, _, _, _ in benches):
-            name = f"{name} ({Path(bench_dir).name})"  # e.g. the paper files and the editing scenarios of one dataset
-        benches.append((name, index, skeleton, files))
+        name = args.dataset_name[k] if args.dataset_name else index.get("dataset") or Path(eval_set_dir).name
+        if not args.dataset_name and any(name == other for other, _, _, _ in eval_sets_loaded):
+            name = f"{name} ({Path(eval_set_dir).name})"  # e.g. the paper files and the editing scenarios of one dataset
+        eval_sets_loaded.append((name, index, skeleton, files))
 
     methods: List[Method] = []
     postures = {"default": ("default",), "classic": ("classic",), "both": ("default", "classic")}[args.posing]
@@ -505,23 +504,23 @@ def run(args: argparse.Namespace) -> int:
     if args.classic_ik:
         if not args.data:
             raise ProtoresError("--classic-ik needs --data DIR (the dataset the eval set was made from)")
-        by_sha = {index["source_manifest_sha256"]: name for name, index, _, _ in benches}
+        by_sha = {index["source_manifest_sha256"]: name for name, index, _, _ in eval_sets_loaded}
         for data_dir in args.data:
             manifest = Path(data_dir) / "manifest.json"
             if not manifest.is_file():
                 raise ProtoresError(f"{manifest}: missing (is {data_dir} a dataset folder?)")
             if file_sha256(manifest) not in by_sha:
                 raise ProtoresError(f"{manifest}: no eval-set folder was made from this dataset "
-                                    "(its manifest sha256 matches none of --bench)")
+                                    "(its manifest sha256 matches none of --eval-sets)")
             methods.append(_classic_ik_method(data_dir, args.ik_iterations))
 
     unmatched = [m.label for m in methods
-                 if not any(skeleton_sha256(m.skeleton) == index["skeleton_sha256"] for _, index, _, _ in benches)]
+                 if not any(skeleton_sha256(m.skeleton) == index["skeleton_sha256"] for _, index, _, _ in eval_sets_loaded)]
     if unmatched:
         raise ProtoresError(f"no eval-set folder has the skeleton of: {', '.join(unmatched)}")
 
-    references = _naturalness_references(benches, args.data)
-    results = evaluate(methods, benches, timing_solves=args.timing_solves, progress=not args.no_progress,
+    references = _naturalness_references(eval_sets_loaded, args.data)
+    results = evaluate(methods, eval_sets_loaded, timing_solves=args.timing_solves, progress=not args.no_progress,
                        references=references)
     results["threads"] = args.threads
     results["max_poses"] = args.max_poses

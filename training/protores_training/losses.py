@@ -24,7 +24,7 @@ from typing import Dict
 import torch
 
 from protores.effectors import LOOK_AT, POSITION, ROTATION, EffectorBatch
-from protores.model import ModelOutput
+from protores.networks import ModelOutput
 from protores.rotations import geodesic_angle
 
 __all__ = [

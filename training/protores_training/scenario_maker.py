@@ -1,10 +1,10 @@
-"""``protores bench make --scenarios editing``: the editing-scenario eval set.
+"""``protores evalset make --scenarios editing``: the editing-scenario eval set.
 
 The paper's eval sets (:mod:`protores_training.eval_set_maker`) ask for 5–12 effectors
 the ground-truth pose meets. An animator's first minute looks different — one hand, a
 hand dragged with the feet pinned, a target out of reach, the head looking around — and
 these files freeze those situations on poses of one dataset split (normally ``test``),
-in the same format (:mod:`protores_training.eval_sets`, ``docs/benchmark-format.md``)
+in the same format (:mod:`protores_training.eval_sets`, ``docs/eval-set-format.md``)
 plus the additive arrays ``sequence_ids``, ``step_indices`` and ``focus_effector``.
 
 Files (every effector strict: tolerance 0, weight 1; "pinned feet" = the position and
@@ -53,7 +53,7 @@ from protores.posing import foot_joints
 from protores.rotations import matrix_to_rotation_6d, quaternion_to_matrix
 from protores.skeleton import Skeleton
 
-from .eval_set_maker import _RequestBuilder, _write_json, find_landmarks, limb_groups
+from .eval_set_requests import RequestBuilder, find_landmarks, limb_groups, write_json
 from .eval_sets import ARRAY_ORDER, EVAL_SET_FORMAT, INDEX_FILE, OPTIONAL_ARRAYS, skeleton_sha256
 from .npzfile import write_npz_deterministic
 
@@ -147,7 +147,7 @@ def _position_row(p: np.ndarray) -> np.ndarray:
     return np.concatenate((p, np.zeros(3)))
 
 
-def _pins(builder: _RequestBuilder, row: int, feet: Sequence[int], positions: np.ndarray,
+def _pins(builder: RequestBuilder, row: int, feet: Sequence[int], positions: np.ndarray,
           rotations_6d: np.ndarray, pose: int) -> None:
     for foot in feet:
         builder.add(row, foot, POSITION, _position_row(positions[pose, foot]))
@@ -158,7 +158,7 @@ class _Scenario:
     """One file's rows: requests plus, per row, the pose it came from and the sequence."""
 
     def __init__(self, rows: int):
-        self.builder = _RequestBuilder(rows)
+        self.builder = RequestBuilder(rows)
         self.poses = np.zeros(rows, dtype=np.int64)  # index into the pose subset
         self.sequence_ids = np.zeros(rows, dtype=np.int64)
         self.step_indices = np.zeros(rows, dtype=np.int64)
@@ -419,11 +419,11 @@ def make_editing_eval_set(
                       current_pose=("previous_step" if kind in ("drag", "look_around") else "none"))
         # The per-row ground truth of a scenario file is the test pose it started from;
         # only the sparse files' requests are met by it.
-        _write_json(out_dir / f"{name}.json", header)
+        write_json(out_dir / f"{name}.json", header)
         index_files.append({"name": name, "kind": kind, "num_effectors": header["num_effectors"],
                             "num_requests": header["num_requests"]})
         written.append(npz_path)
-    _write_json(out_dir / INDEX_FILE, dict(
+    write_json(out_dir / INDEX_FILE, dict(
         common, files=index_files, landmarks={k: skeleton.names[v] for k, v in lm.items()},
         limb_groups=[n(g) for g in limb_groups(skeleton)], skeleton=skeleton.to_dict()))
     return written

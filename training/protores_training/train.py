@@ -51,7 +51,7 @@ from protores.cpu_threads import set_cpu_threads
 from protores.errors import ProtoresError
 from protores.files import file_sha256
 from protores.jsonfile import read_json
-from protores.model import ARCHITECTURES, count_parameters, find_architecture, resolve_config
+from protores.networks import ARCHITECTURES, count_parameters, find_architecture, resolve_config
 
 from .dataset import load_split
 from .losses import LossScales, protores_loss
@@ -156,7 +156,7 @@ def _architecture_class(name: str):
 def model_config(arch: str, preset: Optional[str], overrides: Optional[Dict] = None) -> Dict:
     """The full model config for ``arch`` from a preset name and overrides.
 
-    ProtoRes uses :data:`protores.model.PRESETS`; another architecture's presets are its
+    ProtoRes uses :data:`protores.networks.PRESETS`; another architecture's presets are its
     class attribute ``PRESETS`` or its module's ``PRESETS`` (name -> config dict).
     """
     cls = _architecture_class(arch)

@@ -1,23 +1,28 @@
-"""The baseline networks of the ProtoRes paper, servable like ProtoRes itself.
+"""The networks: ProtoRes and the paper's baselines, their shared pieces, and the registry
+that lets a checkpoint name any of them.
 
-* :mod:`.transformer` — the Transformer (architecture name ``"transformer"``),
-* :mod:`.masked_fcr` — the masked fully connected residual network (``"masked_fcr"``).
+* :mod:`.protores` — ProtoRes (architecture name ``"protores"``),
+* :mod:`.transformer` — the Transformer baseline (``"transformer"``),
+* :mod:`.masked_fcr` — the masked fully connected residual network (``"masked_fcr"``),
+* :mod:`.blocks` — FC blocks, the row mean, the centroid, the output assembly,
+* :mod:`.registry` — name → class (:func:`find_architecture`).
 
-ProtoRes (``"protores"``) lives in :mod:`protores.model`, which holds the registry.
-Importing this package registers the two baselines with
-:func:`protores.model.register_architecture`; :func:`protores.model.find_architecture`
-imports it on first need (these modules build on the model's pieces, so the model cannot
-import them at load time). Each class exposes ``PRESETS`` (name → settings) and
-``resolve_config(config, preset)``. The classic IK baseline is not a network and stays
-in the training package.
+Importing this package registers the three. Each class exposes ``PRESETS`` (name →
+settings) and ``resolve_config(config, preset)`` (ProtoRes': the module functions). The
+classic IK baseline is not a network and stays in the training package.
 """
-from ..model import register_architecture
+from .blocks import ModelOutput, count_parameters, weighted_mean_rows
 from .masked_fcr import MaskedFCR
+from .protores import DEFAULT_CONFIG, PRESETS, ProtoRes, resolve_config
+from .registry import ARCHITECTURES, find_architecture, register_architecture
 from .transformer import EffectorTransformer
 
+register_architecture("protores", ProtoRes)
 register_architecture("transformer", EffectorTransformer)
 register_architecture("masked_fcr", MaskedFCR)
 
 BASELINE_ARCHITECTURES = {"transformer": EffectorTransformer, "masked_fcr": MaskedFCR}
 
-__all__ = ["EffectorTransformer", "MaskedFCR", "BASELINE_ARCHITECTURES"]
+__all__ = ["ProtoRes", "PRESETS", "DEFAULT_CONFIG", "resolve_config", "EffectorTransformer", "MaskedFCR",
+           "BASELINE_ARCHITECTURES", "ModelOutput", "count_parameters", "weighted_mean_rows", "ARCHITECTURES",
+           "register_architecture", "find_architecture"]

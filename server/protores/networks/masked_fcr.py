@@ -4,8 +4,8 @@ A fixed table of ``J × 3`` slots (one per joint and effector type). Each effect
 ``[centred data (6), tolerance (1)]`` is written into its slot; every empty slot holds a
 learned placeholder vector instead. The flattened table goes through an FC-residual
 stack to a pose embedding, then through the same global position decoder and inverse
-kinematics decoder as ProtoRes (:class:`protores.model.FCResidualStack` pieces and
-:func:`protores.model.pose_from_decoders`). Two effectors on the same slot: only one
+kinematics decoder as ProtoRes (:class:`.blocks.FCResidualStack` pieces and
+:func:`.blocks.pose_from_decoders`). Two effectors on the same slot: only one
 is kept (the table has room for one; the sampler and the benchmark files never
 put two effectors on one slot).
 
@@ -19,18 +19,17 @@ import torch
 from torch import nn
 
 from ..effectors import EffectorBatch
-from ..model import (
+from ..skeleton import Skeleton
+from .blocks import (
     IDENTITY_6D,
-    PRESETS as PROTORES_PRESETS,
     FCResidualStack,
     ModelOutput,
     attach_skeleton,
     centre_effector_data,
     pose_from_decoders,
     positional_centroid,
-    resolve_config as resolve_protores_config,
 )
-from ..skeleton import Skeleton
+from .protores import PRESETS as PROTORES_PRESETS, resolve_config as resolve_protores_config
 
 __all__ = ["MaskedFCR", "SLOT_FEATURES"]
 

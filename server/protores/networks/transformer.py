@@ -9,7 +9,7 @@ masked out of attention with ``key_padding_mask``. A linear head maps each decod
 to 3 positions (centroid frame) and 6 rotation values (6D, offset so zero is identity).
 
 Translation invariance and the output assembly (GPD root, FK) are the same as ProtoRes'
-(:func:`protores.model.positional_centroid`, :func:`protores.model.pose_from_decoders`).
+(:func:`.blocks.positional_centroid`, :func:`.blocks.pose_from_decoders`).
 Conventions: right-handed, Y up, metres; matrices act on column vectors.
 
 Runtime code (checkpoints of it are servable): it must run on torch 1.13 as well as 2.x.
@@ -24,7 +24,8 @@ from torch import nn
 
 from ..effectors import EffectorBatch
 from ..errors import ProtoresError
-from ..model import (
+from ..skeleton import Skeleton
+from .blocks import (
     IDENTITY_6D,
     ModelOutput,
     attach_skeleton,
@@ -32,7 +33,6 @@ from ..model import (
     pose_from_decoders,
     positional_centroid,
 )
-from ..skeleton import Skeleton
 
 __all__ = ["EffectorTransformer", "TRANSFORMER_DEFAULT_CONFIG", "TRANSFORMER_PRESETS"]
 
