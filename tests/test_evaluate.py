@@ -74,6 +74,6 @@ def test_eval_user_errors(setup, tmp_path, capsys, bandai_small_data):
     save_checkpoint(tmp_path / "bandai", other, {"architecture": "protores", "config": other.config})
     assert protores_main(["eval", "--checkpoint", str(tmp_path / "bandai.pt"), "--eval-sets", str(bench)]) == 2
     assert "no eval-set folder has the skeleton" in capsys.readouterr().err
-    # Classic IK needs the dataset the benchmark was made from.
+    # Classic IK needs the dataset the eval set was made from.
     assert protores_main(["eval", "--eval-sets", str(bench), "--classic-ik", "--data", str(bandai_small_data)]) == 2
     assert "manifest sha256 matches none" in capsys.readouterr().err

@@ -1,6 +1,6 @@
 """Refinement end to end: a real ``protores serve`` with the shipped model, on loopback.
 
-Requests are real CMU test poses from the frozen benchmark files (strict positions and
+Requests are real CMU test poses from the frozen eval-set files (strict positions and
 rotations taken from the FK of motion capture, so every target is reachable). The
 server is started with ``--refine-iterations N``; a request's ``refine_iterations`` of
 0 must mean N, -1 must mean off, and a refined solve must land every strict positional

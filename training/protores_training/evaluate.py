@@ -311,7 +311,7 @@ def render_markdown(results: Dict, threads: int) -> str:
     if paper:
         lines.append("### Effector errors (what an animator sees)")
         lines.append("")
-        lines.append("| Dataset | Method | Benchmark | position mm (mean) | position mm (p95) | rotation ° (mean) | look-at ° (mean) "
+        lines.append("| Dataset | Method | Eval-set file | position mm (mean) | position mm (p95) | rotation ° (mean) | look-at ° (mean) "
                      "| position mm (max) | rotation ° (p95) | rotation ° (max) | look-at ° (p95) | look-at ° (max) |")
         lines.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for d in paper:

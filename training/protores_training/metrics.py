@@ -1,4 +1,4 @@
-"""Benchmark metrics: the paper's three, plus the errors an animator actually sees.
+"""Eval-set metrics: the paper's three, plus the errors an animator actually sees.
 
 Conventions: right-handed, Y up, metres; rotation matrices act on column vectors.
 Every function takes batched torch tensors (any float dtype; computed in float64) and is

@@ -6,7 +6,7 @@ learned placeholder vector instead. The flattened table goes through an FC-resid
 stack to a pose embedding, then through the same global position decoder and inverse
 kinematics decoder as ProtoRes (:class:`.blocks.FCResidualStack` pieces and
 :func:`.blocks.pose_from_decoders`). Two effectors on the same slot: only one
-is kept (the table has room for one; the sampler and the benchmark files never
+is kept (the table has room for one; the sampler and the eval-set files never
 put two effectors on one slot).
 
 Conventions: right-handed, Y up, metres; matrices act on column vectors.

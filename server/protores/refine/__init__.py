@@ -53,7 +53,7 @@ every position by the identity — then takes a Levenberg–Marquardt step (Marq
 diagonal scaling, a per-joint step clamp) and keeps it only if the cost went down.
 
 **Strict effectors are constraints**: ``iterations`` is a pose's budget over stages (see
-:func:`.levenberg_marquardt._refine_chunk`): strict positions out of reach for certain
+:func:`.stages._refine_chunk`): strict positions out of reach for certain
 are demoted first; then the objective; a polish with a weaker prior for small leftovers;
 one demotion of a strict effector that still cannot be met (pins — strict position and
 rotation on one joint — kept over single targets), reached for while the others settle.
@@ -68,8 +68,11 @@ request solved alone, and each pose reports the iterations it ran
 Modules, in the order a call runs through them: :mod:`.settings` (the knobs),
 :mod:`.tables` (per-skeleton index tables), :mod:`.geometry` (small numpy pieces),
 :mod:`.objective` (residuals, cost, Jacobian), :mod:`.levenberg_marquardt` (the
-iterations), :mod:`.api` (checks, chunking, the result). How far each effector is from
-being met is :func:`protores.effectors.effector_errors`, the measure evaluation uses too.
+iterations), :mod:`.reach` (strict effectors that cannot be met together),
+:mod:`.stages` (one chunk's stages: iterate, polish, demote, settle), :mod:`.second_try`
+(a restart for a pose a strict angle held), :mod:`.api` (checks, chunking, the result).
+How far each effector is from being met is :func:`protores.effectors.effector_errors`,
+the measure evaluation uses too.
 """
 from ..effectors import effector_errors
 from .api import RefineResult, refine_pose, strict_out_of_reach

@@ -8,8 +8,10 @@ import numpy as np
 import torch
 
 from ..effectors import EffectorBatch
-from .levenberg_marquardt import _ChunkResult, _refine_rescued, _world_of, out_of_reach as _out_of_reach
 from .objective import _numpy
+from .reach import out_of_reach as _out_of_reach
+from .second_try import _refine_rescued, _world_of
+from .stages import _ChunkResult
 from .settings import _DEFAULT_SETTINGS, RECOMMENDED_REFINE_ITERATIONS, RefineSettings
 
 __all__ = ["refine_pose", "RefineResult", "strict_out_of_reach"]

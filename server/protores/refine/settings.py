@@ -9,7 +9,7 @@ from ..effectors import TOLERANCE_FLOOR
 
 __all__ = ["RECOMMENDED_REFINE_ITERATIONS", "RefineSettings"]
 
-# A pose's budget over all of refinement's stages (see levenberg_marquardt; a pose given
+# A pose's budget over all of refinement's stages (see refine.stages; a pose given
 # a second try has it again for each try): chosen by measurement (benchmarks/bench_refine.py,
 # protores eval) as a count with which every strict positional effector of the CMU
 # paper-protocol files ends within 1 mm (max) and pinned feet stay within 1 mm of their

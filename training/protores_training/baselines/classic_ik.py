@@ -2,7 +2,7 @@
 finished with damped least squares.
 
 It plays FinalIK's role in the paper's comparison: positional effectors only (the
-5-point and 6-point benchmark files), starting from the dataset's mean pose.
+5-point and 6-point eval-set files), starting from the dataset's mean pose.
 
 Algorithm (batched over requests, float64):
 
