@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from protores.checkpoint import (CHECKPOINT_FORMAT, DEFAULT_CHECKPOINT, checkpoint_paths, load_checkpoint, read_metadata,
+from protores.checkpoint import (CHECKPOINT_FORMAT, load_tensors, DEFAULT_CHECKPOINT, checkpoint_paths, load_checkpoint, read_metadata,
                                  save_checkpoint)
 from protores.effectors import POSITION, Effector, EffectorBatch
 from protores.errors import ProtoresError
@@ -81,8 +81,10 @@ def test_truncated_weights(saved):
     meta = json.loads(meta_path.read_text())
     del meta["weights_sha256"]
     meta_path.write_text(json.dumps(meta))
-    with pytest.raises(ProtoresError, match="cannot read checkpoint weights"):
+    with pytest.raises(ProtoresError, match="cannot read checkpoint weights: not a complete file") as refused:
         load_checkpoint(path)
+    assert "torch.save(model.state_dict()" in str(refused.value)
+    assert "PytorchStreamReader" not in str(refused.value)  # torch's words are not passed on
 
 
 def test_mismatched_weights(saved, tmp_path, skeleton):
@@ -94,8 +96,11 @@ def test_mismatched_weights(saved, tmp_path, skeleton):
     meta = json.loads(meta_path.read_text())
     del meta["weights_sha256"]
     meta_path.write_text(json.dumps(meta))
-    with pytest.raises(ProtoresError, match="do not fit the model"):
+    with pytest.raises(ProtoresError, match="do not fit the model") as refused:
         load_checkpoint(path)
+    # what differs, named by this module: the first layer's shape (width 48, not TINY's)
+    assert "other shapes: " in str(refused.value) and "where the model has" in str(refused.value)
+    assert "Error(s) in loading state_dict" not in str(refused.value)
 
 
 @pytest.mark.parametrize("edit, message", [
@@ -130,5 +135,21 @@ def test_pickled_code_is_refused(saved, tmp_path):
     meta = json.loads(meta_path.read_text())
     del meta["weights_sha256"]
     meta_path.write_text(json.dumps(meta))
-    with pytest.raises(ProtoresError, match="cannot read checkpoint weights"):
+    with pytest.raises(ProtoresError) as refused:
         load_checkpoint(path)
+    message = str(refused.value)
+    assert message.startswith(f"{weights}: refused: not a plain weights file (it holds pickled Python objects")
+    # how to make a plain one, and none of torch's advice to load it with weights_only=False
+    assert "torch.save(model.state_dict(), 'FILE.pt')" in message and "save_checkpoint" in message
+    assert "weights_only" not in message and "will likely succeed" not in message
+
+
+def test_a_state_file_of_pickled_objects_is_refused_in_our_words(tmp_path):
+    # The resume state of a training run is read the same way, with its own way out.
+    state = tmp_path / "resume.pt"
+    torch.save({"step": 3, "sampler": Effector(0, 0, position=[0, 0, 0])}, state)
+    with pytest.raises(ProtoresError) as refused:
+        load_tensors(state, "run again without --resume", what="resume state")
+    message = str(refused.value)
+    assert message == (f"{state}: refused: not a plain weights file (it holds pickled Python objects, and "
+                       "loading those can run code); run again without --resume")

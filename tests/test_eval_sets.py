@@ -132,7 +132,20 @@ def test_bad_input_is_a_clear_cli_error(tmp_path, capsys, cmu_bench):
     (broken / "random-07.npz").write_bytes(b"not a zip")
     assert protores_main(["eval", "--eval-sets", str(broken), "--classic-ik", "--data", str(tmp_path)]) == 2
     err = capsys.readouterr().err
-    assert "random-07.npz" in err and "cannot read" in err
+    assert "random-07.npz" in err and "cannot read: not a complete .npz archive" in err
+    assert "protores evalset make" in err and "zip" not in err.split("random-07.npz", 1)[1]  # not zipfile's words
+
+
+def test_an_npz_of_pickled_objects_is_refused_without_numpy_advice(tmp_path, capsys, cmu_bench):
+    pickled = tmp_path / "pickled"
+    pickled.mkdir()
+    for p in cmu_bench.iterdir():
+        (pickled / p.name).write_bytes(p.read_bytes())
+    np.savez(pickled / "random-07.npz", joint_ids=np.array([{"not": "an array"}], dtype=object))
+    assert protores_main(["eval", "--eval-sets", str(pickled), "--classic-ik", "--data", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "random-07.npz: refused: it holds Python objects (pickled), not plain arrays" in err
+    assert "allow_pickle" not in err  # numpy's message would point at loading it with pickles allowed
 
 
 def test_a_folder_in_the_earlier_format_is_refused_with_the_command_that_remakes_it(tmp_path, capsys):

@@ -14,7 +14,9 @@ A checkpoint named ``FILE`` is the pair
 
 Every failure to load (missing file, truncated or corrupt weights, a JSON that is not a
 checkpoint, weights that do not fit the described model) is a
-:class:`~protores.errors.ProtoresError` naming the file.
+:class:`~protores.errors.ProtoresError` naming the file and saying what to do, in this
+module's words: a library's message is never passed on (torch's own refusal of a pickled
+file suggests loading it with ``weights_only=False``, which would run the file's code).
 """
 from __future__ import annotations
 
@@ -40,6 +42,8 @@ __all__ = [
     "save_checkpoint",
     "load_checkpoint",
     "read_metadata",
+    "load_weights",
+    "load_tensors",
     "file_sha256",
 ]
 
@@ -49,6 +53,11 @@ DEFAULT_CHECKPOINT = Path(__file__).resolve().parent / "models" / "default.pt"
 REQUIRED_FIELDS = ("format", "architecture", "config", "skeleton")
 
 PathLike = Union[str, os.PathLike]
+
+# How to write a file this module reads, for the refusals that need it.
+HOW_TO_WRITE = ("a checkpoint's .pt holds only tensors: write it with "
+                "protores.checkpoint.save_checkpoint(path, model, metadata), which saves "
+                "torch.save(model.state_dict(), 'FILE.pt') and the metadata as FILE.json")
 
 
 def checkpoint_paths(path: PathLike) -> Tuple[Path, Path]:
@@ -143,24 +152,65 @@ def load_checkpoint(path: PathLike, device: Union[str, torch.device] = "cpu") ->
         model = cls(dict(meta["config"]), skeleton)
     except ProtoresError as exc:
         raise ProtoresError(f"{meta_path}: field 'config': {exc}") from None
-    try:
-        state = torch.load(str(weights_path), map_location="cpu", weights_only=True)
-    except Exception as exc:  # torch raises many types for a damaged file
-        raise ProtoresError(f"{weights_path}: cannot read checkpoint weights ({type(exc).__name__}: {exc})") from None
-    if not isinstance(state, dict):
-        raise ProtoresError(f"{weights_path}: expected a state dict of tensors")
-    for name, tensor in state.items():
-        # What a diverged run writes: it would load, run and answer NaN.
-        if isinstance(tensor, torch.Tensor) and tensor.is_floating_point() and not bool(torch.isfinite(tensor).all()):
-            bad = int((~torch.isfinite(tensor)).sum())
-            raise ProtoresError(f"{weights_path}: tensor '{name}' holds {bad} non-finite value(s) "
-                                "(NaN or infinity: a diverged training run?); refusing to load it")
-    try:
-        model.load_state_dict(state, strict=True)
-    except RuntimeError as exc:
-        first = str(exc).strip().splitlines()
-        raise ProtoresError(f"{weights_path}: weights do not fit the model described in "
-                            f"{meta_path.name}: {' '.join(first[:3])}") from None
+    state = load_weights(weights_path)
+    _check_fits(state, model, weights_path, meta_path)
+    model.load_state_dict(state, strict=True)
     model.to(device)
     model.eval()
     return model, meta
+
+
+def load_tensors(path: PathLike, how_to_write: str, what: str = "checkpoint weights"):
+    """What ``torch.load(path, weights_only=True)`` reads (tensors, numbers, strings and
+    containers of them; nothing in the file runs), with refusals in this module's words:
+    a file of pickled Python objects is refused as not plain, a damaged one as unreadable,
+    each followed by ``how_to_write`` (how to make a file that loads)."""
+    try:
+        return torch.load(str(path), map_location="cpu", weights_only=True)
+    except Exception as exc:  # torch raises many types for a damaged file
+        # torch's refusal of a pickled object (its message advises weights_only=False)
+        if "weights_only" in str(exc) or "WeightsUnpickler" in str(exc):
+            raise ProtoresError(f"{path}: refused: not a plain weights file (it holds pickled Python objects, "
+                                f"and loading those can run code); {how_to_write}") from None
+        raise ProtoresError(f"{path}: cannot read {what}: not a complete file written by torch.save "
+                            f"(truncated, damaged or another kind of file); {how_to_write}") from None
+
+
+def load_weights(path: PathLike) -> Dict[str, torch.Tensor]:
+    """The tensors of a weights file (``torch.load(weights_only=True)``: nothing in the file
+    runs), checked to be finite.
+
+    Raises :class:`ProtoresError` naming the file: refused if it holds pickled Python
+    objects (code could run on loading), unreadable if it is damaged or not a torch file,
+    refused if a tensor holds NaN or infinity.
+    """
+    path = Path(path)
+    state = load_tensors(path, HOW_TO_WRITE)
+    if not isinstance(state, dict) or not all(isinstance(k, str) and isinstance(v, torch.Tensor)
+                                              for k, v in state.items()):
+        raise ProtoresError(f"{path}: expected a state dict of tensors (names to tensors); {HOW_TO_WRITE}")
+    for name, tensor in state.items():
+        # What a diverged run writes: it would load, run and answer NaN.
+        if tensor.is_floating_point() and not bool(torch.isfinite(tensor).all()):
+            bad = int((~torch.isfinite(tensor)).sum())
+            raise ProtoresError(f"{path}: tensor '{name}' holds {bad} non-finite value(s) "
+                                "(NaN or infinity: a diverged training run?); refusing to load it")
+    return state
+
+
+def _check_fits(state: Dict[str, torch.Tensor], model: nn.Module, weights_path: Path, meta_path: Path) -> None:
+    """Raise a :class:`ProtoresError` listing what differs if ``state`` does not fit ``model``
+    (names missing, names extra, shapes) — the model ``meta_path`` describes."""
+    expected = model.state_dict()
+    missing = [name for name in expected if name not in state]
+    extra = [name for name in state if name not in expected]
+    shapes = [f"{name} {tuple(state[name].shape)} where the model has {tuple(tensor.shape)}"
+              for name, tensor in expected.items() if name in state and state[name].shape != tensor.shape]
+    problems = []
+    for label, names in (("missing", missing), ("not in the model", extra), ("other shapes", shapes)):
+        if names:
+            shown = ", ".join(names[:3]) + (f" and {len(names) - 3} more" if len(names) > 3 else "")
+            problems.append(f"{label}: {shown}")
+    if problems:
+        raise ProtoresError(f"{weights_path}: weights do not fit the model described in {meta_path.name} "
+                            f"({'; '.join(problems)}): the .pt and .json are from different checkpoints?")

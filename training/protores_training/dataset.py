@@ -30,6 +30,8 @@ from protores.errors import ProtoresError
 from protores.jsonfile import read_json
 from protores.skeleton import Skeleton, SkeletonError
 
+from .npzfile import read_npz
+
 __all__ = ["PoseSplit", "load_split", "SPLITS", "ARRAY_FIELDS", "STORED_FIELDS", "DATASET_FORMAT"]
 
 DATASET_FORMAT = "protores.dataset/1"
@@ -88,15 +90,8 @@ def load_split(data_dir: Union[str, Path], split: str) -> PoseSplit:
     path = data_dir / f"{split}.npz"
     if not path.is_file():
         raise ProtoresError(f"{path}: missing")
-    try:
-        with np.load(path, allow_pickle=False) as archive:
-            arrays = {
-                name: archive[name]
-                for name in archive.files
-                if name in ARRAY_FIELDS or name == "source_frames"
-            }
-    except Exception as exc:  # zipfile/numpy raise many types for a damaged file
-        raise ProtoresError(f"{path}: cannot read ({exc})") from None
+    arrays = read_npz(path, "make the dataset again with 'protores data build'",
+                      names=tuple(ARRAY_FIELDS) + ("source_frames",))
 
     num_joints = skeleton.num_joints
     frames = None

@@ -31,7 +31,9 @@ import torch
 from protores.effectors import EffectorBatch
 from protores.errors import ProtoresError
 from protores.jsonfile import read_json
-from protores.skeleton import Skeleton
+from protores.skeleton import Skeleton, SkeletonError
+
+from .npzfile import read_npz
 
 __all__ = [
     "EVAL_SET_FORMAT",
@@ -131,11 +133,7 @@ def load_eval_file(npz_path: Union[str, Path], skeleton: Optional[Skeleton] = No
     header = read_eval_json(npz_path.with_suffix(".json"))
     if header.get("format") != EVAL_SET_FORMAT:
         raise ProtoresError(f"{npz_path.with_suffix('.json')}: format {header.get('format')!r}, expected {EVAL_SET_FORMAT!r}")
-    try:
-        with np.load(npz_path, allow_pickle=False) as archive:
-            arrays = {name: archive[name] for name in archive.files}
-    except Exception as exc:  # zipfile/numpy raise many types for a damaged file
-        raise ProtoresError(f"{npz_path}: cannot read ({exc})") from None
+    arrays = read_npz(npz_path, "make the eval set again with 'protores evalset make'")
     missing = [name for name in ARRAY_ORDER if name not in arrays]
     if missing:
         raise ProtoresError(f"{npz_path}: lacks the arrays {missing}")
@@ -183,10 +181,16 @@ def load_eval_set(eval_set_dir: Union[str, Path]) -> "tuple[Dict, Skeleton, List
     index = read_eval_json(eval_set_dir / INDEX_FILE)
     if index.get("format") != EVAL_SET_FORMAT:
         raise ProtoresError(f"{eval_set_dir / INDEX_FILE}: format {index.get('format')!r}, expected {EVAL_SET_FORMAT!r}")
+    where = eval_set_dir / INDEX_FILE
     try:
         skeleton = Skeleton.from_dict(index["skeleton"])
-        entries = index["files"]
-    except Exception as exc:
-        raise ProtoresError(f"{eval_set_dir / INDEX_FILE}: bad 'skeleton' or 'files' ({exc})") from None
+    except KeyError:
+        raise ProtoresError(f"{where}: field 'skeleton' missing") from None
+    except (SkeletonError, TypeError, ValueError) as exc:  # ours, or a field of the wrong type
+        raise ProtoresError(f"{where}: field 'skeleton': {exc}") from None
+    entries = index.get("files")
+    if not isinstance(entries, list) or not all(isinstance(e, dict) and isinstance(e.get("name"), str)
+                                                for e in entries):
+        raise ProtoresError(f"{where}: field 'files' must be a list of objects with a 'name'")
     files = [load_eval_file(eval_set_dir / f"{entry['name']}.npz", skeleton) for entry in entries]
     return index, skeleton, files

@@ -1,14 +1,16 @@
-"""The one deterministic ``.npz`` writer of datasets and eval sets."""
+"""The one deterministic ``.npz`` writer of datasets and eval sets, and their reader."""
 from __future__ import annotations
 
 import io
 import zipfile
 from pathlib import Path
-from typing import Dict, Union
+from typing import Dict, Optional, Sequence, Union
 
 import numpy as np
 
-__all__ = ["write_npz_deterministic"]
+from protores.errors import ProtoresError
+
+__all__ = ["write_npz_deterministic", "read_npz"]
 
 # The zip format's epoch: a fixed member timestamp keeps the bytes independent of the clock.
 _ZIP_EPOCH = (1980, 1, 1, 0, 0, 0)
@@ -34,3 +36,27 @@ def write_npz_deterministic(path: Union[str, Path], arrays: Dict[str, np.ndarray
             info.compress_type = method
             info.external_attr = 0o644 << 16
             archive.writestr(info, buffer.getvalue())
+
+
+def read_npz(path: Union[str, Path], how_to_make: str, names: Optional[Sequence[str]] = None) -> Dict[str, np.ndarray]:
+    """The arrays of an ``.npz`` (only ``names`` where given), read without unpickling.
+
+    Raises :class:`ProtoresError` naming the file, in this module's words followed by
+    ``how_to_make`` (how to make a file that loads): refused if an array holds Python
+    objects (numpy's own message would point at ``allow_pickle``, which runs the file's
+    code), unreadable if the archive is damaged or not an ``.npz``.
+    """
+    try:
+        with np.load(path, allow_pickle=False) as archive:
+            return {name: archive[name] for name in archive.files if names is None or name in names}
+    except ValueError as exc:
+        # numpy refuses object arrays with advice to allow pickles; a file that is no zip
+        # at all it takes for a pickle, refused with the same advice.
+        if "Object arrays" in str(exc):
+            raise ProtoresError(f"{path}: refused: it holds Python objects (pickled), not plain arrays; "
+                                f"{how_to_make}") from None
+        raise ProtoresError(f"{path}: cannot read: not a complete .npz archive (truncated, damaged or another "
+                            f"kind of file); {how_to_make}") from None
+    except Exception:  # zipfile/numpy raise many types for a damaged file
+        raise ProtoresError(f"{path}: cannot read: not a complete .npz archive (truncated, damaged or another "
+                            f"kind of file); {how_to_make}") from None

@@ -46,7 +46,7 @@ import torch
 import torch.distributed as dist
 
 from protores import __version__
-from protores.checkpoint import save_checkpoint
+from protores.checkpoint import load_tensors, save_checkpoint
 from protores.cpu_threads import set_cpu_threads
 from protores.errors import ProtoresError
 from protores.files import file_sha256
@@ -133,7 +133,7 @@ def _check_args(args: argparse.Namespace) -> None:
 def _initialise_from(model: torch.nn.Module, arch: str, config: Dict, path: Path) -> None:
     """Load a checkpoint's weights into ``model`` (same architecture and config, checked
     against its JSON metadata; tensors only: ``weights_only=True``)."""
-    from protores.checkpoint import checkpoint_paths
+    from protores.checkpoint import checkpoint_paths, load_weights
     from protores.jsonfile import read_json
 
     weights, metadata_path = checkpoint_paths(path)
@@ -143,7 +143,7 @@ def _initialise_from(model: torch.nn.Module, arch: str, config: Dict, path: Path
     if metadata.get("architecture") != arch or metadata.get("config") != config:
         raise ProtoresError(f"--init-from {path}: it is {metadata.get('architecture')} with config "
                             f"{metadata.get('config')}; --arch/--preset/--config must match")
-    model.load_state_dict(torch.load(str(weights), map_location="cpu", weights_only=True))
+    model.load_state_dict(load_weights(weights))
 
 
 def _architecture_class(name: str):
@@ -375,7 +375,7 @@ def _train(args: argparse.Namespace, rank: int, world: int, local_rank: int) -> 
     try:
         overrides = json.loads(args.config) if args.config else None
     except json.JSONDecodeError as exc:
-        raise ProtoresError(f"--config: not valid JSON ({exc})") from None
+        raise ProtoresError(f"--config: not valid JSON at column {exc.colno} ({exc.msg})") from None
     if overrides is not None and not isinstance(overrides, dict):
         raise ProtoresError("--config must be a JSON object")
 
@@ -411,7 +411,8 @@ def _train(args: argparse.Namespace, rank: int, world: int, local_rank: int) -> 
     optimizer = torch.optim.Adam(model.parameters(), lr=args.lr)
     start_step, best_metric, elapsed_before, best_metrics = 0, math.inf, 0.0, {}
     if args.resume:
-        state = torch.load(str(resume_path), map_location="cpu", weights_only=True)
+        state = load_tensors(resume_path, "resume.pt is what 'protores train' writes as it goes; run again "
+                                          "without --resume to start over", what="resume state")
         model.load_state_dict(state["model"])
         progress = _resume_progress(state)
         optimizer.load_state_dict({"state": state["optimizer_state"], "param_groups": progress["param_groups"]}
