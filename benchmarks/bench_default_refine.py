@@ -37,7 +37,7 @@ def _eval_dir() -> Path:
 def _requests(count: int):
     """``{kind: [list of protores.v1.Effector lists]}``, ``count`` requests per kind."""
     sys.path.insert(0, str(REPO / "server"))
-    from protores.client import effectors_from_json
+    from protores.effector_json import effectors_from_json
     from protores.effectors import EffectorBatch
     from protores.v1 import protores_pb2 as pb
 

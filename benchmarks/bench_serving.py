@@ -40,7 +40,7 @@ def _percentiles(seconds):
 
 
 def _request_effectors():
-    from protores.client import effectors_from_json
+    from protores.effector_json import effectors_from_json
 
     return effectors_from_json(json.loads((REPO / "examples" / "effectors.json").read_text()))
 

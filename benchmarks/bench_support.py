@@ -1,4 +1,5 @@
-"""What the benchmark scripts share: the machine's description and server subprocesses.
+"""What the benchmark scripts share: the machine's description, and server subprocesses
+(:class:`ServerProcess`, from :mod:`protores.server_process`).
 
 Imported by the ``bench_*.py`` scripts beside it (run as ``python benchmarks/bench_X.py``,
 so this folder is on ``sys.path``).
@@ -7,15 +8,17 @@ from __future__ import annotations
 
 import os
 import platform
-import re
 import subprocess
 import sys
 from pathlib import Path
-from typing import Dict, List, Optional
+from typing import List
 
 REPO = Path(__file__).resolve().parents[1]
-# "protores: listening on HOST:PORT" (or any other server's "NAME: listening on ...").
-LISTENING = re.compile(r"^\S+: listening on (\S+)$")
+sys.path.insert(0, str(REPO / "server"))  # this checkout's runtime, installed or not
+
+from protores.server_process import ServerProcess, serve_command as protores_serve_command  # noqa: E402
+
+__all__ = ["REPO", "ServerProcess", "checkout", "cpu_model", "load_average", "serve_command"]
 
 
 def cpu_model() -> str:
@@ -36,29 +39,8 @@ def load_average() -> str:
 
 
 def serve_command(*args: str) -> List[str]:
-    """``protores serve --port 0 ARGS`` with this interpreter."""
-    return [sys.executable, "-m", "protores.cli", "serve", "--port", "0", *args]
-
-
-class ServerProcess:
-    """A server subprocess whose first stdout line is ``NAME: listening on HOST:PORT``;
-    ``address`` is ``HOST:PORT``. Its stderr is discarded (benchmarks print tables)."""
-
-    def __init__(self, command: List[str], env: Optional[Dict[str, str]] = None, cwd: Path = REPO,
-                 stop_timeout: float = 30.0):
-        self.stop_timeout = stop_timeout
-        self.process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
-                                        env=dict(os.environ, PYTHONUNBUFFERED="1", **(env or {})), cwd=str(cwd))
-        line = self.process.stdout.readline().strip()
-        match = LISTENING.match(line)
-        if not match:
-            self.process.kill()
-            raise SystemExit(f"{' '.join(command[2:])} did not start (first line {line!r})")
-        self.address = match.group(1)
-
-    def stop(self) -> None:
-        self.process.terminate()
-        self.process.wait(self.stop_timeout)
+    """``protores serve --port 0 ARGS`` with this interpreter (for :class:`ServerProcess`)."""
+    return protores_serve_command("--port", "0", *args)
 
 
 def checkout(rev: str, directory: Path) -> Path:

@@ -24,11 +24,13 @@ import queue
 import threading
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Iterator, List, Mapping, Optional, Sequence, Tuple, Union
+from typing import Iterable, Iterator, Optional, Tuple, Union
 
 import grpc
 import numpy as np
 
+from .effector_json import effector_from_dict, effectors_from_json
+from .effector_messages import look_at, position, rotation
 from .effectors import Effector
 from .errors import ProtoresError
 from .skeleton import Skeleton
@@ -48,7 +50,6 @@ __all__ = [
     "effectors_from_json",
 ]
 
-JointRef = Union[str, int]
 EffectorLike = Union["pb.Effector", Effector]
 
 
@@ -67,119 +68,7 @@ def _service_error(error: grpc.RpcError, what: str) -> ServiceError:
     return ServiceError(code, f"{what} failed ({name}): {details}")
 
 
-# ---------------------------------------------------------------- effector helpers
-def _set_joint(message: "pb.Effector", joint: JointRef) -> None:
-    if isinstance(joint, str):
-        message.joint_name = joint
-    elif isinstance(joint, (int, np.integer)) and not isinstance(joint, bool) and joint >= 0:
-        message.joint_index = int(joint)
-    else:
-        raise ProtoresError(f"joint must be a name or a non-negative index, got {joint!r}")
-
-
-def _vec(values: Sequence[float], size: int, what: str) -> List[float]:
-    try:
-        out = [float(v) for v in values]
-    except (TypeError, ValueError):
-        raise ProtoresError(f"{what}: expected {size} numbers, got {values!r}") from None
-    if len(out) != size:
-        raise ProtoresError(f"{what}: expected {size} numbers, got {len(out)}")
-    return out
-
-
-def _common(message: "pb.Effector", tolerance: float, weight: Optional[float]) -> "pb.Effector":
-    message.tolerance = float(tolerance)
-    if weight is not None:
-        message.weight = float(weight)
-    return message
-
-
-def position(joint: JointRef, target: Sequence[float], tolerance: float = 0.0,
-             weight: Optional[float] = None) -> "pb.Effector":
-    """Joint ``joint``'s world position should be ``target`` (metres)."""
-    x, y, z = _vec(target, 3, "position target")
-    message = pb.Effector(type=pb.EFFECTOR_TYPE_POSITION, target_position=pb.Vec3(x=x, y=y, z=z))
-    _set_joint(message, joint)
-    return _common(message, tolerance, weight)
-
-
-def rotation(joint: JointRef, quaternion: Sequence[float], tolerance: float = 0.0,
-             weight: Optional[float] = None) -> "pb.Effector":
-    """Joint ``joint``'s world rotation should be ``quaternion`` ``(x, y, z, w)``."""
-    x, y, z, w = _vec(quaternion, 4, "rotation quaternion")
-    message = pb.Effector(type=pb.EFFECTOR_TYPE_ROTATION, rotation=pb.Quaternion(x=x, y=y, z=z, w=w))
-    _set_joint(message, joint)
-    return _common(message, tolerance, weight)
-
-
-def look_at(joint: JointRef, target: Sequence[float], direction: Sequence[float] = (0.0, 0.0, 1.0),
-            tolerance: float = 0.0, weight: Optional[float] = None) -> "pb.Effector":
-    """Joint ``joint``'s local ``direction`` should point at the world point ``target``."""
-    x, y, z = _vec(target, 3, "look-at target")
-    dx, dy, dz = _vec(direction, 3, "look-at direction")
-    message = pb.Effector(type=pb.EFFECTOR_TYPE_LOOK_AT, target_position=pb.Vec3(x=x, y=y, z=z),
-                          look_at_direction=pb.Vec3(x=dx, y=dy, z=dz))
-    _set_joint(message, joint)
-    return _common(message, tolerance, weight)
-
-
-def effector_from_dict(entry: Mapping, where: str = "effector") -> "pb.Effector":
-    """One effector from its JSON form (see docs/service.md, "Effector JSON").
-
-    ``{"joint": "lHand" | 10, "type": "position" | "rotation" | "look_at",
-    "position": [x, y, z] | "rotation": [x, y, z, w] | "target": [x, y, z] +
-    "direction": [x, y, z], "tolerance": 0.0, "weight": 1.0}``. ``where`` prefixes
-    error messages (e.g. ``"pose.json: effectors[2]"``).
-    """
-    if not isinstance(entry, Mapping):
-        raise ProtoresError(f"{where}: expected an object, got {type(entry).__name__}")
-    known = {"joint", "type", "position", "rotation", "target", "direction", "tolerance", "weight"}
-    unknown = sorted(set(entry) - known)
-    if unknown:
-        raise ProtoresError(f"{where}: unknown field(s) {unknown}; fields are {sorted(known)}")
-    if "joint" not in entry:
-        raise ProtoresError(f"{where}.joint: missing (a joint name or index)")
-    joint = entry["joint"]
-    if not isinstance(joint, (str, int)) or isinstance(joint, bool):
-        raise ProtoresError(f"{where}.joint: expected a joint name or index, got {joint!r}")
-    kind = entry.get("type")
-    tolerance = entry.get("tolerance", 0.0)
-    weight = entry.get("weight")
-    for name, value in (("tolerance", tolerance), ("weight", weight)):
-        if value is not None and (not isinstance(value, (int, float)) or isinstance(value, bool)):
-            raise ProtoresError(f"{where}.{name}: expected a number, got {value!r}")
-
-    def need(name: str, size: int) -> List[float]:
-        if name not in entry:
-            raise ProtoresError(f"{where}.{name}: missing (required for type {kind!r})")
-        value = entry[name]
-        if not isinstance(value, (list, tuple)) or any(
-                not isinstance(v, (int, float)) or isinstance(v, bool) for v in value):
-            raise ProtoresError(f"{where}.{name}: expected {size} numbers, got {value!r}")
-        return _vec(value, size, f"{where}.{name}")
-
-    try:
-        if kind == "position":
-            return position(joint, need("position", 3), tolerance, weight)
-        if kind == "rotation":
-            return rotation(joint, need("rotation", 4), tolerance, weight)
-        if kind == "look_at":
-            return look_at(joint, need("target", 3), need("direction", 3), tolerance, weight)
-    except ProtoresError as exc:
-        if str(exc).startswith(where):
-            raise
-        raise ProtoresError(f"{where}: {exc}") from None
-    raise ProtoresError(f"{where}.type: expected 'position', 'rotation' or 'look_at', got {kind!r}")
-
-
-def effectors_from_json(data, where: str = "effectors") -> List["pb.Effector"]:
-    """The effector list of a parsed effector JSON document (``{"effectors": [...]}``)."""
-    # other top-level keys (e.g. "comment") are ignored
-    if not isinstance(data, Mapping) or not isinstance(data.get("effectors"), list):
-        raise ProtoresError(f"{where}: expected an object with an 'effectors' list")
-    return [effector_from_dict(e, f"{where}: effectors[{i}]") for i, e in enumerate(data["effectors"])]
-
-
+# ---------------------------------------------------------------- effectors
 def _to_message(effector: EffectorLike) -> "pb.Effector":
     if isinstance(effector, pb.Effector):
         return effector
