@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The project on Debian 12's own python3 packages (torch 1.13, grpcio 1.51, protobuf 4.21,
 # numpy 1.24): a --system-site-packages venv, the project installed --no-deps, nothing from
-# PyPI. Installs the packages with apt where they are missing.
+# PyPI (scripts/setup.sh --route debian, which installs the packages with apt where they
+# are missing).
 #
 #   bash .ci/debian12.sh service   # only the service tests (the runtime promise), with the
 #                                  # training package unimportable (tests/runtime_only.py)
@@ -11,23 +12,10 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 suite="${1:-service}"
-export DEBIAN_FRONTEND=noninteractive
-packages=(python3-torch python3-grpcio python3-protobuf python3-numpy python3-tqdm python3-matplotlib
-          python3-pytest python3-hypothesis python3-pytest-timeout python3-venv python3-setuptools python3-pip
-          protobuf-compiler protobuf-compiler-grpc libopenblas0-pthread)
-if ! /usr/bin/python3 -c "import torch, grpc, google.protobuf, numpy, tqdm, matplotlib, pytest, hypothesis, pytest_timeout" 2>/dev/null \
-        || ! command -v grpc_python_plugin >/dev/null \
-        || ! dpkg -s libopenblas0-pthread >/dev/null 2>&1; then
-    apt-get update -q
-    apt-get install -y -q "${packages[@]}"
-fi
-rm -rf .venv-debian12
-/usr/bin/python3 -m venv --system-site-packages .venv-debian12
+# The README's one-command set-up, its Debian route, into a fresh venv (apt where missing).
+bash scripts/setup.sh --route debian --venv .venv-debian12 --fresh
 # shellcheck disable=SC1091
 . .venv-debian12/bin/activate
-python -c "import torch, grpc, google.protobuf as pb, numpy; print('torch', torch.__version__, 'grpcio', grpc.__version__, 'protobuf', pb.__version__, 'numpy', numpy.__version__)"
-# No dependencies from PyPI: only what Debian ships. No build isolation: Debian's setuptools.
-python -m pip install -q --no-deps --no-build-isolation -e .
 # Debian's torch calls the system libblas.so.3: libopenblas0-pthread makes it OpenBLAS
 # (update-alternatives picks it on install), about 5x the reference BLAS for training.
 python -c "import torch; from protores.cpu_threads import system_openblas_threads as n; t = n(); print('system BLAS:', 'reference (slow)' if t is None else f'OpenBLAS, {t} threads by default')"

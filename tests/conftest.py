@@ -24,7 +24,7 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 MOCAP_DIR = REPO.parent / "shared" / "mocap"
-NO_MOCAP = "motion capture not found at ../shared/mocap (see README: Set up, motion capture)"
+NO_MOCAP = "motion capture not found at ../shared/mocap (see docs/development.md: Motion capture)"
 CONFIGS = REPO / "training" / "protores_training" / "configs"
 FIXTURE_DATA = REPO / "tests" / "data"
 # The committed clips (tests/data/make_fixtures.py says how each was made).
