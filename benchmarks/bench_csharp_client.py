@@ -9,7 +9,7 @@ headless C# sample (``unity_client/dotnet/ProtoRes.Posing.Headless``, Release) u
 the C# ``drag`` command (``DragSession``), then the same drag through the Python client
 (``protores.client`` ``DragSession``, in this process). Prints one table: per run the
 counters and round-trip p50/p95/p99; per client the percentiles over all its runs; the
-ratio C#/Python; and the targets (issue 12): C# p99 <= 20 ms and within 1.5x of Python's.
+ratio C#/Python; and the targets of the Unity client: C# p99 <= 20 ms and within 1.5x of Python's.
 
 Both drags are the same: the effectors of ``examples/effectors.json`` with the rHand
 position target moving along a 5 cm circle in the XY plane, one turn per second

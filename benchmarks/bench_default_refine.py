@@ -1,6 +1,6 @@
 """Should ``protores serve`` refine by default? Unary round trips, plain and refined, side by side.
 
-Issue 9's rule: refinement is on by default if it keeps the unary ``Solve`` round trip's
+The rule: refinement is on by default if it keeps the unary ``Solve`` round trip's
 p50 within 1.5× of the plain solve's. One real ``protores serve`` on loopback answers
 requests of four kinds, each sent plain (``refine_iterations = -1``) and refined (the
 recommended budget, :data:`protores.refine.RECOMMENDED_REFINE_ITERATIONS`) alternately,

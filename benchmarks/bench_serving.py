@@ -13,7 +13,7 @@ Prints one table. Every server is a real ``protores serve`` subprocess on loopba
 * aggregate solves/s with 1, 4, 16 and 64 concurrent closed-loop clients (each keeps one
   call outstanding), with batching on (``--max-batch 64``) and off (``--max-batch 1``).
 
-Targets (issue 5, shipped model, the project's 2-core machine): unary p50 <= 5 ms;
+Targets (the serving targets, shipped model, the project's 2-core machine): unary p50 <= 5 ms;
 120 Hz stream p99 <= 20 ms; 16 clients >= 3x one client with batching on. The table
 says whether each was met. Other work on the machine changes every figure: note it.
 """

@@ -1,4 +1,5 @@
-"""Posing behaviour (issue 9), on the committed eval sets and the shipped model.
+"""Posing behaviour (grounding, reaching, drags from the current pose), on the committed
+eval sets and the shipped model.
 
 Each test reads frozen requests made from the CMU test split (``eval_sets/``, plain npz:
 no training package needed) and checks one promise of the solver's default behaviour:

@@ -14,7 +14,7 @@ IK solver handles positional effectors only, so it is scored on the 5- and 6-poi
 Learned models run through :class:`protores.solver.Solver` (the deployed path); with
 ``--refine-iterations N`` each ProtoRes checkpoint gets a second row solved with up to
 ``N`` refinement iterations. ``--posing classic`` (``--classic-posing``) solves with
-:data:`protores.posing.CLASSIC_POSING` (the behaviour before issue 9) instead of the
+:data:`protores.posing.CLASSIC_POSING` (no grounding, the classic refinement) instead of the
 defaults, ``--posing both`` gives every learned row in both forms, side by side.
 
 Editing-scenario folders (``protores evalset make --scenarios editing``) are scored by
@@ -420,7 +420,7 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
                              "(default 0 = no refined row)")
     parser.add_argument("--posing", choices=POSING_CHOICES, default="default",
                         help="how learned methods complete a request: the default posing options, the classic "
-                             "(pre-issue-9) behaviour, or both side by side (rows marked '(classic posing)')")
+                             "(no grounding, the classic refinement) behaviour, or both side by side (rows marked '(classic posing)')")
     parser.add_argument("--classic-posing", dest="posing", action="store_const", const="classic",
                         help="the same as --posing classic")
     parser.add_argument("--max-poses", type=int, default=None, help="score only the first N poses of each file")

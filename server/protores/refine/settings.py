@@ -106,7 +106,8 @@ class RefineSettings:
 
     @staticmethod
     def classic() -> "RefineSettings":
-        """The refinement before posing behaviour (issue 9): angles floored at 1 mrad,
+        """The refinement before the posing behaviour (grounding, strict effectors as
+        constraints, never worse) was added: angles floored at 1 mrad,
         no never-worse rule, no demotion — for side-by-side evaluation."""
         return RefineSettings(rotation_length=None, never_worse=False, unreachable_error=math.inf,
                               polish_prior_scale=1.0, restart_positions_first=False)
