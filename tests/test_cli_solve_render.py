@@ -116,7 +116,6 @@ def test_solve_help_shows_the_defaults_and_the_old_refine_flag_still_parses():
     base = ["--effectors", "e.json", "--out", "p.json"]
     assert parser.parse_args(base).refine_iterations == 0
     assert parser.parse_args(base + ["--refine-iterations", "3"]).refine_iterations == 3
-    assert parser.parse_args(base + ["--refine", "-1"]).refine_iterations == -1  # the old name
 
 
 def test_render_draws_a_png(server, capsys, tmp_path):

@@ -43,7 +43,6 @@ def test_eval_refine_iterations_and_its_old_name():
     base = ["--eval-sets", "b"]
     assert parser.parse_args(base).refine_iterations == 0
     assert parser.parse_args(base + ["--refine-iterations", "5"]).refine_iterations == 5
-    assert parser.parse_args(base + ["--refine", "4"]).refine_iterations == 4  # the old name
     assert "--refine " not in " ".join(parser.format_help().split())
 
 

@@ -35,7 +35,7 @@ def test_eval_writes_table_json_and_png(setup, cmu_small_data, capsys):
     out = root / "out"
     rc = protores_main(["eval", "--checkpoint", str(root / "protores.pt"), str(root / "transformer.pt"),
                         "--eval-sets", str(bench), "--dataset-name", "CMU", "--classic-ik", "--data", str(cmu_small_data),
-                        "--refine", "3", "--timing-solves", "2", "--out", str(out), "--no-progress"])
+                        "--refine-iterations", "3", "--timing-solves", "2", "--out", str(out), "--no-progress"])
     assert rc == 0
     printed = capsys.readouterr().out
     assert "### Random 6–12 effectors (pooled)" in printed and "| ProtoRes |" in printed

@@ -53,8 +53,6 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--refine-iterations", type=int, default=0, metavar="N",
                         help="refinement iterations: 0 = the server's default, -1 = off, N > 0 = up to N "
                              "(5 lands strict effectors; default 0)")
-    parser.add_argument("--refine", dest="refine_iterations", type=int, default=argparse.SUPPRESS,
-                        help=argparse.SUPPRESS)  # the old name
     parser.add_argument("--free-feet", action="store_true",
                         help="no grounding: leave the feet where the network puts them when no effector is on a leg "
                              "(default: kept on the floor)")
