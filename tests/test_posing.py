@@ -1,4 +1,5 @@
-"""Posing behaviour (issue 9), on the committed eval sets and the shipped model.
+"""Posing behaviour (grounding, reaching, drags from the current pose), on the committed
+eval sets and the shipped model.
 
 Each test reads frozen requests made from the CMU test split (``eval_sets/``, plain npz:
 no training package needed) and checks one promise of the solver's default behaviour:
@@ -173,7 +174,7 @@ def test_refinement_never_increases_a_strict_effectors_error(shipped_solver, nam
 
 
 def test_a_rig_without_feet_is_served_without_grounding():
-    from protores.model import PRESETS, ProtoRes
+    from protores.networks import PRESETS, ProtoRes
     from protores.skeleton import Skeleton
     from protores.solver import Solver
 

@@ -19,7 +19,7 @@ TOKEN = "s3cret-token"
 
 @pytest.fixture(scope="module")
 def token_server(serve):
-    proc = serve("--token", TOKEN, "--refine-iterations", "2")
+    proc = serve("--token", TOKEN, "--default-refine-iterations", "2")
     yield proc
     proc.process.send_signal(signal.SIGINT)  # Ctrl-C stops it as cleanly as SIGTERM
     assert proc.process.wait(20) == 0

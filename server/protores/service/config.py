@@ -100,8 +100,6 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
                         help="refinement iterations, at most, for requests that leave refine_iterations at 0 "
                              "(a request's -1 is off, N > 0 is up to N; "
                              f"default {SERVE_DEFAULT_REFINE_ITERATIONS} = off)")
-    parser.add_argument("--refine-iterations", dest="default_refine_iterations", type=int,
-                        default=argparse.SUPPRESS, help=argparse.SUPPRESS)  # the old name
     parser.add_argument("--token", default=os.environ.get("PROTORES_TOKEN"),
                         help="require metadata 'authorization: Bearer TOKEN' on every call but health "
                              "(default: $PROTORES_TOKEN, which keeps the token out of the process list)")
