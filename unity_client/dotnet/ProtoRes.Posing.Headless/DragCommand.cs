@@ -7,7 +7,6 @@ using System.Linq;
 using System.Threading;
 using System.Threading.Tasks;
 using ProtoRes.Posing.Client;
-using Protores.V1;
 
 namespace ProtoRes.Posing.Headless
 {
@@ -34,13 +33,15 @@ namespace ProtoRes.Posing.Headless
             var latenciesPath = options.Text("latencies", "");
             if (hz <= 0 || seconds <= 0 || radius < 0 || warmup < 0)
                 throw new UsageException("--hz and --seconds must be > 0, --radius and --warmup >= 0");
+            if (refine < -1 || refine > SolveSettings.MaxRefineIterations)
+                throw new UsageException($"--refine {refine}: use -1 (off), 0 (server default) or 1..{SolveSettings.MaxRefineIterations}");
             var drag = new DragPath(EffectorFile.Read(path), joint, radius, hz);
             var clientOptions = Connection.ReadOptions(options);
             options.RejectUnknown();
             using var client = await Connection.OpenAsync(clientOptions).ConfigureAwait(false);
             var sessionOptions = new DragSessionOptions
             {
-                DefaultOptions = new SolveOptions { ReturnGlobal = true, RefineIterations = refine },
+                DefaultOptions = new SolveSettings(returnGlobal: true, refineIterations: refine),
             };
 
             if (warmup > 0)

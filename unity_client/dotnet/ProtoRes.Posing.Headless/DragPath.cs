@@ -1,6 +1,7 @@
 using System;
 using System.Collections.Generic;
-using Protores.V1;
+using System.Numerics;
+using ProtoRes.Posing.Client;
 
 namespace ProtoRes.Posing.Headless
 {
@@ -12,17 +13,17 @@ namespace ProtoRes.Posing.Headless
     /// </summary>
     internal sealed class DragPath
     {
-        private readonly IReadOnlyList<Effector> _base;
+        private readonly IReadOnlyList<PoseEffector> _base;
         private readonly int _moving;
         private readonly double _radius;
         private readonly double _hz;
 
-        public DragPath(IReadOnlyList<Effector> effectors, string joint, double radius, double hz)
+        public DragPath(IReadOnlyList<PoseEffector> effectors, string joint, double radius, double hz)
         {
             _base = effectors;
             _moving = -1;
             for (var i = 0; i < effectors.Count; i++)
-                if (effectors[i].JointName == joint && effectors[i].Type == EffectorType.Position)
+                if (effectors[i].JointName == joint && effectors[i].Kind == EffectorKind.Position)
                     _moving = i;
             if (_moving < 0)
                 throw new UsageException($"--joint {joint}: the effector file has no position effector on it");
@@ -31,16 +32,17 @@ namespace ProtoRes.Posing.Headless
         }
 
         /// <summary>The effectors of the k-th request (k = 1, 2, ...).</summary>
-        public List<Effector> At(long k)
+        public List<PoseEffector> At(long k)
         {
             var angle = 2.0 * Math.PI * k / _hz;
-            var effectors = new List<Effector>(_base.Count);
-            for (var i = 0; i < _base.Count; i++)
-                effectors.Add(i == _moving ? _base[i].Clone() : _base[i]);
-            var target = effectors[_moving].TargetPosition;
+            var effectors = new List<PoseEffector>(_base);
+            var moving = _base[_moving];
+            var start = moving.Target;
             // In double, rounded once to float, as the Python side does.
-            target.X = (float)(target.X + _radius * (Math.Cos(angle) - 1.0));
-            target.Y = (float)(target.Y + _radius * Math.Sin(angle));
+            effectors[_moving] = moving.WithTarget(new Vector3(
+                (float)(start.X + _radius * (Math.Cos(angle) - 1.0)),
+                (float)(start.Y + _radius * Math.Sin(angle)),
+                start.Z));
             return effectors;
         }
     }

@@ -4,7 +4,6 @@ using System.IO;
 using System.Numerics;
 using System.Text.Json;
 using ProtoRes.Posing.Client;
-using Protores.V1;
 using Quaternion = System.Numerics.Quaternion;
 
 namespace ProtoRes.Posing.Headless
@@ -23,7 +22,7 @@ namespace ProtoRes.Posing.Headless
             "joint", "type", "position", "rotation", "target", "direction", "tolerance", "weight",
         };
 
-        public static List<Effector> Read(string path)
+        public static List<PoseEffector> Read(string path)
         {
             string text;
             try
@@ -49,19 +48,19 @@ namespace ProtoRes.Posing.Headless
             }
         }
 
-        public static List<Effector> Parse(JsonElement root, string where)
+        public static List<PoseEffector> Parse(JsonElement root, string where)
         {
             if (root.ValueKind != JsonValueKind.Object || !root.TryGetProperty("effectors", out var list) ||
                 list.ValueKind != JsonValueKind.Array)
                 throw new EffectorFileException($"{where}: expected an object with an 'effectors' list");
-            var effectors = new List<Effector>();
+            var effectors = new List<PoseEffector>();
             var index = 0;
             foreach (var entry in list.EnumerateArray())
                 effectors.Add(ParseOne(entry, $"{where}: effectors[{index++}]"));
             return effectors;
         }
 
-        private static Effector ParseOne(JsonElement entry, string where)
+        private static PoseEffector ParseOne(JsonElement entry, string where)
         {
             if (entry.ValueKind != JsonValueKind.Object)
                 throw new EffectorFileException($"{where}: expected an object, got {entry.ValueKind}");
@@ -73,32 +72,49 @@ namespace ProtoRes.Posing.Headless
             var tolerance = (float)OptionalNumber(entry, "tolerance", where, 0.0);
             float? weight = entry.TryGetProperty("weight", out _) ? (float)OptionalNumber(entry, "weight", where, 1.0) : (float?)null;
             var kind = entry.TryGetProperty("type", out var type) && type.ValueKind == JsonValueKind.String ? type.GetString() : null;
-            // The factory takes a joint name; an index is set on the message afterwards (the oneof
-            // then drops the placeholder name).
+            // The factory takes a joint name; an index replaces the placeholder name afterwards.
             var name = joint.ValueKind == JsonValueKind.String ? joint.GetString() ?? "" : "#";
-            Effector effector;
-            switch (kind)
-            {
-                case "position":
-                    effector = EffectorFactory.Position(name, Vector(entry, "position", where, kind), tolerance, weight);
-                    break;
-                case "rotation":
-                    var q = Numbers(entry, "rotation", 4, where, kind);
-                    effector = EffectorFactory.Rotation(name, new Quaternion(q[0], q[1], q[2], q[3]), tolerance, weight);
-                    break;
-                case "look_at":
-                    effector = EffectorFactory.LookAt(name, Vector(entry, "target", where, kind),
-                        Vector(entry, "direction", where, kind), tolerance, weight);
-                    break;
-                default:
-                    throw new EffectorFileException($"{where}.type: expected 'position', 'rotation' or 'look_at', got {type}");
-            }
-            if (joint.ValueKind == JsonValueKind.Number && joint.TryGetUInt32(out var jointIndex))
-                effector.JointIndex = jointIndex;
-            else if (joint.ValueKind != JsonValueKind.String || string.IsNullOrEmpty(name))
+            uint jointIndex = 0;
+            if (!(joint.ValueKind == JsonValueKind.Number && joint.TryGetUInt32(out jointIndex))
+                && (joint.ValueKind != JsonValueKind.String || string.IsNullOrEmpty(name)))
                 throw new EffectorFileException($"{where}.joint: expected a joint name or index, got {joint}");
-            return effector;
+            if (jointIndex > int.MaxValue)
+                throw new EffectorFileException($"{where}.joint: index {jointIndex} is out of range");
+            try
+            {
+                PoseEffector effector;
+                switch (kind)
+                {
+                    case "position":
+                        effector = EffectorFactory.Position(name, Vector(entry, "position", where, kind), tolerance, weight);
+                        break;
+                    case "rotation":
+                        var q = Numbers(entry, "rotation", 4, where, kind);
+                        effector = EffectorFactory.Rotation(name, new Quaternion(q[0], q[1], q[2], q[3]), tolerance, weight);
+                        break;
+                    case "look_at":
+                        effector = EffectorFactory.LookAt(name, Vector(entry, "target", where, kind),
+                            Vector(entry, "direction", where, kind), tolerance, weight);
+                        break;
+                    default:
+                        throw new EffectorFileException($"{where}.type: expected 'position', 'rotation' or 'look_at', got {type}");
+                }
+                return joint.ValueKind == JsonValueKind.Number ? effector.WithJointIndex((int)jointIndex) : effector;
+            }
+            catch (ArgumentException error)
+            {
+                // The factory names its parameter; the file's field is what the user can fix.
+                throw new EffectorFileException($"{where}.{FieldOf(error.ParamName, kind)}: {error.Message}");
+            }
         }
+
+        private static string FieldOf(string? parameter, string? kind) => parameter switch
+        {
+            "target" => kind == "look_at" ? "target" : "position",
+            "localDirection" => "direction",
+            null => "?",
+            _ => parameter,
+        };
 
         private static double OptionalNumber(JsonElement entry, string field, string where, double fallback)
         {

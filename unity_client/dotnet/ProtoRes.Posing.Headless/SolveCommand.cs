@@ -3,7 +3,7 @@ using System.Globalization;
 using System.Text;
 using System.Text.Json;
 using System.Threading.Tasks;
-using Protores.V1;
+using ProtoRes.Posing.Client;
 
 namespace ProtoRes.Posing.Headless
 {
@@ -17,13 +17,13 @@ namespace ProtoRes.Posing.Headless
             var format = options.Text("format", "table");
             if (format != "table" && format != "json")
                 throw new UsageException($"--format {format}: use table or json");
-            if (refine < -1)
-                throw new UsageException($"--refine {refine}: use -1 (off), 0 (server default) or N > 0");
+            if (refine < -1 || refine > SolveSettings.MaxRefineIterations)
+                throw new UsageException($"--refine {refine}: use -1 (off), 0 (server default) or 1..{SolveSettings.MaxRefineIterations}");
             var effectors = EffectorFile.Read(path);
             var clientOptions = Connection.ReadOptions(options);
             options.RejectUnknown();
             using var client = await Connection.OpenAsync(clientOptions).ConfigureAwait(false);
-            var pose = await client.SolveAsync(effectors, new SolveOptions { ReturnGlobal = true, RefineIterations = refine })
+            var pose = await client.SolveAsync(effectors, new SolveSettings(returnGlobal: true, refineIterations: refine))
                 .ConfigureAwait(false);
             var names = client.Skeleton.JointNames;
             if (format == "json")

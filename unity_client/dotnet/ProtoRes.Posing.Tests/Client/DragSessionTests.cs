@@ -11,7 +11,6 @@ using System.Threading.Tasks;
 using Grpc.Core;
 using ProtoRes.Posing.Client;
 using ProtoRes.Posing.Kinematics;
-using Protores.V1;
 using Xunit;
 using Xunit.Abstractions;
 
@@ -37,7 +36,7 @@ namespace ProtoRes.Posing.Tests.Client
             // moves no other joint by more than 3 cm, and the answer differs from a solve
             // of the same step from scratch (so the current pose reached the server).
             using var client = await _fixture.ConnectAsync();
-            var refined = new SolveOptions { ReturnGlobal = true, RefineIterations = 30 };
+            var refined = new SolveSettings(returnGlobal: true, refineIterations: 30);
             async Task<(SolvedPose First, SolvedPose Second)> DragAsync(bool sendCurrentPose)
             {
                 using var session = client.StartDrag(new DragSessionOptions
@@ -54,8 +53,7 @@ namespace ProtoRes.Posing.Tests.Client
             var (start, step) = await DragAsync(sendCurrentPose: true);
             var (_, fresh) = await DragAsync(sendCurrentPose: false);
             var hand = 7; // rHand in the CMU rig
-            var target = Poses.Reach(0.05)[2].TargetPosition;
-            var reached = step.GlobalPositions![hand] - new System.Numerics.Vector3(target.X, target.Y, target.Z);
+            var reached = step.GlobalPositions![hand] - Poses.Reach(0.05)[2].Target;
             Assert.True(reached.Length() < 1e-3f, $"hand {reached.Length() * 1000:F2} mm off");
             var largest = 0f;
             for (var j = 0; j < step.GlobalPositions.Count; j++)
@@ -122,7 +120,7 @@ namespace ProtoRes.Posing.Tests.Client
         public async Task ConcurrentSendFromFourThreadsIsSafe()
         {
             using var client = await _fixture.ConnectAsync();
-            using var session = client.StartDrag(new DragSessionOptions { DefaultOptions = new SolveOptions { ReturnGlobal = false } });
+            using var session = client.StartDrag(new DragSessionOptions { DefaultOptions = new SolveSettings(returnGlobal: false) });
             var sequences = new ConcurrentBag<ulong>();
             var threads = Enumerable.Range(0, 4).Select(t => new Thread(() =>
             {
@@ -171,7 +169,7 @@ namespace ProtoRes.Posing.Tests.Client
             session.Faulted += e => faulted.TrySetResult(e);
             var ok = session.Send(Poses.Reach(0.5));
             await session.WaitForAnswerAsync(ok, Generous);
-            var bad = new List<Effector>(Poses.Reach(0.5)) { EffectorFactory.Rotation("hip", default) };
+            var bad = new List<PoseEffector>(Poses.Reach(0.5)) { EffectorFactory.Rotation("hip", default) };
             var sequence = session.Send(bad);
             var error = Assert.IsType<PoseServiceException>(await faulted.Task.WaitAsync(Generous));
             Assert.Equal(StatusCode.InvalidArgument, error.StatusCode);

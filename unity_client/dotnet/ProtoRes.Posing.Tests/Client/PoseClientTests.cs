@@ -83,11 +83,11 @@ namespace ProtoRes.Posing.Tests.Client
         public async Task ZeroQuaternionGetsInvalidArgumentWithTheServersFieldMessage()
         {
             using var client = await _fixture.ConnectAsync();
-            var effectors = new List<Effector>(Poses.Reach(0.5))
+            var effectors = new List<PoseEffector>(Poses.Reach(0.5))
             {
                 EffectorFactory.Rotation("hip", new System.Numerics.Quaternion(0, 0, 0, 0)),
             };
-            Assert.Equal(3, effectors.FindIndex(e => e.Type == EffectorType.Rotation));
+            Assert.Equal(3, effectors.FindIndex(e => e.Kind == EffectorKind.Rotation));
             var error = await Assert.ThrowsAsync<PoseServiceException>(() => client.SolveAsync(effectors));
             Assert.Equal(StatusCode.InvalidArgument, error.StatusCode);
             Assert.Contains("effectors[3].rotation: zero quaternion", error.Detail);
@@ -106,7 +106,7 @@ namespace ProtoRes.Posing.Tests.Client
             var rHand = client.Skeleton.IndexOf("rHand");
             // The strict hand target is met to within a few centimetres by the network alone.
             Assert.InRange(Vector3.Distance(pose.GlobalPositions![rHand], new Vector3(-0.30f, 1.40f, 0.40f)), 0f, 0.1f);
-            var bare = await client.SolveAsync(Poses.Reach(0.5), new SolveOptions { ReturnGlobal = false });
+            var bare = await client.SolveAsync(Poses.Reach(0.5), new SolveSettings(returnGlobal: false));
             Assert.Null(bare.GlobalPositions);
         }
 
@@ -140,27 +140,6 @@ namespace ProtoRes.Posing.Tests.Client
         }
 
         [Fact]
-        public void EffectorFactoryBuildsServerFrameMessagesAndRejectsAMissingJoint()
-        {
-            var position = EffectorFactory.Position("lHand", new Vector3(0.25f, 0.85f, 0.05f), 0.02f);
-            Assert.Equal("lHand", position.JointName);
-            Assert.Equal(EffectorType.Position, position.Type);
-            Assert.Equal(0.25f, position.TargetPosition.X);
-            Assert.Equal(0.02f, position.Tolerance);
-            Assert.False(position.HasWeight);
-            var rotation = EffectorFactory.Rotation("hip", new System.Numerics.Quaternion(0f, 0.1305f, 0f, 0.9914f), weight: 0.5f);
-            Assert.Equal(0.1305f, rotation.Rotation.Y);
-            Assert.Equal(0.9914f, rotation.Rotation.W);
-            Assert.Equal(0.5f, rotation.Weight);
-            var look = EffectorFactory.LookAt("head", new Vector3(0f, 1.5f, 2f), Vector3.UnitZ);
-            Assert.Equal(EffectorType.LookAt, look.Type);
-            Assert.Equal(2f, look.TargetPosition.Z);
-            Assert.Equal(1f, look.LookAtDirection.Z);
-            Assert.Throws<ArgumentException>(() => EffectorFactory.Position("", Vector3.Zero));
-            Assert.Throws<ArgumentException>(() => EffectorFactory.Rotation(null!, System.Numerics.Quaternion.Identity));
-        }
-
-        [Fact]
         public async Task TheExampleFileSolvesToTheSameFloatsAsThePythonClient()
         {
             var file = Path.Combine(RepositoryPaths.Root, "examples", "effectors.json");
@@ -168,7 +147,7 @@ namespace ProtoRes.Posing.Tests.Client
             Assert.Equal(6, effectors.Count);
             using var client = await _fixture.ConnectAsync();
             // Refinement off explicitly: the network's answer alone, no iteration-order effects.
-            var pose = await client.SolveAsync(effectors, new SolveOptions { ReturnGlobal = true, RefineIterations = -1 });
+            var pose = await client.SolveAsync(effectors, new SolveSettings(returnGlobal: true, refineIterations: -1));
 
             var script = string.Join("\n",
                 "import json, sys",

@@ -1,6 +1,5 @@
 using System.Collections.Generic;
 using System.Numerics;
-using Protores.V1;
 using ProtoRes.Posing.Client;
 
 namespace ProtoRes.Posing.Tests.Client
@@ -9,7 +8,7 @@ namespace ProtoRes.Posing.Tests.Client
     public static class Poses
     {
         /// <summary>Feet planted, the right hand at a point that moves with <paramref name="t"/> in [0, 1].</summary>
-        public static IReadOnlyList<Effector> Reach(double t)
+        public static IReadOnlyList<PoseEffector> Reach(double t)
         {
             var x = (float)(-0.45 + 0.3 * t);
             return new[]

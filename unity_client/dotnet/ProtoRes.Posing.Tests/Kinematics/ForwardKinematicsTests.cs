@@ -1,6 +1,7 @@
 using System;
 using System.Collections.Generic;
 using System.Numerics;
+using ProtoRes.Posing.Client;
 using ProtoRes.Posing.Kinematics;
 using ProtoRes.Posing.Tests.Support;
 using Xunit;
@@ -99,18 +100,20 @@ namespace ProtoRes.Posing.Tests.Kinematics
         public void FkOfReturnedLocalRotationsEqualsTheServersGlobalPositions()
         {
             var random = new Random(21);
-            var requests = new List<List<Protores.V1.Effector>> { EffectorFile.Example() };
+            var requests = new List<List<PoseEffector>> { EffectorFile.Example() };
             for (var r = 0; r < 7; r++)
             {
                 // The example with every position target moved by up to 15 cm.
                 var moved = EffectorFile.Example();
-                foreach (var effector in moved)
+                for (var i = 0; i < moved.Count; i++)
                 {
-                    if (effector.Type == Protores.V1.EffectorType.Position)
+                    if (moved[i].Kind == EffectorKind.Position)
                     {
-                        effector.TargetPosition.X += 0.15f * (2f * (float)random.NextDouble() - 1f);
-                        effector.TargetPosition.Y += 0.15f * (2f * (float)random.NextDouble() - 1f);
-                        effector.TargetPosition.Z += 0.15f * (2f * (float)random.NextDouble() - 1f);
+                        var target = moved[i].Target;
+                        target.X += 0.15f * (2f * (float)random.NextDouble() - 1f);
+                        target.Y += 0.15f * (2f * (float)random.NextDouble() - 1f);
+                        target.Z += 0.15f * (2f * (float)random.NextDouble() - 1f);
+                        moved[i] = moved[i].WithTarget(target);
                     }
                 }
                 requests.Add(moved);

@@ -1,6 +1,7 @@
 using System;
 using System.Collections.Generic;
 using System.Numerics;
+using ProtoRes.Posing.Client;
 using ProtoRes.Posing.Kinematics;
 using ProtoRes.Posing.Retargeting;
 using ProtoRes.Posing.Tests.Support;
@@ -187,8 +188,8 @@ namespace ProtoRes.Posing.Tests.Retargeting
                 var point = new Vector3(SyntheticRigs.Gaussian(random), 1f + SyntheticRigs.Gaussian(random), SyntheticRigs.Gaussian(random));
                 var position = retargeter.ToServer(PosingPin.ForPosition(name, point, looseness: 0.9f, weight: 0.25f));
                 Assert.Equal(skeleton.JointNames[retargeter.JointOfBone(bone)], position.JointName);
-                Assert.Equal(Protores.V1.EffectorType.Position, position.Type);
-                var serverPoint = new Vector3(position.TargetPosition.X, position.TargetPosition.Y, position.TargetPosition.Z);
+                Assert.Equal(EffectorKind.Position, position.Kind);
+                var serverPoint = position.Target;
                 MathAssert.Near(CoordinateFrames.ToServer(point) * retargeter.Scale, serverPoint, 1e-6, "p_s = s C(p)");
                 MathAssert.Near(point, retargeter.ToCharacterPoint(serverPoint), 1e-6, $"{name} position round trip");
                 Assert.Equal(ToleranceCurve.ToleranceFromSlider(0.9f) * retargeter.Scale, position.Tolerance, 6);
@@ -196,19 +197,19 @@ namespace ProtoRes.Posing.Tests.Retargeting
 
                 var rotation = SyntheticRigs.RandomRotation(random);
                 var rotationEffector = retargeter.ToServer(PosingPin.ForRotation(name, rotation, looseness: 0.5f));
-                Assert.Equal(Protores.V1.EffectorType.Rotation, rotationEffector.Type);
-                var serverRotation = new Quaternion(rotationEffector.Rotation.X, rotationEffector.Rotation.Y, rotationEffector.Rotation.Z, rotationEffector.Rotation.W);
+                Assert.Equal(EffectorKind.Rotation, rotationEffector.Kind);
+                var serverRotation = rotationEffector.Rotation;
                 MathAssert.Near(rotation, retargeter.ToCharacterRotation(bone, serverRotation), 1e-6, $"{name} rotation round trip");
                 Assert.Equal(ToleranceCurve.ToleranceFromSlider(0.5f), rotationEffector.Tolerance); // radians: not scaled
 
                 var localDirection = Vector3.Normalize(new Vector3(SyntheticRigs.Gaussian(random), SyntheticRigs.Gaussian(random), SyntheticRigs.Gaussian(random)));
                 var lookEffector = retargeter.ToServer(PosingPin.ForLookAt(name, point, localDirection, looseness: 0.8f));
                 Assert.Equal(ToleranceCurve.ToleranceFromSlider(0.8f) * retargeter.Scale, lookEffector.Tolerance, 6); // noise on the target: metres
-                Assert.Equal(Protores.V1.EffectorType.LookAt, lookEffector.Type);
-                var serverDirection = new Vector3(lookEffector.LookAtDirection.X, lookEffector.LookAtDirection.Y, lookEffector.LookAtDirection.Z);
+                Assert.Equal(EffectorKind.LookAt, lookEffector.Kind);
+                var serverDirection = lookEffector.LocalDirection;
                 Assert.Equal(1f, serverDirection.Length(), 5);
                 MathAssert.Near(localDirection, retargeter.ToBoneLookDirection(bone, serverDirection), 1e-6, $"{name} look direction round trip");
-                MathAssert.Near(serverPoint, new Vector3(lookEffector.TargetPosition.X, lookEffector.TargetPosition.Y, lookEffector.TargetPosition.Z), 0, "look target");
+                MathAssert.Near(serverPoint, lookEffector.Target, 0, "look target");
             }
         }
 
@@ -236,7 +237,7 @@ namespace ProtoRes.Posing.Tests.Retargeting
                 // Rotation: choose the pin, give the joint the effector's rotation (via its local rotation).
                 var pinRotation = SyntheticRigs.RandomRotation(random);
                 var effector = retargeter.ToServer(PosingPin.ForRotation(name, pinRotation));
-                var g = new Quaternion(effector.Rotation.X, effector.Rotation.Y, effector.Rotation.Z, effector.Rotation.W);
+                var g = effector.Rotation;
                 var local = (Quaternion[])((Quaternion[])pose.LocalRotations).Clone();
                 var parentWorld = skeleton.Parents[joint] >= 0 ? serverRotations[skeleton.Parents[joint]] : Quaternion.Identity;
                 local[joint] = Quaternion.Inverse(parentWorld) * g;
@@ -247,7 +248,7 @@ namespace ProtoRes.Posing.Tests.Retargeting
                 // Look-at: the bone's local direction, in Unity, is the server's direction, converted.
                 var localDirection = Vector3.Normalize(new Vector3(SyntheticRigs.Gaussian(random), SyntheticRigs.Gaussian(random), SyntheticRigs.Gaussian(random)));
                 var look = retargeter.ToServer(PosingPin.ForLookAt(name, Vector3.Zero, localDirection));
-                var serverDirection = new Vector3(look.LookAtDirection.X, look.LookAtDirection.Y, look.LookAtDirection.Z);
+                var serverDirection = look.LocalDirection;
                 var serverWorld = Vector3.Transform(serverDirection, g);
                 var rigWorld = Vector3.Transform(localDirection, rotations[bone]);
                 Assert.True(MathAssert.AngleDegrees(CoordinateFrames.ToUnity(serverWorld), rigWorld) < 1e-3,

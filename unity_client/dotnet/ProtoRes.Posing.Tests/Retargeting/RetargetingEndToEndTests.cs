@@ -103,14 +103,14 @@ namespace ProtoRes.Posing.Tests.Retargeting
             foreach (var (pin, effector) in pins.Zip(effectors))
             {
                 var bone = Bone(pin.Bone);
-                var joint = _server.Skeleton.IndexOf(effector.JointName);
+                var joint = _server.Skeleton.IndexOf(effector.JointName!);
                 switch (pin.Kind)
                 {
                     case PinKind.Position:
                     {
                         var landed = new Vector3((float)positions[bone, 0], (float)positions[bone, 1], (float)positions[bone, 2]);
                         var distance = Distance(positions, bone, pin.Target);
-                        var serverTarget = new Vector3(effector.TargetPosition.X, effector.TargetPosition.Y, effector.TargetPosition.Z);
+                        var serverTarget = effector.Target;
                         var serverDistance = Vector3.Distance(serverTarget, serverPositions[joint]);
                         _output.WriteLine($"{pin}: Unity residual {distance * 1000:F3} mm (landed {landed}, target {pin.Target}); server residual {serverDistance * 1000:F3} mm");
                         result.Positions.Add((pin.ToString(), distance));

@@ -298,7 +298,7 @@ namespace ProtoRes.Posing.Tests.Session
             await Assert.ThrowsAnyAsync<OperationCanceledException>(() => attempt);
             await Eventually(() => late!.IsDisposed, "the cancelled attempt disposed its connection");
             Assert.Equal(0, PoseClientRegistry.Count);
-            await Assert.ThrowsAsync<ObjectDisposedException>(() => bare.SolveAsync(Array.Empty<Protores.V1.Effector>()));
+            await Assert.ThrowsAsync<ObjectDisposedException>(() => bare.SolveAsync(Array.Empty<PoseEffector>()));
             Assert.True(await counter.SettlesAtAsync(0, Generous), $"open channels: {counter.Open}");
             // The owners are not disposed: a rig that survives (no domain reload) connects again on demand.
             Assert.False(connected.IsDisposed);

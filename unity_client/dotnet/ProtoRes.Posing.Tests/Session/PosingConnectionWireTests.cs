@@ -17,7 +17,6 @@ using ProtoRes.Posing.Session;
 using ProtoRes.Posing.Tests.Client;
 using ProtoRes.Posing.Tests.Editing;
 using ProtoRes.Posing.Tests.Support;
-using SolveOptions = Protores.V1.SolveOptions;
 using Xunit;
 
 namespace ProtoRes.Posing.Tests.Session
@@ -121,7 +120,7 @@ namespace ProtoRes.Posing.Tests.Session
         {
             using var client = await PoseClient.ConnectAsync(ClientOptions());
             var effectors = Poses.Reach(0.5);
-            var refined = new SolveOptions { ReturnGlobal = true, RefineIterations = 30 };
+            var refined = new SolveSettings(returnGlobal: true, refineIterations: 30);
             var first = await client.SolveAsync(effectors, refined);
             // A well-formed current pose is accepted and refined from ...
             var again = await client.SolveAsync(effectors, refined, first);

@@ -1,8 +1,9 @@
 using System;
 using System.Collections.Generic;
 using System.IO;
+using System.Numerics;
 using System.Text.Json;
-using Protores.V1;
+using ProtoRes.Posing.Client;
 
 namespace ProtoRes.Posing.Tests.Support
 {
@@ -14,48 +15,36 @@ namespace ProtoRes.Posing.Tests.Support
     public static class EffectorFile
     {
         /// <summary>The shipped example's effectors (<c>examples/effectors.json</c>).</summary>
-        public static List<Effector> Example() => Read(RepositoryPaths.Get("examples", "effectors.json"));
-
-        /// <summary>A wire vector from a numerics one.</summary>
-        public static Vec3 ToMessage(System.Numerics.Vector3 v) => new Vec3 { X = v.X, Y = v.Y, Z = v.Z };
+        public static List<PoseEffector> Example() => Read(RepositoryPaths.Get("examples", "effectors.json"));
 
         /// <summary>The effectors of a file.</summary>
-        public static List<Effector> Read(string path)
+        public static List<PoseEffector> Read(string path)
         {
             using var document = JsonDocument.Parse(File.ReadAllText(path));
-            var list = new List<Effector>();
+            var list = new List<PoseEffector>();
             foreach (var entry in document.RootElement.GetProperty("effectors").EnumerateArray())
             {
-                var effector = new Effector();
                 var joint = entry.GetProperty("joint");
-                if (joint.ValueKind == JsonValueKind.String)
-                    effector.JointName = joint.GetString();
-                else
-                    effector.JointIndex = joint.GetUInt32();
+                var name = joint.ValueKind == JsonValueKind.String ? joint.GetString()! : "#";
+                var tolerance = entry.TryGetProperty("tolerance", out var t) ? (float)t.GetDouble() : 0f;
+                float? weight = entry.TryGetProperty("weight", out var w) ? (float)w.GetDouble() : (float?)null;
+                PoseEffector effector;
                 switch (entry.GetProperty("type").GetString())
                 {
                     case "position":
-                        effector.Type = EffectorType.Position;
-                        effector.TargetPosition = Vec(entry.GetProperty("position"));
+                        effector = EffectorFactory.Position(name, Vec(entry.GetProperty("position")), tolerance, weight);
                         break;
                     case "rotation":
                         var q = Floats(entry.GetProperty("rotation"), 4);
-                        effector.Type = EffectorType.Rotation;
-                        effector.Rotation = new Quaternion { X = q[0], Y = q[1], Z = q[2], W = q[3] };
+                        effector = EffectorFactory.Rotation(name, new Quaternion(q[0], q[1], q[2], q[3]), tolerance, weight);
                         break;
                     case "look_at":
-                        effector.Type = EffectorType.LookAt;
-                        effector.TargetPosition = Vec(entry.GetProperty("target"));
-                        effector.LookAtDirection = Vec(entry.GetProperty("direction"));
+                        effector = EffectorFactory.LookAt(name, Vec(entry.GetProperty("target")), Vec(entry.GetProperty("direction")), tolerance, weight);
                         break;
                     default:
                         throw new FormatException($"{path}: unknown effector type in {entry}");
                 }
-                if (entry.TryGetProperty("tolerance", out var tolerance))
-                    effector.Tolerance = (float)tolerance.GetDouble();
-                if (entry.TryGetProperty("weight", out var weight))
-                    effector.Weight = (float)weight.GetDouble();
-                list.Add(effector);
+                list.Add(joint.ValueKind == JsonValueKind.String ? effector : effector.WithJointIndex(joint.GetInt32()));
             }
             return list;
         }
@@ -72,10 +61,10 @@ namespace ProtoRes.Posing.Tests.Support
             return values;
         }
 
-        private static Vec3 Vec(JsonElement array)
+        private static Vector3 Vec(JsonElement array)
         {
             var v = Floats(array, 3);
-            return new Vec3 { X = v[0], Y = v[1], Z = v[2] };
+            return new Vector3(v[0], v[1], v[2]);
         }
     }
 }

@@ -1,7 +1,9 @@
 using System;
 using System.Collections.Generic;
+using System.Linq;
 using System.Net.Http;
 using Grpc.Net.Client;
+using ProtoRes.Posing.Client;
 using ProtoRes.Posing.Kinematics;
 
 namespace ProtoRes.Posing.Tests.Support
@@ -34,14 +36,14 @@ namespace ProtoRes.Posing.Tests.Support
         public static DateTime Deadline() => DateTime.UtcNow.AddSeconds(60);
 
         /// <summary>Solves on the server and decodes the answer.</summary>
-        public SolvedPose Solve(IEnumerable<Protores.V1.Effector> effectors, int refineIterations, bool returnGlobal = true, ulong sequence = 1)
+        public SolvedPose Solve(IEnumerable<PoseEffector> effectors, int refineIterations, bool returnGlobal = true, ulong sequence = 1)
         {
             var request = new Protores.V1.SolveRequest
             {
                 Sequence = sequence,
-                Options = new Protores.V1.SolveOptions { ReturnGlobal = returnGlobal, RefineIterations = refineIterations },
+                Options = new SolveSettings(returnGlobal, refineIterations).ToMessage(),
             };
-            request.Effectors.AddRange(effectors);
+            request.Effectors.AddRange(effectors.Select(effector => effector.ToMessage()));
             return SolvedPose.FromMessage(Stub.Solve(request, deadline: Deadline()));
         }
 

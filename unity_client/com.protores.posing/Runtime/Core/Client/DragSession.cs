@@ -45,7 +45,7 @@ namespace ProtoRes.Posing.Client
 
         private readonly PoseClient _client;
         private readonly DragSessionOptions _options;
-        private readonly SolveOptions _defaultOptions;
+        private readonly SolveSettings _defaultSettings;
         private readonly object _gate = new object();
         private readonly CancellationTokenSource _lifetime = new CancellationTokenSource();
         private readonly AnswerWaiters _waiters = new AnswerWaiters();
@@ -141,7 +141,7 @@ namespace ProtoRes.Posing.Client
         {
             _client = client;
             _options = options;
-            _defaultOptions = (options.DefaultOptions ?? new SolveOptions { ReturnGlobal = true }).Clone();
+            _defaultSettings = options.DefaultOptions ?? SolveSettings.Default;
             _reconnector = new StreamReconnector(client.Options.Reconnect, client.Options.Clock, client.HandshakeAgainAsync);
             _run = Task.Run(RunAsync);
         }
@@ -150,11 +150,12 @@ namespace ProtoRes.Posing.Client
         /// Queues a request with the next sequence number and returns that number. Never
         /// blocks: an unsent older request is replaced (latest wins). Throws
         /// <see cref="InvalidOperationException"/> after <see cref="CompleteAsync"/>,
-        /// <see cref="Dispose"/> or a failure.
+        /// <see cref="Dispose"/> or a failure. <paramref name="settings"/> default to the
+        /// session's <see cref="DragSessionOptions.DefaultOptions"/>.
         /// </summary>
-        public ulong Send(IReadOnlyList<Effector> effectors, SolveOptions? options = null)
+        public ulong Send(IReadOnlyList<PoseEffector> effectors, SolveSettings? settings = null)
         {
-            var request = PoseClient.BuildRequest(effectors, options ?? _defaultOptions, 0);
+            var request = PoseClient.BuildRequest(effectors, settings ?? _defaultSettings, 0);
             TaskCompletionSource<bool>? wake;
             ulong sequence;
             lock (_gate)

@@ -6,10 +6,10 @@ namespace ProtoRes.Posing.Client
     public sealed class DragSessionOptions
     {
         /// <summary>
-        /// Options of requests sent without their own (default: <c>return_global</c> on,
-        /// <c>refine_iterations</c> 0 = the server's default).
+        /// Settings of requests sent without their own (default: <see cref="SolveSettings.Default"/>,
+        /// world positions on and the server's default refinement).
         /// </summary>
-        public SolveOptions DefaultOptions { get; set; } = new SolveOptions { ReturnGlobal = true };
+        public SolveSettings DefaultOptions { get; set; } = SolveSettings.Default;
 
         /// <summary>
         /// Whether each request carries the newest answer of this stream as

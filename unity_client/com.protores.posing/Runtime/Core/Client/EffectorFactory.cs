@@ -1,52 +1,41 @@
 using System;
 using System.Numerics;
-using Protores.V1;
 using Quaternion = System.Numerics.Quaternion;
 
 namespace ProtoRes.Posing.Client
 {
     /// <summary>
-    /// Builds wire effectors in the SERVER frame (right-handed, Y up, metres; quaternions
-    /// x, y, z, w). Convert from Unity with <c>ProtoRes.Posing.Kinematics.CoordinateFrames</c>
-    /// first. Values are checked by the server, which names the bad field.
+    /// Makes <see cref="PoseEffector"/>s in the SERVER frame (right-handed, Y up, metres;
+    /// quaternions x, y, z, w). Convert from Unity with <c>ProtoRes.Posing.Kinematics.CoordinateFrames</c>
+    /// first. Each number is checked here (<see cref="ArgumentException"/> naming the
+    /// parameter, see <see cref="PoseEffector"/>); what only the served skeleton can tell
+    /// (an unknown joint, a zero rotation) the server names.
     /// </summary>
     public static class EffectorFactory
     {
         /// <summary>The joint's world position should be <paramref name="target"/> (metres).</summary>
-        public static Effector Position(string joint, Vector3 target, float tolerance = 0f, float? weight = null)
-        {
-            var effector = Start(joint, EffectorType.Position, tolerance, weight);
-            effector.TargetPosition = ToMessage(target);
-            return effector;
-        }
+        /// <param name="joint">The served skeleton's joint name.</param>
+        /// <param name="target">World point, metres; finite.</param>
+        /// <param name="tolerance">Metres, ≥ 0; 0 = strict.</param>
+        /// <param name="weight">≥ 0, relative to the request's others; null = 1.</param>
+        public static PoseEffector Position(string joint, Vector3 target, float tolerance = 0f, float? weight = null) =>
+            new PoseEffector(EffectorKind.Position, joint, null, target, default, Vector3.Zero, tolerance, weight);
 
         /// <summary>The joint's world rotation should be <paramref name="rotation"/>.</summary>
-        public static Effector Rotation(string joint, Quaternion rotation, float tolerance = 0f, float? weight = null)
-        {
-            var effector = Start(joint, EffectorType.Rotation, tolerance, weight);
-            effector.Rotation = new Protores.V1.Quaternion { X = rotation.X, Y = rotation.Y, Z = rotation.Z, W = rotation.W };
-            return effector;
-        }
+        /// <param name="joint">The served skeleton's joint name.</param>
+        /// <param name="rotation">World rotation, x y z w; finite (normalised by the server, which rejects zero).</param>
+        /// <param name="tolerance">Radians, ≥ 0; 0 = strict.</param>
+        /// <param name="weight">≥ 0, relative to the request's others; null = 1.</param>
+        public static PoseEffector Rotation(string joint, Quaternion rotation, float tolerance = 0f, float? weight = null) =>
+            new PoseEffector(EffectorKind.Rotation, joint, null, Vector3.Zero, rotation, Vector3.Zero, tolerance, weight);
 
         /// <summary>The joint's local <paramref name="localDirection"/> should point at the world point <paramref name="target"/>.</summary>
-        public static Effector LookAt(string joint, Vector3 target, Vector3 localDirection, float tolerance = 0f, float? weight = null)
-        {
-            var effector = Start(joint, EffectorType.LookAt, tolerance, weight);
-            effector.TargetPosition = ToMessage(target);
-            effector.LookAtDirection = ToMessage(localDirection);
-            return effector;
-        }
-
-        private static Effector Start(string joint, EffectorType type, float tolerance, float? weight)
-        {
-            if (string.IsNullOrEmpty(joint))
-                throw new ArgumentException("an effector needs a joint name", nameof(joint));
-            var effector = new Effector { JointName = joint, Type = type, Tolerance = tolerance };
-            if (weight.HasValue)
-                effector.Weight = weight.Value;
-            return effector;
-        }
-
-        private static Vec3 ToMessage(Vector3 v) => new Vec3 { X = v.X, Y = v.Y, Z = v.Z };
+        /// <param name="joint">The served skeleton's joint name.</param>
+        /// <param name="target">World point to look at, metres; finite.</param>
+        /// <param name="localDirection">Direction in the joint's local frame; finite (normalised by the server, which rejects zero).</param>
+        /// <param name="tolerance">Metres at the target, ≥ 0; 0 = strict.</param>
+        /// <param name="weight">≥ 0, relative to the request's others; null = 1.</param>
+        public static PoseEffector LookAt(string joint, Vector3 target, Vector3 localDirection, float tolerance = 0f, float? weight = null) =>
+            new PoseEffector(EffectorKind.LookAt, joint, null, target, default, localDirection, tolerance, weight);
     }
 }

@@ -88,26 +88,26 @@ namespace ProtoRes.Posing.Client
         }
 
         /// <summary>
-        /// Solves one pose. <paramref name="options"/> default to <c>return_global</c> on and the
-        /// server's default refinement. Honours <see cref="PoseClientOptions.CallDeadline"/>
-        /// (<see cref="StatusCode.DeadlineExceeded"/>) and <paramref name="cancellationToken"/>
-        /// (<see cref="OperationCanceledException"/>).
+        /// Solves one pose. <paramref name="settings"/> default to <see cref="SolveSettings.Default"/>
+        /// (world positions on, the server's default refinement). Honours
+        /// <see cref="PoseClientOptions.CallDeadline"/> (<see cref="StatusCode.DeadlineExceeded"/>)
+        /// and <paramref name="cancellationToken"/> (<see cref="OperationCanceledException"/>).
         /// </summary>
-        public Task<SolvedPose> SolveAsync(IReadOnlyList<Effector> effectors, SolveOptions? options = null,
+        public Task<SolvedPose> SolveAsync(IReadOnlyList<PoseEffector> effectors, SolveSettings? settings = null,
             CancellationToken cancellationToken = default) =>
-            SolveAsync(effectors, options, null, cancellationToken);
+            SolveAsync(effectors, settings, null, cancellationToken);
 
         /// <summary>
         /// Solves one pose, refined from <paramref name="currentPose"/> (sent as <c>current_pose</c>;
         /// null sends none) so the answer moves the pose as little as its effectors need; the
         /// server ignores it when refinement is off. Otherwise as
-        /// <see cref="SolveAsync(IReadOnlyList{Effector}, SolveOptions?, CancellationToken)"/>.
+        /// <see cref="SolveAsync(IReadOnlyList{PoseEffector}, SolveSettings?, CancellationToken)"/>.
         /// </summary>
-        public async Task<SolvedPose> SolveAsync(IReadOnlyList<Effector> effectors, SolveOptions? options,
+        public async Task<SolvedPose> SolveAsync(IReadOnlyList<PoseEffector> effectors, SolveSettings? settings,
             SolvedPose? currentPose, CancellationToken cancellationToken = default)
         {
             ThrowIfDisposed();
-            var request = BuildRequest(effectors, options ?? new SolveOptions { ReturnGlobal = true },
+            var request = BuildRequest(effectors, settings ?? SolveSettings.Default,
                 (ulong)Interlocked.Increment(ref _sequence));
             if (currentPose != null)
                 request.CurrentPose = currentPose.ToCurrentPose();
@@ -184,16 +184,16 @@ namespace ProtoRes.Posing.Client
             ModelChanged?.Invoke(info);
         }
 
-        internal static SolveRequest BuildRequest(IReadOnlyList<Effector> effectors, SolveOptions options, ulong sequence)
+        internal static SolveRequest BuildRequest(IReadOnlyList<PoseEffector> effectors, SolveSettings settings, ulong sequence)
         {
             if (effectors == null)
                 throw new ArgumentNullException(nameof(effectors));
-            var request = new SolveRequest { Sequence = sequence, Options = options.Clone() };
+            var request = new SolveRequest { Sequence = sequence, Options = settings.ToMessage() };
             for (var i = 0; i < effectors.Count; i++)
             {
                 if (effectors[i] == null)
                     throw new ArgumentException($"effectors[{i}] is null", nameof(effectors));
-                request.Effectors.Add(effectors[i]);
+                request.Effectors.Add(effectors[i].ToMessage());
             }
             return request;
         }

@@ -58,7 +58,7 @@ namespace ProtoRes.Posing.Kinematics
         public int IndexOf(string jointName) => _indexByName.TryGetValue(jointName, out var index) ? index : -1;
 
         /// <summary>Reads the wire message (<c>protores.v1.Skeleton</c>).</summary>
-        public static ServerSkeleton FromMessage(Protores.V1.Skeleton message)
+        internal static ServerSkeleton FromMessage(Protores.V1.Skeleton message)
         {
             var count = message.JointNames.Count;
             if (message.RestOffsets.Count != 3 * count)

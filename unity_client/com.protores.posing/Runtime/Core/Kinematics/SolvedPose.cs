@@ -67,7 +67,7 @@ namespace ProtoRes.Posing.Kinematics
         }
 
         /// <summary>Decodes the wire message; throws <see cref="FormatException"/> on malformed arrays.</summary>
-        public static SolvedPose FromMessage(Protores.V1.SolveResponse message)
+        internal static SolvedPose FromMessage(Protores.V1.SolveResponse message)
         {
             if (message.RootPosition.Count != 3)
                 throw new FormatException($"root_position has {message.RootPosition.Count} values, want 3");

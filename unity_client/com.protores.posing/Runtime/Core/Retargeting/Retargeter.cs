@@ -1,8 +1,8 @@
 using System;
 using System.Collections.Generic;
 using System.Numerics;
+using ProtoRes.Posing.Client;
 using ProtoRes.Posing.Kinematics;
-using Protores.V1;
 using Quaternion = System.Numerics.Quaternion;
 
 namespace ProtoRes.Posing.Retargeting
@@ -247,7 +247,7 @@ namespace ProtoRes.Posing.Retargeting
         /// <see cref="ArgumentException"/> for unknown or unmapped bones, rotation/look-at pins on
         /// points, non-finite values, a zero rotation or direction, or a weight outside [0, 1].
         /// </summary>
-        public Effector ToServer(PosingPin pin)
+        public PoseEffector ToServer(PosingPin pin)
         {
             var bone = Rig.IndexOf(pin.Bone);
             if (bone < 0)
@@ -263,7 +263,19 @@ namespace ProtoRes.Posing.Retargeting
             {
                 throw new ArgumentException($"{pin}: {error.Message}", nameof(pin), error);
             }
-            var effector = new Effector { Weight = pin.Weight };
+            try
+            {
+                return EffectorFor(pin, bone, tolerance);
+            }
+            catch (ArgumentException error) when (error.ParamName != nameof(pin))
+            {
+                // A value the server would refuse (e.g. a target beyond PoseEffector.MaxMagnitude once scaled).
+                throw new ArgumentException($"{pin}: {error.Message}", nameof(pin), error);
+            }
+        }
+
+        private PoseEffector EffectorFor(PosingPin pin, int bone, float tolerance)
+        {
             switch (pin.Kind)
             {
                 case PinKind.Position:
@@ -272,11 +284,7 @@ namespace ProtoRes.Posing.Retargeting
                     if (joint < 0)
                         throw new ArgumentException($"{pin}: bone '{pin.Bone}' follows no server joint and is no point of one", nameof(pin));
                     RequireFinite(pin, pin.Target, "target");
-                    effector.JointName = Skeleton.JointNames[joint];
-                    effector.Type = EffectorType.Position;
-                    effector.TargetPosition = ToMessage(ToServerPoint(pin.Target));
-                    effector.Tolerance = tolerance * Scale;
-                    break;
+                    return EffectorFactory.Position(Skeleton.JointNames[joint], ToServerPoint(pin.Target), tolerance * Scale, pin.Weight);
                 }
                 case PinKind.Rotation:
                 {
@@ -286,11 +294,7 @@ namespace ProtoRes.Posing.Retargeting
                     if (!(lengthSquared > 0f) || float.IsInfinity(lengthSquared))
                         throw new ArgumentException($"{pin}: rotation {rotation} is zero or not finite", nameof(pin));
                     var server = ToServerRotation(bone, Quaternion.Normalize(rotation));
-                    effector.JointName = Skeleton.JointNames[joint];
-                    effector.Type = EffectorType.Rotation;
-                    effector.Rotation = new Protores.V1.Quaternion { X = server.X, Y = server.Y, Z = server.Z, W = server.W };
-                    effector.Tolerance = tolerance;
-                    break;
+                    return EffectorFactory.Rotation(Skeleton.JointNames[joint], server, tolerance, pin.Weight);
                 }
                 case PinKind.LookAt:
                 {
@@ -299,17 +303,12 @@ namespace ProtoRes.Posing.Retargeting
                     RequireFinite(pin, pin.LocalDirection, "local direction");
                     if (!(pin.LocalDirection.LengthSquared() > 0f))
                         throw new ArgumentException($"{pin}: local direction is zero", nameof(pin));
-                    effector.JointName = Skeleton.JointNames[joint];
-                    effector.Type = EffectorType.LookAt;
-                    effector.TargetPosition = ToMessage(ToServerPoint(pin.Target));
-                    effector.LookAtDirection = ToMessage(ToServerLookDirection(bone, pin.LocalDirection));
-                    effector.Tolerance = tolerance * Scale; // noise on the target point: a length
-                    break;
+                    return EffectorFactory.LookAt(Skeleton.JointNames[joint], ToServerPoint(pin.Target),
+                        ToServerLookDirection(bone, pin.LocalDirection), tolerance * Scale, pin.Weight); // tolerance: noise on the target point, a length
                 }
                 default:
                     throw new ArgumentException($"{pin}: unknown pin kind {(int)pin.Kind}", nameof(pin));
             }
-            return effector;
         }
 
         private int MappedJointOrThrow(PosingPin pin, int bone)
@@ -330,7 +329,6 @@ namespace ProtoRes.Posing.Retargeting
                 throw new ArgumentException($"{pin}: {what} {value} is not finite", nameof(pin));
         }
 
-        private static Vec3 ToMessage(Vector3 v) => new Vec3 { X = v.X, Y = v.Y, Z = v.Z };
 
         private float MeasureRigHipHeight()
         {

@@ -308,12 +308,8 @@ namespace ProtoRes.Posing.Session
             }
         }
 
-        private SolveOptions OptionsFor(int refineIterations)
-        {
-            var options = (_sessionOptions.DefaultOptions ?? new SolveOptions { ReturnGlobal = true }).Clone();
-            options.RefineIterations = refineIterations;
-            return options;
-        }
+        private SolveSettings OptionsFor(int refineIterations) =>
+            (_sessionOptions.DefaultOptions ?? SolveSettings.Default).WithRefineIterations(refineIterations);
 
         private static PosingPin[] CopyOf(IReadOnlyList<PosingPin> pins)
         {
@@ -335,9 +331,9 @@ namespace ProtoRes.Posing.Session
             return pose;
         }
 
-        private List<Effector> ToEffectors(IReadOnlyList<PosingPin> pins)
+        private List<PoseEffector> ToEffectors(IReadOnlyList<PosingPin> pins)
         {
-            var effectors = new List<Effector>(pins.Count);
+            var effectors = new List<PoseEffector>(pins.Count);
             lock (_retargetGate)
                 foreach (var pin in pins)
                     effectors.Add(_retargeter.ToServer(pin));
