@@ -116,6 +116,18 @@ namespace ProtoRes.Posing.Tests.Session
         }
 
         [Fact]
+        public async Task ARefinementTheServerWouldRefuseThrowsBeforeADragOpens()
+        {
+            using var connection = await ConnectAsync();
+            var pins = Pins(connection.Rig, new Vector3(0f, 0.2f, 0.2f));
+            var error = Assert.Throws<ArgumentOutOfRangeException>(() => connection.Send(pins, SolveSettings.MaxRefineIterations + 1));
+            Assert.Equal("refineIterations", error.ParamName);
+            Assert.False(connection.IsDragging);
+            await Assert.ThrowsAsync<ArgumentOutOfRangeException>(() => connection.SolveOnceAsync(pins, -2));
+            Assert.Null(connection.Status.LastError);
+        }
+
+        [Fact]
         public async Task TheUnarySolveSendsCurrentPose()
         {
             using var client = await PoseClient.ConnectAsync(ClientOptions());

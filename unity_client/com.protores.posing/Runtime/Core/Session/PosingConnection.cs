@@ -149,11 +149,14 @@ namespace ProtoRes.Posing.Session
         /// The request keeps the session's default options (<see cref="DragSessionOptions.DefaultOptions"/>:
         /// <c>return_global</c> on) with <paramref name="refineIterations"/> set. Its answer carries
         /// <paramref name="requestTag"/> (<see cref="RetargetedPose.RequestTag"/>) and the pins it
-        /// could not reach (<see cref="RetargetedPose.UnmetPins"/>).
+        /// could not reach (<see cref="RetargetedPose.UnmetPins"/>). Throws <see cref="ArgumentException"/>
+        /// for a pin <see cref="Retargeter.ToServer"/> refuses and <see cref="ArgumentOutOfRangeException"/>
+        /// for <paramref name="refineIterations"/> outside -1..<see cref="SolveSettings.MaxRefineIterations"/>.
         /// </summary>
         public ulong Send(IReadOnlyList<PosingPin> pins, int refineIterations, long requestTag = 0)
         {
             var effectors = ToEffectors(pins);
+            var settings = OptionsFor(refineIterations); // throws before anything opens
             if (effectors.Count == 0)
                 return 0;
             if (!IsDragging || SessionIsOver())
@@ -163,7 +166,7 @@ namespace ProtoRes.Posing.Session
                 ThrowIfDisposed();
                 var session = _drag!;
                 // Held across Send so an answer cannot be looked up before its entry exists.
-                var sequence = session.Send(effectors, OptionsFor(refineIterations));
+                var sequence = session.Send(effectors, settings);
                 var state = _dragState!;
                 state.InFlight[sequence] = (++_nextStamp, _clock.ElapsedTicks);
                 state.Requests[sequence] = (requestTag, CopyOf(pins));
@@ -240,6 +243,7 @@ namespace ProtoRes.Posing.Session
             long requestTag = 0, CancellationToken cancellationToken = default)
         {
             var effectors = ToEffectors(pins);
+            var settings = OptionsFor(refineIterations);
             if (effectors.Count == 0)
                 return false;
             var sent = CopyOf(pins);
@@ -256,7 +260,7 @@ namespace ProtoRes.Posing.Session
             }
             try
             {
-                var pose = await _client.SolveAsync(effectors, OptionsFor(refineIterations), current, cancellationToken)
+                var pose = await _client.SolveAsync(effectors, settings, current, cancellationToken)
                     .ConfigureAwait(false);
                 Store(Label(Retarget(pose), requestTag, sent), stamp, sentTicks);
                 return true;
