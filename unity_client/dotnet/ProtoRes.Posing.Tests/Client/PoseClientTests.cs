@@ -41,19 +41,21 @@ namespace ProtoRes.Posing.Tests.Client
             Assert.Equal(-1, client.Skeleton.Parents[0]);
         }
 
+        private static PoseServerInfo Info(ServerInfo message) => PoseServerInfo.FromMessage(message);
+
         [Fact]
         public void HandshakeRefusesAnotherProtocolMajorNamingBothVersions()
         {
-            ProtocolHandshake.Check(new ServerInfo { ProtocolMajor = 1, ProtocolVersion = "protores.v1/1" });
+            ProtocolHandshake.Check(Info(new ServerInfo { ProtocolMajor = 1, ProtocolVersion = "protores.v1/1" }));
             var error = Assert.Throws<ProtocolMismatchException>(() => ProtocolHandshake.Check(
-                new ServerInfo { ProtocolMajor = 2, ProtocolVersion = "protores.v1/2" }, "http://127.0.0.1:1"));
+                Info(new ServerInfo { ProtocolMajor = 2, ProtocolVersion = "protores.v1/2" }), "http://127.0.0.1:1"));
             Assert.Equal(2u, error.ServerMajor);
             Assert.Equal(1u, error.ClientMajor);
             Assert.Contains("protores.v1/2", error.Message);
             Assert.Contains("protores.v1/1", error.Message);
             Assert.Contains("http://127.0.0.1:1", error.Message);
             // A server that only fills the number still gets a readable message.
-            var bare = Assert.Throws<ProtocolMismatchException>(() => ProtocolHandshake.Check(new ServerInfo { ProtocolMajor = 0 }));
+            var bare = Assert.Throws<ProtocolMismatchException>(() => ProtocolHandshake.Check(Info(new ServerInfo { ProtocolMajor = 0 })));
             Assert.Contains("protores.v1/0", bare.Message);
         }
 

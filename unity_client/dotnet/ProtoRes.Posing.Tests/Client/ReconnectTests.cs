@@ -180,7 +180,7 @@ namespace ProtoRes.Posing.Tests.Client
                 using var client = await PoseClient.ConnectAsync(options);
                 var oldSkeleton = client.Skeleton;
                 Assert.StartsWith("default-", client.Info.ModelId);
-                var changed = new TaskCompletionSource<ServerInfo>(TaskCreationOptions.RunContinuationsAsynchronously);
+                var changed = new TaskCompletionSource<PoseServerInfo>(TaskCreationOptions.RunContinuationsAsynchronously);
                 client.ModelChanged += info => changed.TrySetResult(info);
                 using var session = client.StartDrag();
                 await session.WaitForAnswerAsync(session.Send(Poses.Reach(0.5)), Generous);

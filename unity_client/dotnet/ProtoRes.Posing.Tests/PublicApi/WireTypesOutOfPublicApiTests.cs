@@ -8,8 +8,8 @@ using Xunit;
 namespace ProtoRes.Posing.Tests.PublicApi
 {
     /// <summary>
-    /// The core's public and protected surface speaks in domain types (<c>PoseEffector</c>,
-    /// <c>SolveSettings</c>, <see cref="ProtoRes.Posing.Kinematics.SolvedPose"/>, ...), not
+    /// The core's public and protected surface speaks in domain types (<see cref="PoseEffector"/>,
+    /// <see cref="SolveSettings"/>, <see cref="PoseServerInfo"/>, <see cref="ProtoRes.Posing.Kinematics.SolvedPose"/>, ...), not
     /// in the generated <c>Protores.V1</c> messages, so the wire can change without breaking
     /// callers and a caller cannot build a message the client never checked.
     /// </summary>
@@ -17,27 +17,13 @@ namespace ProtoRes.Posing.Tests.PublicApi
     {
         private const string WireNamespace = "Protores.V1";
 
-        // Members that still show a wire type because no domain type exists for it yet
-        // (issue 17 item 7 asks for one "where a domain type exists"). Exact: an entry that no
-        // longer mentions a wire type fails the test too, so the list only shrinks.
-        private static readonly string[] NoDomainTypeYet =
-        {
-            // ServerInfo: the handshake's answer, read field by field by callers.
-            "ProtoRes.Posing.Client.PoseClient.Info (property type Protores.V1.ServerInfo)",
-            "ProtoRes.Posing.Client.PoseClient.ModelChanged (event type System.Action`1[Protores.V1.ServerInfo])",
-            "ProtoRes.Posing.Client.ProtocolHandshake.Check(...) (parameter info: Protores.V1.ServerInfo)",
-        };
-
         [Fact]
         public void NoPublicOrProtectedMemberOutsideTheWireNamespaceMentionsAWireType()
         {
             var found = WireMentions(typeof(PoseClient).Assembly);
-            var unexpected = found.Except(NoDomainTypeYet).ToList();
-            Assert.True(unexpected.Count == 0,
+            Assert.True(found.Count == 0,
                 "these public members expose generated Protores.V1 types; use the domain types instead:\n  "
-                + string.Join("\n  ", unexpected));
-            var stale = NoDomainTypeYet.Except(found).ToList();
-            Assert.True(stale.Count == 0, "no longer expose a wire type, drop them from NoDomainTypeYet:\n  " + string.Join("\n  ", stale));
+                + string.Join("\n  ", found.Distinct()));
         }
 
         [Fact]

@@ -31,7 +31,7 @@ namespace ProtoRes.Posing.Client
         public PoseClientOptions Options { get; }
 
         /// <summary>The server's answer to the latest handshake.</summary>
-        public ServerInfo Info => _model.Info;
+        public PoseServerInfo Info => _model.Info;
 
         /// <summary>The served model's skeleton (read again when a reconnect finds another model).</summary>
         public ServerSkeleton Skeleton => _model.Skeleton;
@@ -40,7 +40,7 @@ namespace ProtoRes.Posing.Client
         /// Raised (on a pool thread) when a reconnect's handshake finds another <c>model_id</c>;
         /// <see cref="Info"/> and <see cref="Skeleton"/> are already the new ones.
         /// </summary>
-        public event Action<ServerInfo>? ModelChanged;
+        public event Action<PoseServerInfo>? ModelChanged;
 
         internal PoseService.PoseServiceClient Stub { get; }
 
@@ -198,7 +198,7 @@ namespace ProtoRes.Posing.Client
             return request;
         }
 
-        private static async Task<ServerInfo> GetInfoAsync(PoseService.PoseServiceClient stub, Metadata? headers,
+        private static async Task<PoseServerInfo> GetInfoAsync(PoseService.PoseServiceClient stub, Metadata? headers,
             PoseClientOptions options, CancellationToken cancellationToken)
         {
             ServerInfo info;
@@ -217,8 +217,9 @@ namespace ProtoRes.Posing.Client
                 throw new PoseServiceException("GetInfo", error.StatusCode, error.Status.Detail,
                     options.Address.ToString(), error);
             }
-            ProtocolHandshake.Check(info, options.Address.ToString());
-            return info;
+            var read = PoseServerInfo.FromMessage(info);
+            ProtocolHandshake.Check(read, options.Address.ToString());
+            return read;
         }
 
         private static async Task<ServerSkeleton> GetSkeletonAsync(PoseService.PoseServiceClient stub, Metadata? headers,
@@ -287,13 +288,13 @@ namespace ProtoRes.Posing.Client
         /// <summary>The handshake's answer and the skeleton, swapped together.</summary>
         private sealed class ServerModel
         {
-            public ServerModel(ServerInfo info, ServerSkeleton skeleton)
+            public ServerModel(PoseServerInfo info, ServerSkeleton skeleton)
             {
                 Info = info;
                 Skeleton = skeleton;
             }
 
-            public ServerInfo Info { get; }
+            public PoseServerInfo Info { get; }
 
             public ServerSkeleton Skeleton { get; }
         }

@@ -15,7 +15,7 @@ namespace ProtoRes.Posing.Client
         /// Throws <see cref="ProtocolMismatchException"/> unless <paramref name="info"/> has this
         /// client's protocol major (minor differences only add fields and are fine).
         /// </summary>
-        public static void Check(ServerInfo info, string address = "")
+        public static void Check(PoseServerInfo info, string address = "")
         {
             if (info.ProtocolMajor != ClientMajor)
             {

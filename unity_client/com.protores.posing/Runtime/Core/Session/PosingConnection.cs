@@ -8,7 +8,6 @@ using System.Threading.Tasks;
 using ProtoRes.Posing.Client;
 using ProtoRes.Posing.Kinematics;
 using ProtoRes.Posing.Retargeting;
-using Protores.V1;
 
 namespace ProtoRes.Posing.Session
 {
@@ -351,7 +350,7 @@ namespace ProtoRes.Posing.Session
         }
 
         // Pool thread: a reconnect found another model; its skeleton is already read.
-        private void OnModelChanged(ServerInfo info)
+        private void OnModelChanged(PoseServerInfo info)
         {
             try
             {
