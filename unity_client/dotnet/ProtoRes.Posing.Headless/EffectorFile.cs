@@ -104,7 +104,8 @@ namespace ProtoRes.Posing.Headless
             catch (ArgumentException error)
             {
                 // The factory names its parameter; the file's field is what the user can fix.
-                throw new EffectorFileException($"{where}.{FieldOf(error.ParamName, kind)}: {error.Message}");
+                var message = error.ParamName == null ? error.Message : error.Message.Replace($" (Parameter '{error.ParamName}')", "");
+                throw new EffectorFileException($"{where}.{FieldOf(error.ParamName, kind)}: {message}");
             }
         }
 
