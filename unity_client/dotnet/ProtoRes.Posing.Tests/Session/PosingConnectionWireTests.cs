@@ -17,7 +17,6 @@ using ProtoRes.Posing.Session;
 using ProtoRes.Posing.Tests.Client;
 using ProtoRes.Posing.Tests.Editing;
 using ProtoRes.Posing.Tests.Support;
-using SolveOptions = Protores.V1.SolveOptions;
 using Xunit;
 
 namespace ProtoRes.Posing.Tests.Session
@@ -117,11 +116,23 @@ namespace ProtoRes.Posing.Tests.Session
         }
 
         [Fact]
+        public async Task ARefinementTheServerWouldRefuseThrowsBeforeADragOpens()
+        {
+            using var connection = await ConnectAsync();
+            var pins = Pins(connection.Rig, new Vector3(0f, 0.2f, 0.2f));
+            var error = Assert.Throws<ArgumentOutOfRangeException>(() => connection.Send(pins, SolveSettings.MaxRefineIterations + 1));
+            Assert.Equal("refineIterations", error.ParamName);
+            Assert.False(connection.IsDragging);
+            await Assert.ThrowsAsync<ArgumentOutOfRangeException>(() => connection.SolveOnceAsync(pins, -2));
+            Assert.Null(connection.Status.LastError);
+        }
+
+        [Fact]
         public async Task TheUnarySolveSendsCurrentPose()
         {
             using var client = await PoseClient.ConnectAsync(ClientOptions());
             var effectors = Poses.Reach(0.5);
-            var refined = new SolveOptions { ReturnGlobal = true, RefineIterations = 30 };
+            var refined = new SolveSettings(returnGlobal: true, refineIterations: 30);
             var first = await client.SolveAsync(effectors, refined);
             // A well-formed current pose is accepted and refined from ...
             var again = await client.SolveAsync(effectors, refined, first);

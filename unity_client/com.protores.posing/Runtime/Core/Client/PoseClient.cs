@@ -31,7 +31,7 @@ namespace ProtoRes.Posing.Client
         public PoseClientOptions Options { get; }
 
         /// <summary>The server's answer to the latest handshake.</summary>
-        public ServerInfo Info => _model.Info;
+        public PoseServerInfo Info => _model.Info;
 
         /// <summary>The served model's skeleton (read again when a reconnect finds another model).</summary>
         public ServerSkeleton Skeleton => _model.Skeleton;
@@ -40,7 +40,7 @@ namespace ProtoRes.Posing.Client
         /// Raised (on a pool thread) when a reconnect's handshake finds another <c>model_id</c>;
         /// <see cref="Info"/> and <see cref="Skeleton"/> are already the new ones.
         /// </summary>
-        public event Action<ServerInfo>? ModelChanged;
+        public event Action<PoseServerInfo>? ModelChanged;
 
         internal PoseService.PoseServiceClient Stub { get; }
 
@@ -88,26 +88,26 @@ namespace ProtoRes.Posing.Client
         }
 
         /// <summary>
-        /// Solves one pose. <paramref name="options"/> default to <c>return_global</c> on and the
-        /// server's default refinement. Honours <see cref="PoseClientOptions.CallDeadline"/>
-        /// (<see cref="StatusCode.DeadlineExceeded"/>) and <paramref name="cancellationToken"/>
-        /// (<see cref="OperationCanceledException"/>).
+        /// Solves one pose. <paramref name="settings"/> default to <see cref="SolveSettings.Default"/>
+        /// (world positions on, the server's default refinement). Honours
+        /// <see cref="PoseClientOptions.CallDeadline"/> (<see cref="StatusCode.DeadlineExceeded"/>)
+        /// and <paramref name="cancellationToken"/> (<see cref="OperationCanceledException"/>).
         /// </summary>
-        public Task<SolvedPose> SolveAsync(IReadOnlyList<Effector> effectors, SolveOptions? options = null,
+        public Task<SolvedPose> SolveAsync(IReadOnlyList<PoseEffector> effectors, SolveSettings? settings = null,
             CancellationToken cancellationToken = default) =>
-            SolveAsync(effectors, options, null, cancellationToken);
+            SolveAsync(effectors, settings, null, cancellationToken);
 
         /// <summary>
         /// Solves one pose, refined from <paramref name="currentPose"/> (sent as <c>current_pose</c>;
         /// null sends none) so the answer moves the pose as little as its effectors need; the
         /// server ignores it when refinement is off. Otherwise as
-        /// <see cref="SolveAsync(IReadOnlyList{Effector}, SolveOptions?, CancellationToken)"/>.
+        /// <see cref="SolveAsync(IReadOnlyList{PoseEffector}, SolveSettings?, CancellationToken)"/>.
         /// </summary>
-        public async Task<SolvedPose> SolveAsync(IReadOnlyList<Effector> effectors, SolveOptions? options,
+        public async Task<SolvedPose> SolveAsync(IReadOnlyList<PoseEffector> effectors, SolveSettings? settings,
             SolvedPose? currentPose, CancellationToken cancellationToken = default)
         {
             ThrowIfDisposed();
-            var request = BuildRequest(effectors, options ?? new SolveOptions { ReturnGlobal = true },
+            var request = BuildRequest(effectors, settings ?? SolveSettings.Default,
                 (ulong)Interlocked.Increment(ref _sequence));
             if (currentPose != null)
                 request.CurrentPose = currentPose.ToCurrentPose();
@@ -184,21 +184,21 @@ namespace ProtoRes.Posing.Client
             ModelChanged?.Invoke(info);
         }
 
-        internal static SolveRequest BuildRequest(IReadOnlyList<Effector> effectors, SolveOptions options, ulong sequence)
+        internal static SolveRequest BuildRequest(IReadOnlyList<PoseEffector> effectors, SolveSettings settings, ulong sequence)
         {
             if (effectors == null)
                 throw new ArgumentNullException(nameof(effectors));
-            var request = new SolveRequest { Sequence = sequence, Options = options.Clone() };
+            var request = new SolveRequest { Sequence = sequence, Options = settings.ToMessage() };
             for (var i = 0; i < effectors.Count; i++)
             {
                 if (effectors[i] == null)
                     throw new ArgumentException($"effectors[{i}] is null", nameof(effectors));
-                request.Effectors.Add(effectors[i]);
+                request.Effectors.Add(effectors[i].ToMessage());
             }
             return request;
         }
 
-        private static async Task<ServerInfo> GetInfoAsync(PoseService.PoseServiceClient stub, Metadata? headers,
+        private static async Task<PoseServerInfo> GetInfoAsync(PoseService.PoseServiceClient stub, Metadata? headers,
             PoseClientOptions options, CancellationToken cancellationToken)
         {
             ServerInfo info;
@@ -217,8 +217,9 @@ namespace ProtoRes.Posing.Client
                 throw new PoseServiceException("GetInfo", error.StatusCode, error.Status.Detail,
                     options.Address.ToString(), error);
             }
-            ProtocolHandshake.Check(info, options.Address.ToString());
-            return info;
+            var read = PoseServerInfo.FromMessage(info);
+            ProtocolHandshake.Check(read, options.Address.ToString());
+            return read;
         }
 
         private static async Task<ServerSkeleton> GetSkeletonAsync(PoseService.PoseServiceClient stub, Metadata? headers,
@@ -287,13 +288,13 @@ namespace ProtoRes.Posing.Client
         /// <summary>The handshake's answer and the skeleton, swapped together.</summary>
         private sealed class ServerModel
         {
-            public ServerModel(ServerInfo info, ServerSkeleton skeleton)
+            public ServerModel(PoseServerInfo info, ServerSkeleton skeleton)
             {
                 Info = info;
                 Skeleton = skeleton;
             }
 
-            public ServerInfo Info { get; }
+            public PoseServerInfo Info { get; }
 
             public ServerSkeleton Skeleton { get; }
         }
