@@ -111,7 +111,7 @@ def test_a_busy_port_is_one_error_line_before_the_model_loads():
                                         "(address in use or not available)"]
 
 
-def test_default_refine_iterations_flag_and_its_old_name():
+def test_default_refine_iterations_flag_has_one_name():
     import argparse
 
     from protores.service import config as service_server
@@ -124,6 +124,7 @@ def test_default_refine_iterations_flag_and_its_old_name():
 
     assert config().default_refine_iterations == service_server.SERVE_DEFAULT_REFINE_ITERATIONS == 0
     assert config("--default-refine-iterations", "3").default_refine_iterations == 3
-    assert config("--refine-iterations", "4").default_refine_iterations == 4  # the old name still works
+    with pytest.raises(SystemExit):  # no hidden alias: the old name is an unknown option
+        parser.parse_args(["--refine-iterations", "4"])
     assert "--default-refine-iterations" in parser.format_help()
     assert "--refine-iterations" not in parser.format_help().replace("--default-refine-iterations", "")
