@@ -1,3 +1,4 @@
+#nullable enable
 namespace ProtoRes.Posing.Client
 {
     /// <summary>Where a <see cref="DragSession"/> stands with its server.</summary>

@@ -1,3 +1,4 @@
+#nullable enable
 using System;
 using System.Numerics;
 using Protores.V1;

@@ -1,3 +1,4 @@
+#nullable enable
 using Protores.V1;
 
 namespace ProtoRes.Posing.Client

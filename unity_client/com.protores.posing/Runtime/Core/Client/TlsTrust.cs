@@ -1,3 +1,4 @@
+#nullable enable
 using System;
 using System.Net.Security;
 using System.Security.Cryptography.X509Certificates;

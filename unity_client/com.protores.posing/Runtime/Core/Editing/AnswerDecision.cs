@@ -1,3 +1,4 @@
+#nullable enable
 namespace ProtoRes.Posing.Editing
 {
     /// <summary>What the editor does with an answer (<see cref="UndoLedger.Accept"/>).</summary>

@@ -1,3 +1,4 @@
+#nullable enable
 namespace ProtoRes.Posing.Editing
 {
     /// <summary>

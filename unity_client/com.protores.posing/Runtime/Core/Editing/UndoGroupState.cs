@@ -1,3 +1,4 @@
+#nullable enable
 namespace ProtoRes.Posing.Editing
 {
     /// <summary>Whether the editor's posing undo group is open, and why (see <see cref="UndoLedger"/>).</summary>

@@ -1,3 +1,4 @@
+#nullable enable
 using System.Numerics;
 
 namespace ProtoRes.Posing.Retargeting

@@ -1,3 +1,4 @@
+#nullable enable
 namespace ProtoRes.Posing.Retargeting
 {
     /// <summary>What a <see cref="PosingPin"/> holds its bone to.</summary>
