@@ -120,7 +120,7 @@ namespace ProtoRes.Posing.Tests.CompileCheck
                 }
             }
 
-            private static void Copy(string from, string to)
+            internal static void Copy(string from, string to)
             {
                 foreach (var directory in Directory.GetDirectories(from, "*", SearchOption.AllDirectories))
                 {
