@@ -1,10 +1,11 @@
 // Edit-mode tests for the Unity Test Framework (Window > General > Test Runner). Unity is
-// not on this project's machines, so they have never run under Unity (and nothing in CI
-// runs them); they were only compiled once with C# 9 beside the core's CoordinateFrames and
-// a two-member NUnit stand-in, and passed there. The same properties are tested on every
-// build by the xunit suite in unity_client/dotnet/ProtoRes.Posing.Tests; these exist so a
-// person with Unity can check that the core as Unity compiles it (its asmdef, its compiler,
-// Mono) behaves the same.
+// not on this project's machines, so they have NEVER RUN under Unity (and nothing in CI runs
+// them); they are compiled on every build by the Unity-shaped compile check
+// (unity_client/dotnet/ProtoRes.Posing.UnityCompileCheck/ProtoRes.Posing.Editor.Tests, against
+// NUnit 3.6.0 and the core as Unity compiles it), which proves they compile, not that they pass.
+// The same properties are tested on every build by the xunit suite in
+// unity_client/dotnet/ProtoRes.Posing.Tests; these exist so a person with Unity can check that
+// the core as Unity compiles it (its asmdef, its compiler, Mono) behaves the same.
 using System;
 using System.Numerics;
 using NUnit.Framework;

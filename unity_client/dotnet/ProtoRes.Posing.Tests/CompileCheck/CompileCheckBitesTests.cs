@@ -10,7 +10,7 @@ namespace ProtoRes.Posing.Tests.CompileCheck
     /// <summary>
     /// Builds the compile check once on a scratch copy of the package with four mistakes Unity
     /// would reject, and asserts that each fails here too, with Unity's compiler error.
-    /// One build (~20 s), shared by the tests; trait Category=CompileCheck to filter it out.
+    /// Two builds (~30 s), shared by the tests; trait Category=CompileCheck to filter it out.
     /// </summary>
     [Trait("Category", "CompileCheck")]
     public class CompileCheckBitesTests : IClassFixture<CompileCheckBitesTests.ScratchBuild>
@@ -74,34 +74,45 @@ namespace ProtoRes.Posing.Tests.CompileCheck
                 File.WriteAllText(Path.Combine(package, "Tests", "Editor", "ScratchProtobuf.cs"),
                     "internal static class ScratchProtobuf { public static object Make() => Google.Protobuf.ByteString.Empty; }\n");
 
-                // The three leaves: each builds what it references (core, runtime assembly, stubs).
+                // The leaves: each builds what it references (core, runtime assembly, stubs). The
+                // test assembly references the editor assembly, so it is built second, after the
+                // editor's two mistakes are taken out again (else it would not be compiled at all).
                 var checkRoot = Path.Combine(_root, "dotnet", "ProtoRes.Posing.UnityCompileCheck");
                 File.WriteAllText(Path.Combine(checkRoot, "Scratch.slnx"),
                     "<Solution>\n" +
                     "  <Project Path=\"ProtoRes.Posing.Editor/ProtoRes.Posing.Editor.csproj\" />\n" +
                     "  <Project Path=\"Samples/Assembly-CSharp.csproj\" />\n" +
-                    "  <Project Path=\"ProtoRes.Posing.Editor.Tests/ProtoRes.Posing.Editor.Tests.csproj\" />\n" +
                     "</Solution>\n");
+                var first = Build(checkRoot, "Scratch.slnx");
+                File.Delete(Path.Combine(package, "Editor", "ScratchYahh.cs"));
+                File.Delete(Path.Combine(package, "Editor", "ScratchInternal.cs"));
+                var second = Build(checkRoot, Path.Combine("ProtoRes.Posing.Editor.Tests", "ProtoRes.Posing.Editor.Tests.csproj"));
+                Output = first.Output + second.Output;
+                // Both builds must fail: ExitCode is 0 unless both did.
+                ExitCode = first.ExitCode != 0 && second.ExitCode != 0 ? first.ExitCode : 0;
+            }
 
+            private static (string Output, int ExitCode) Build(string directory, string target)
+            {
                 var dotnet = Environment.GetEnvironmentVariable("DOTNET_HOST_PATH");
                 var start = new ProcessStartInfo(string.IsNullOrEmpty(dotnet) ? "dotnet" : dotnet)
                 {
-                    WorkingDirectory = checkRoot,
+                    WorkingDirectory = directory,
                     RedirectStandardOutput = true,
                     RedirectStandardError = true,
                     UseShellExecute = false,
                 };
-                foreach (var arg in new[] { "build", "Scratch.slnx", "-c", "Release", "-v", "q", "-nologo", "-clp:NoSummary" })
+                foreach (var arg in new[] { "build", target, "-c", "Release", "-v", "q", "-nologo", "-clp:NoSummary" })
                     start.ArgumentList.Add(arg);
                 using var process = Process.Start(start)!;
                 var stderr = process.StandardError.ReadToEndAsync();
-                Output = process.StandardOutput.ReadToEnd() + stderr.Result;
+                var output = process.StandardOutput.ReadToEnd() + stderr.Result;
                 if (!process.WaitForExit(300_000))
                 {
                     process.Kill(entireProcessTree: true);
-                    throw new TimeoutException("the scratch build took over 5 minutes:\n" + Output);
+                    throw new TimeoutException("the scratch build took over 5 minutes:\n" + output);
                 }
-                ExitCode = process.ExitCode;
+                return (output, process.ExitCode);
             }
 
             public string Output { get; }

@@ -220,6 +220,14 @@ namespace UnityEditor
         public static int GetCurrentGroup() => throw new NotImplementedException("compile-check stub");
         public static void SetCurrentGroupName(string name) => throw new NotImplementedException("compile-check stub");
         public static void CollapseUndoOperations(int groupIndex) => throw new NotImplementedException("compile-check stub");
+        public static void PerformUndo() => throw new NotImplementedException("compile-check stub");
+    }
+
+    public sealed class Selection
+    {
+        // Null when nothing is selected; setting null clears the selection.
+        public static GameObject? activeGameObject { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
+        public static Object? activeObject { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
     }
 
     public sealed class PrefabUtility
@@ -312,6 +320,15 @@ namespace UnityEditor
 
 namespace UnityEditor.EditorTools
 {
+    public static class ToolManager
+    {
+        // Null when no tool is active.
+        public static Type? activeToolType => throw new NotImplementedException("compile-check stub");
+        public static void SetActiveTool<T>() where T : EditorTool => throw new NotImplementedException("compile-check stub");
+        public static void SetActiveTool(Type type) => throw new NotImplementedException("compile-check stub");
+        public static void SetActiveTool(EditorTool tool) => throw new NotImplementedException("compile-check stub");
+    }
+
     public abstract class EditorTool : ScriptableObject
     {
         public Object target => throw new NotImplementedException("compile-check stub");

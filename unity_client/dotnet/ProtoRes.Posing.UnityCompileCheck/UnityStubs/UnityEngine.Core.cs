@@ -14,6 +14,8 @@ namespace UnityEngine
         public static bool operator ==(Object? x, Object? y) => throw new NotImplementedException("compile-check stub");
         public static bool operator !=(Object? x, Object? y) => throw new NotImplementedException("compile-check stub");
         public static implicit operator bool(Object? exists) => throw new NotImplementedException("compile-check stub");
+        public static void DestroyImmediate(Object obj, bool allowDestroyingAssets) => throw new NotImplementedException("compile-check stub");
+        public static void DestroyImmediate(Object obj) => throw new NotImplementedException("compile-check stub");
     }
 
     public class Component : Object
@@ -27,7 +29,13 @@ namespace UnityEngine
 
     public sealed class GameObject : Object
     {
+        public GameObject(string name) => throw new NotImplementedException("compile-check stub");
+        public GameObject() => throw new NotImplementedException("compile-check stub");
+        public GameObject(string name, params Type[] components) => throw new NotImplementedException("compile-check stub");
         public bool activeInHierarchy => throw new NotImplementedException("compile-check stub");
+        public Transform transform => throw new NotImplementedException("compile-check stub");
+        public Component AddComponent(Type componentType) => throw new NotImplementedException("compile-check stub");
+        public T AddComponent<T>() where T : Component => throw new NotImplementedException("compile-check stub");
     }
 
     public class Behaviour : Component
@@ -48,10 +56,12 @@ namespace UnityEngine
     {
         public Vector3 position { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
         public Quaternion rotation { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
-        public Vector3 localPosition => throw new NotImplementedException("compile-check stub");
-        public Quaternion localRotation => throw new NotImplementedException("compile-check stub");
-        public Vector3 localScale => throw new NotImplementedException("compile-check stub");
+        public Vector3 localPosition { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
+        public Quaternion localRotation { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
+        public Vector3 localScale { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
         public Transform parent => throw new NotImplementedException("compile-check stub");
+        public void SetParent(Transform p) => throw new NotImplementedException("compile-check stub");
+        public void SetParent(Transform parent, bool worldPositionStays) => throw new NotImplementedException("compile-check stub");
         public Vector3 TransformPoint(Vector3 position) => throw new NotImplementedException("compile-check stub");
         public Vector3 TransformPoint(float x, float y, float z) => throw new NotImplementedException("compile-check stub");
         public Vector3 InverseTransformPoint(Vector3 position) => throw new NotImplementedException("compile-check stub");
@@ -60,8 +70,9 @@ namespace UnityEngine
 
     public class Animator : Behaviour
     {
-        public Avatar avatar => throw new NotImplementedException("compile-check stub");
+        public Avatar avatar { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
         public Transform GetBoneTransform(HumanBodyBones humanBoneId) => throw new NotImplementedException("compile-check stub");
+        public void Rebind() => throw new NotImplementedException("compile-check stub");
     }
 
     public class Avatar : Object
@@ -73,7 +84,43 @@ namespace UnityEngine
 
     public struct HumanDescription
     {
+        public HumanBone[] human;
         public SkeletonBone[] skeleton;
+        public float upperArmTwist { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
+        public float lowerArmTwist { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
+        public float upperLegTwist { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
+        public float lowerLegTwist { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
+        public float armStretch { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
+        public float legStretch { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
+        public float feetSpacing { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
+        public bool hasTranslationDoF { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
+    }
+
+    public struct HumanBone
+    {
+        public HumanLimit limit;
+        public string boneName { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
+        public string humanName { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
+    }
+
+    public struct HumanLimit
+    {
+        public bool useDefaultValues { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
+        public Vector3 min { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
+        public Vector3 max { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
+        public Vector3 center { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
+        public float axisLength { get => throw new NotImplementedException("compile-check stub"); set => throw new NotImplementedException("compile-check stub"); }
+    }
+
+    public class HumanTrait
+    {
+        public static string[] BoneName => throw new NotImplementedException("compile-check stub");
+    }
+
+    public class AvatarBuilder
+    {
+        public static Avatar BuildHumanAvatar(GameObject go, HumanDescription humanDescription) => throw new NotImplementedException("compile-check stub");
+        public static Avatar BuildGenericAvatar(GameObject go, string rootMotionTransformName) => throw new NotImplementedException("compile-check stub");
     }
 
     public struct SkeletonBone

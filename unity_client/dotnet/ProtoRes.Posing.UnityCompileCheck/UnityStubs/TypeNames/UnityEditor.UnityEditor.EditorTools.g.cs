@@ -10,5 +10,4 @@ namespace UnityEditor.EditorTools
     public class GameObjectToolContext { }
     public interface IDrawSelectedHandles { }
     public class ToolAttribute { }
-    public class ToolManager { }
 }

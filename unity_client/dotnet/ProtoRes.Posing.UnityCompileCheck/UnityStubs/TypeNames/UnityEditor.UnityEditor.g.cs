@@ -300,7 +300,6 @@ namespace UnityEditor
     public class ScriptableWizard { }
     public enum ScriptingImplementation { }
     public enum ScriptingRuntimeVersion { }
-    public class Selection { }
     public enum SelectionMode { }
     public enum SemanticMergeMode { }
     public enum SerializationMode { }

@@ -88,7 +88,6 @@ namespace UnityEngine
     public enum AudioSpeakerMode { }
     public enum AudioType { }
     public enum AudioVelocityUpdateMode { }
-    public class AvatarBuilder { }
     public enum AvatarIKGoal { }
     public enum AvatarIKHint { }
     public class AvatarMask { }
@@ -291,12 +290,9 @@ namespace UnityEngine
     public class HingeJoint2D { }
     public enum HorizontalWrapMode { }
     public class HostData { }
-    public struct HumanBone { }
-    public struct HumanLimit { }
     public enum HumanPartDof { }
     public struct HumanPose { }
     public class HumanPoseHandler { }
-    public class HumanTrait { }
     public interface IAnimationClipSource { }
     public interface ICanvasRaycastFilter { }
     public interface IExposedPropertyTable { }
