@@ -126,6 +126,9 @@ namespace ProtoRes.Posing.Tests
             var start = rig.FindPin(HumanBodyBones.LeftHand, PinKind.Position)!.position.AsNumerics();
             var handBefore = hand.position.AsNumerics();
             var hipsBefore = rig.Binding.TransformOf(HumanBodyBones.Hips)!.position.AsNumerics();
+            // Unity turns a recorded object into an undo step at the end of the frame: let the
+            // pin's step be written into its own group before the drag opens the next one.
+            yield return null;
 
             // The drag, as the tool does it: one group, a request per step on one stream.
             PosingEditorSolver.BeginDrag(rig);
@@ -142,8 +145,10 @@ namespace ProtoRes.Posing.Tests
             connection.EndDrag(TimeSpan.Zero);
             PosingEditorSolver.EndDrag();
 
+            // The group settles until the last request's answer is applied (or the settle window ends).
             deadline = Deadline();
-            while (PosingEditorSolver.Ledger.State != UndoGroupState.Idle && deadline.Elapsed < WaitLimit)
+            while ((PosingEditorSolver.Ledger.State != UndoGroupState.Idle || rig.LastAppliedPose?.RequestTag != lastTag)
+                   && deadline.Elapsed < WaitLimit)
                 yield return null;
             Assert.AreEqual(UndoGroupState.Idle, PosingEditorSolver.Ledger.State, "the drag's group closed");
             Assert.IsNotNull(rig.LastAppliedPose, "no answer applied; " + connection.Status.LastError);
@@ -175,7 +180,9 @@ namespace ProtoRes.Posing.Tests
             using (PosingEdit.Of(rig, "ProtoRes Posing pin LeftHand"))
                 rig.AddPinAtCurrentPose(HumanBodyBones.LeftHand, PinKind.Position);
 
-            // Select the character and open the posing tool: it borrows the rig's connection and connects.
+            // Select the character and open the posing tool: it borrows the rig's connection and
+            // connects (with the token of Project Settings › ProtoRes Posing, if any: the test
+            // server is started without one and does not check it).
             Selection.activeGameObject = rig.gameObject;
             yield return null; // the tool manager learns of the selection on the next update
             if (!TryActivateTool())
