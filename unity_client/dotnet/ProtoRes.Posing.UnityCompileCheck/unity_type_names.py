@@ -39,7 +39,14 @@ NAMESPACES = [
     "UnityEditor.Build",
     "UnityEditor.Build.Reporting",
     "UnityEditor.UnityLinker",
+    # Also the Unity Test Framework's namespace (com.unity.test-framework, a package, not in
+    # UnityCsReference): only UnityEngine's own types of it are listed; the framework's are
+    # declared by hand in UnityStubs/TestRunner/.
+    "UnityEngine.TestTools",
 ]
+
+# Hand-written stubs of the Unity Test Framework package: not in UnityCsReference, so not "strays".
+TEST_FRAMEWORK_STUBS = STUBS / "TestRunner"
 
 KINDS = ("class", "struct", "interface", "enum", "delegate")
 MODIFIERS = {"public", "internal", "private", "protected", "static", "sealed", "abstract",
@@ -217,12 +224,14 @@ def extract(repo: str, ref: str) -> None:
 
 
 def write() -> None:
-    declared = set()
+    declared, from_test_framework = set(), set()
     for stub in STUBS.rglob("*.cs"):
         if OUT in stub.parents:
             continue
         for ns, _kind, name, arity, _public in top_level_types(stub.read_text()):
             declared.add((ns, name, arity))
+            if TEST_FRAMEWORK_STUBS in stub.parents:
+                from_test_framework.add((ns, name, arity))
     OUT.mkdir(exist_ok=True)
     for old in OUT.glob("*.g.cs"):
         old.unlink()
@@ -252,7 +261,7 @@ def write() -> None:
                 "// types, so that a clash with them fails here as in Unity. Compile check only. </auto-generated>\n"
                 "#pragma warning disable CS1591\n"
                 f"namespace {ns}\n{{\n" + "\n".join(body) + "\n}\n")
-    strays = sorted(d for d in declared if d[0] in NAMESPACES and d not in listed)
+    strays = sorted(d for d in declared if d[0] in NAMESPACES and d not in listed and d not in from_test_framework)
     for ns, name, arity in strays:
         print(f"error: the stubs declare {ns}.{name} (arity {arity}), which Unity 2022.3 does not have", file=sys.stderr)
     if strays:

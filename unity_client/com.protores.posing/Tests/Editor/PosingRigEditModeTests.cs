@@ -2,10 +2,13 @@
 // Framework (Window › General › Test Runner › EditMode). THEY HAVE NOT BEEN RUN: Unity is not on
 // this project's machines. They are only compiled, on every build, by the Unity-shaped compile
 // check (unity_client/dotnet/ProtoRes.Posing.UnityCompileCheck) against stubs of Unity's API and
-// NUnit 3.6.0; the behaviour they check is tested without Unity by the xunit suite, against the
-// real server. Each starts from a character built in code (SyntheticHumanoid: no asset needed)
-// and talks to a real `protores serve` (EditModeTestServer: PROTORES_TEST_SERVER, else the
-// Project Settings' local-server command); without a server they are ignored, with the reason.
+// NUnit 3.6.0, which proves they compile, not that they pass. The core's decisions they lean on
+// (PosingConnectionOwner, UndoLedger, PosingConnection's drag and one-off solve) are tested
+// without Unity by the xunit suite against the real server; what only Unity can show (Undo,
+// the editor loop, the tool's life with the selection, AvatarBuilder) is here. Each starts
+// from a character built in code (SyntheticHumanoid: no asset needed) and talks to a real
+// `protores serve` (EditModeTestServer: PROTORES_TEST_SERVER, else the Project Settings'
+// local-server command); without a server they are ignored, with the reason.
 #nullable enable
 using System;
 using System.Collections;
