@@ -1,4 +1,4 @@
-using Protores.V1;
+#nullable enable
 
 namespace ProtoRes.Posing.Client
 {
