@@ -9,7 +9,7 @@ namespace ProtoRes.Posing.Tests.Editing
     public class UndoLedgerTests
     {
         private static readonly TimeSpan Window = TimeSpan.FromMilliseconds(500);
-        private readonly ManualClock _clock = new ManualClock();
+        private readonly SteppingClock _clock = new SteppingClock();
 
         private UndoLedger NewLedger() => new UndoLedger(_clock, Window);
 

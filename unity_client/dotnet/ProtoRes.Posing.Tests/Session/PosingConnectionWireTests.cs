@@ -147,7 +147,7 @@ namespace ProtoRes.Posing.Tests.Session
         public async Task AnAnswerToARequestSentBeforeAnUndoIsDroppedByTheLedger()
         {
             using var connection = await ConnectAsync();
-            var ledger = new UndoLedger(new ManualClock(), UndoLedger.DefaultSettleWindow);
+            var ledger = new UndoLedger(new SteppingClock(), UndoLedger.DefaultSettleWindow);
             var before = ledger.IssueRequest();
             ledger.BeginOneOff(1, before);
             var solve = connection.SolveOnceAsync(Pins(connection.Rig, new Vector3(0f, 0.2f, 0.2f)), -1, before);

@@ -5,8 +5,8 @@ using ProtoRes.Posing.Client;
 
 namespace ProtoRes.Posing.Tests.Editing
 {
-    /// <summary>A clock that moves only when told (<see cref="Advance"/>).</summary>
-    public sealed class ManualClock : IClock
+    /// <summary>A clock that moves only when told (<see cref="Advance"/>); a delay moves it on by itself and ends at once (the undo ledger never waits).</summary>
+    public sealed class SteppingClock : IClock
     {
         /// <inheritdoc />
         public DateTime UtcNow { get; private set; } = new DateTime(2026, 1, 1, 0, 0, 0, DateTimeKind.Utc);
