@@ -95,7 +95,7 @@ def accuracy(solver: Solver, file, counts: List[int], max_poses: int, chunk: int
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--checkpoint", default=None, help="checkpoint (default: the shipped model)")
-    parser.add_argument("--eval-sets", default="eval_sets/cmu-test", help="eval-set folder")
+    parser.add_argument("--eval-set", default="eval_sets/cmu-test", help="eval-set folder (default eval_sets/cmu-test)")
     parser.add_argument("--files", default="five-point,random-06,random-12,look-at")
     parser.add_argument("--iterations", default="2,4,6,8", help="refinement counts to compare with 0")
     parser.add_argument("--repeats", type=int, default=300, help="timed requests per count")

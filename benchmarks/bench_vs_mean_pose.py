@@ -34,7 +34,7 @@ def mean_pose_at_centroid(mean_relative: torch.Tensor, effectors: EffectorBatch)
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--checkpoint", default=None, help="checkpoint path (default: the shipped model)")
-    parser.add_argument("--eval-sets", default="eval_sets/cmu-test")
+    parser.add_argument("--eval-set", default="eval_sets/cmu-test", help="eval-set folder (default eval_sets/cmu-test)")
     parser.add_argument("--threads", type=int, default=1)
     args = parser.parse_args()
     solver = Solver.load(args.checkpoint, threads=args.threads)

@@ -68,6 +68,8 @@ case "$mode" in
         out="${OUT:-runs/gpu}"
         site=/tmp/protores-site
         python -m pip install -q --no-deps --no-build-isolation --no-cache-dir --target "$site" . >/dev/null
+        # The build leaves its metadata in the tree; stale, it would shadow an editable install's.
+        rm -rf protores.egg-info build
         export PYTHONPATH="$site${PYTHONPATH:+:$PYTHONPATH}" PYTHONUNBUFFERED=1
         protores() { python -m protores.cli "$@"; }
         check_data

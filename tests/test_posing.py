@@ -77,9 +77,10 @@ def test_a_sparse_request_keeps_both_feet_on_the_floor(shipped_solver, name):
 
 
 def test_without_refinement_a_second_grounding_round_lands_the_feet(shipped_solver):
-    # The network lands the feet near, not on, its foot targets: with one round the
-    # lowest foot of the 200 one-hand requests ended 50.6 mm up at p95, over the 5 cm
-    # bar; a second round, from targets its first answer gave, brings it to about 45 mm.
+    # The network lands the feet near, not on, its foot targets: a second round, from
+    # targets its first answer gave, brings them down. With the shipped model the lowest
+    # foot of the 200 one-hand requests ends 46.3 mm up at p95 after one round and 35.3 mm
+    # after two (the first model needed the second round to pass the 5 cm bar: 50.6 -> 45.2).
     from dataclasses import replace
 
     from protores.posing import DEFAULT_POSING
@@ -91,8 +92,9 @@ def test_without_refinement_a_second_grounding_round_lands_the_feet(shipped_solv
         lowest = result.global_positions[:, foot_joints(shipped_solver.skeleton), 1].min(dim=1).values
         return float(np.percentile(lowest.numpy(), 95))
 
-    assert lowest_foot_p95(DEFAULT_POSING.ground_rounds) < 0.048
-    assert lowest_foot_p95(1) > 0.05
+    two_rounds, one_round = lowest_foot_p95(DEFAULT_POSING.ground_rounds), lowest_foot_p95(1)
+    assert DEFAULT_POSING.ground_rounds == 2
+    assert two_rounds < 0.045 and two_rounds < one_round - 0.005, (two_rounds, one_round)
 
 
 def test_free_feet_leaves_them_where_the_network_puts_them(shipped_solver):
@@ -188,17 +190,23 @@ def test_a_rig_without_feet_is_served_without_grounding():
     assert _errors(result, batch)[0, 0].item() < 1e-3  # refined onto its target, no foot effectors added
 
 
-def test_strict_angles_that_trap_a_pose_get_a_second_try(shipped_solver):
+def test_strict_angles_that_trap_a_pose_get_a_second_try():
     # random-09 request 157 of the frozen CMU files: nine strict effectors (hip, thigh,
     # knee and toe positions, a foot and a shoulder rotation), met exactly by the
-    # captured pose. From the network's answer the strict rotations hold the pelvis and
-    # spine in a wrong basin: without the second try the hip ends 2.4 mm off, with
-    # three times the budget too; with it (positions first, then the angles back) every strict position is
-    # within 1 mm.
+    # captured pose. From the first shipped model's answer (kept as a test fixture: the
+    # model shipped now traps no request of the frozen files, worst 0.81 mm without the
+    # second try) the strict rotations hold the pelvis and spine in a wrong basin:
+    # without the second try the hip ends 2.4 mm off, with three times the budget too;
+    # with it (positions first, then the angles back) every strict position is within 1 mm.
     from dataclasses import replace
 
+    from protores.cpu_threads import set_cpu_threads
     from protores.posing import DEFAULT_POSING
     from protores.refine import RefineSettings
+    from protores.solver import Solver
+
+    set_cpu_threads(1)
+    first_model = Solver.load(Path(__file__).resolve().parent / "data" / "first-model.pt")
 
     stored = np.load(PAPER / "random-09.npz")
     batch = EffectorBatch(*(torch.from_numpy(stored[k][157:158])
@@ -207,7 +215,7 @@ def test_strict_angles_that_trap_a_pose_get_a_second_try(shipped_solver):
 
     def worst_position_mm(restart: bool, budget: int = RECOMMENDED_REFINE_ITERATIONS) -> float:
         posing = replace(DEFAULT_POSING, refine=RefineSettings(restart_positions_first=restart))
-        result = shipped_solver.solve(batch, refine_iterations=budget, posing=posing)
+        result = first_model.solve(batch, refine_iterations=budget, posing=posing)
         errors = effector_errors(quaternion_to_matrix(result.global_rotations.double()),
                                  result.global_positions.double(), batch)
         return float(errors[strict_positions].max()) * 1e3
