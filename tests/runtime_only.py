@@ -14,7 +14,7 @@ Two uses:
   ``bandai_clip``), the training package's tests import it at the top and are left out,
   and the few tests about the training package's presence skip;
 * :func:`launcher` gives ``python`` arguments that block and then run ``protores``, for
-  subprocesses (``tests/test_layering.py``).
+  subprocesses (``tests/service/test_layering.py``).
 """
 from __future__ import annotations
 

@@ -21,7 +21,7 @@ from protores.v1 import protores_pb2 as pb
 
 pytestmark = pytest.mark.service
 
-EDITING = Path(__file__).resolve().parents[1] / "eval_sets" / "cmu-editing"
+EDITING = Path(__file__).resolve().parents[2] / "eval_sets" / "cmu-editing"
 
 
 @pytest.fixture(scope="module")

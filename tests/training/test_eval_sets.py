@@ -17,7 +17,7 @@ from protores_training.eval_set_requests import find_landmarks, limb_groups
 from protores_training.eval_sets import load_eval_set, skeleton_sha256
 from protores_training.metrics import look_at_errors_deg, position_effector_errors_mm, rotation_effector_errors_deg
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 COMMITTED = REPO / "eval_sets" / "cmu-test"
 FILE_NAMES = [f"random-{n:02d}" for n in range(6, 13)] + ["five-point", "six-point", "look-at"]
 

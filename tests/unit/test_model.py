@@ -3,7 +3,7 @@
 The poses the requests are taken from are a real CMU clip committed in ``tests/data``
 (conftest's ``cmu_clip``), and the requests are built here from their FK: a runtime test,
 it needs neither the motion capture nor the training package (whose effector sampler
-tests/test_sampling.py covers).
+tests/training/test_sampling.py covers).
 """
 from __future__ import annotations
 

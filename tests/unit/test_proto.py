@@ -29,7 +29,7 @@ from protores.v1 import protores_pb2 as pb
 
 pytestmark = pytest.mark.service
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 PROTO_DIR = REPO / "proto"
 GENERATED = REPO / "server" / "protores" / "v1"
 SOURCES = sorted((PROTO_DIR / "protores" / "v1").glob("*.proto"))

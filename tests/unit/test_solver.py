@@ -2,7 +2,7 @@
 
 The runtime alone: no test here needs the training package (the service-marked ones also
 run on Debian 12's packages). Its accuracy on the frozen eval set, read by the training
-package's reader, is tests/test_shipped_model_accuracy.py.
+package's reader, is tests/training/test_shipped_model_accuracy.py.
 """
 from __future__ import annotations
 

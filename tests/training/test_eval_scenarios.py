@@ -47,7 +47,7 @@ from protores_training.scenario_maker import (
     rest_forward,
 )
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 COMMITTED = REPO / "eval_sets" / "cmu-editing"
 SMALL = dict(max_poses=24, drag_sequences=3, drag_steps=6, look_around_sequences=2, look_around_steps=8)
 

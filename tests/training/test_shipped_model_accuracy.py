@@ -3,7 +3,7 @@ trivial answer by far.
 
 A test of the shipped model (the runtime's :mod:`protores.solver`), but the eval set is
 read by the training package's reader (:mod:`protores_training.eval_sets`), so it lives
-here and not in the runtime's tests/test_solver.py: it imports the training package at the
+here and not in the runtime's tests/unit/test_solver.py: it imports the training package at the
 top, and ``tests/runtime_only.py`` leaves it out of runtime-only runs.
 """
 from __future__ import annotations
@@ -17,7 +17,7 @@ from protores.checkpoint import DEFAULT_CHECKPOINT, read_metadata
 from protores.effectors import POSITION, EffectorBatch
 from protores_training.eval_sets import load_eval_file
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 EVAL_SET = REPO / "eval_sets" / "cmu-test"  # the frozen CMU test-split eval set
 
 

@@ -30,7 +30,7 @@ from typing import Callable, Dict, List
 
 import pytest
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 PACKAGE = REPO / "unity_client" / "com.protores.posing"
 PROTO = REPO / "proto"
 CORE = "Runtime/Core"

@@ -23,7 +23,7 @@ from protores.service.validation import MAX_REFINE_ITERATIONS
 
 pytestmark = pytest.mark.service
 
-BENCH = Path(__file__).resolve().parents[1] / "eval_sets" / "cmu-test"
+BENCH = Path(__file__).resolve().parents[2] / "eval_sets" / "cmu-test"
 SERVER_DEFAULT = RECOMMENDED_REFINE_ITERATIONS + 1  # differs from the constant: proves the flag is used
 POSES = [0, 7, 21]
 

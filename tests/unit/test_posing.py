@@ -21,7 +21,7 @@ from protores.posing import CLASSIC_POSING, CurrentPose, foot_joints, leg_joints
 from protores.refine import RECOMMENDED_REFINE_ITERATIONS
 from protores.rotations import quaternion_to_matrix
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 EDITING = REPO / "eval_sets" / "cmu-editing"
 PAPER = REPO / "eval_sets" / "cmu-test"
 FIELDS = ("joint_ids", "types", "data", "tolerances", "weights")
