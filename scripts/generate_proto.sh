@@ -17,7 +17,7 @@
 #   Skipped with a warning where no `dotnet` is on PATH.
 #
 # Each output folder gets PROTO_SHA256, the hash of the .proto sources ("<sha256>  <path>"
-# lines, file-name order), which tests/test_proto.py compares so a contract change can
+# lines, file-name order), which tests/unit/test_proto.py compares so a contract change can
 # never leave either side stale unnoticed.
 #
 # Usage: scripts/generate_proto.sh [--python-only|--csharp-only] [PY_OUT [CS_OUT]]
