@@ -15,9 +15,12 @@
 * ``serve``: a factory, ``serve(*args)``, for real ``protores serve`` subprocesses on
   loopback (``--port 0 --threads 1`` and the shipped model, then ``args``); each is
   stopped at the end of the module and must exit 0.
+* ``stop_signals_restored`` (every test): SIGINT and SIGTERM handlers as they were before
+  the test.
 """
 from __future__ import annotations
 
+import signal
 from pathlib import Path
 
 import pytest
@@ -177,3 +180,16 @@ def serve():
     yield start
     codes = [(proc.address, proc.stop()) for proc in started if proc.alive()]
     assert all(code == 0 for _, code in codes), f"servers that did not exit 0: {codes}"
+
+
+@pytest.fixture(autouse=True)
+def stop_signals_restored():
+    """Puts SIGINT's and SIGTERM's handlers back after each test. ``protores serve`` run in
+    this process (``main(["serve", ...])``, the tests of its start-up errors) leaves both
+    ignored on its way out, as a process about to exit should; every subprocess started
+    later would inherit "ignore" and outlive SIGTERM, whatever order the tests run in."""
+    before = {signum: signal.getsignal(signum) for signum in (signal.SIGINT, signal.SIGTERM)}
+    yield
+    for signum, handler in before.items():
+        if handler is not None and signal.getsignal(signum) is not handler:  # None: not set from Python
+            signal.signal(signum, handler)
