@@ -21,7 +21,7 @@ from protores.posing import CLASSIC_POSING, CurrentPose, foot_joints, leg_joints
 from protores.refine import RECOMMENDED_REFINE_ITERATIONS
 from protores.rotations import quaternion_to_matrix
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 EDITING = REPO / "eval_sets" / "cmu-editing"
 PAPER = REPO / "eval_sets" / "cmu-test"
 FIELDS = ("joint_ids", "types", "data", "tolerances", "weights")
@@ -206,7 +206,7 @@ def test_strict_angles_that_trap_a_pose_get_a_second_try():
     from protores.solver import Solver
 
     set_cpu_threads(1)
-    first_model = Solver.load(Path(__file__).resolve().parent / "data" / "first-model.pt")
+    first_model = Solver.load(Path(__file__).resolve().parents[1] / "data" / "first-model.pt")
 
     stored = np.load(PAPER / "random-09.npz")
     batch = EffectorBatch(*(torch.from_numpy(stored[k][157:158])
