@@ -148,10 +148,10 @@ def grounding_effectors(batch: EffectorBatch, global_positions: torch.Tensor, co
     """
     if not contacts:
         return None
-    real = batch.weights > 0
-    on_legs = torch.zeros_like(real)
-    for joint in legs:
-        on_legs |= real & (batch.joint_ids == joint)
+    # One membership test for all leg joints (a comparison per joint costs more than
+    # the rest of this function for a lone request).
+    on_legs = torch.isin(batch.joint_ids, torch.tensor(legs, dtype=batch.joint_ids.dtype,
+                                                        device=batch.joint_ids.device)) & (batch.weights > 0)
     free = ~on_legs.any(dim=1)
     if not bool(free.any()):
         return None

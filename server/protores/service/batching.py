@@ -230,15 +230,19 @@ class Batcher:
             demoted = result.demoted
             unmet = [()] * len(jobs) if demoted is None or not bool(demoted.any()) else [
                 tuple(int(k) for k in row.nonzero().flatten().tolist()) for row in demoted]
-            root = result.root_positions.detach().cpu().numpy()
-            local = result.local_rotations.detach().cpu().numpy()
-            positions = result.global_positions.detach().cpu().numpy()
-            rotations = result.global_rotations.detach().cpu().numpy()
+            root = _as_numpy(result.root_positions)
+            local = _as_numpy(result.local_rotations)
+            positions = _as_numpy(result.global_positions)
+            rotations = _as_numpy(result.global_rotations)
             ran = result.refine_iterations
             ran = [0] * len(jobs) if ran is None else ran.tolist()
-            # Four array checks for the whole pass, not four per pose.
-            finite = (np.isfinite(root).all(axis=1) & np.isfinite(local).all(axis=(1, 2))
-                      & np.isfinite(positions).all(axis=(1, 2)) & np.isfinite(rotations).all(axis=(1, 2)))
+            # Four array checks for the whole pass, not four per pose; per pose only
+            # when one failed.
+            finite = None
+            if not (np.isfinite(root).all() and np.isfinite(local).all() and np.isfinite(positions).all()
+                    and np.isfinite(rotations).all()):
+                finite = (np.isfinite(root).all(axis=1) & np.isfinite(local).all(axis=(1, 2))
+                          & np.isfinite(positions).all(axis=(1, 2)) & np.isfinite(rotations).all(axis=(1, 2)))
         except Exception as exc:  # reported to each caller; the worker lives on
             if not isinstance(exc, ProtoresError):
                 log.exception("solve failed for a batch of %d", len(jobs))
@@ -249,13 +253,21 @@ class Batcher:
         self.solved += len(jobs)
         outcomes = []
         for i, job in enumerate(jobs):
-            if not finite[i]:
+            if finite is not None and not finite[i]:
                 outcomes.append((job, None, NonFiniteSolution(
                     "the solver produced non-finite values (NaN or infinity); nothing was sent")))
             else:
                 outcomes.append((job, SolvedPose(root[i], local[i], positions[i], rotations[i],
                                                  seconds, len(jobs), int(ran[i]), unmet[i]), None))
         return outcomes
+
+
+def _as_numpy(tensor: torch.Tensor) -> np.ndarray:
+    """``tensor`` as numpy, sharing memory where it can (a CPU tensor needing no grad:
+    one call instead of three)."""
+    if tensor.is_cpu and not tensor.requires_grad:
+        return tensor.numpy()
+    return tensor.detach().cpu().numpy()
 
 
 def _finish(outcomes: List[Outcome]) -> None:

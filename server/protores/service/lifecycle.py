@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import gc
 import logging
 import os
 import signal
@@ -54,6 +55,11 @@ async def _serve(config: ServiceConfig, announce, reuse_port: bool) -> bool:
             # stop arriving before this point is held for the handler rather than killing them.
             signal.pthread_sigmask(signal.SIG_UNBLOCK, set(STOP_SIGNALS))
         running = await start_server(config, reuse_port=reuse_port)
+        # What is alive after start-up (torch, the model, the warm-up) lives as long as the
+        # process: out of the collector's sight, so that a full collection scans only
+        # what serving allocates (it scanned the ~100k start-up objects: a 50 ms pause).
+        gc.collect()
+        gc.freeze()
         if stop.is_set():
             log.info("protores serve: stop requested during start-up; stopping")
             return await running.stop(0.0)

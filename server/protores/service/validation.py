@@ -205,8 +205,11 @@ def validate_request(request, joint_index: Dict[str, int], max_effectors: int) -
     numbers = torch.from_numpy(np.array(
         [[row + (t, w) for row, t, w in zip(rows, tolerances, weights)]], dtype=np.float32))  # (1, N, 8)
     ids = torch.from_numpy(np.array([[joint_ids], [kinds]], dtype=np.int64))  # (2, 1, N)
-    batch = EffectorBatch(joint_ids=ids[0], types=ids[1], data=numbers[..., :6],
-                          tolerances=numbers[..., 6], weights=numbers[..., 7], validated=True)
+    # Two torch calls for the five views (indexing each one costs more).
+    joint_ids, kinds = ids.unbind(0)
+    data, tolerances, weights = numbers.split((6, 1, 1), dim=2)
+    batch = EffectorBatch(joint_ids=joint_ids, types=kinds, data=data,
+                          tolerances=tolerances.squeeze(2), weights=weights.squeeze(2), validated=True)
     current = _current_pose(request, num_joints) if request.HasField("current_pose") else None
     return ValidRequest(int(request.sequence), batch, bool(options.return_global), refine,
                         free_feet=bool(options.free_feet), current_pose=current)
