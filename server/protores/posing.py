@@ -21,6 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import List, Optional, Tuple
 
+import numpy as np
 import torch
 
 from .effectors import POSITION, EffectorBatch
@@ -123,6 +124,24 @@ def _feet_of(contacts: List[int], legs: List[int], parents) -> List[List[int]]:
     return list(groups.values())
 
 
+def _leaves_legs_free(batch: EffectorBatch, legs: List[int], num_joints: int):
+    """``(B,)`` bool, a numpy array for a CPU batch (else a tensor): the requests with no
+    effector (of positive weight) on a leg joint.
+
+    One membership test for all leg joints, in numpy on the CPU: for a lone request a
+    torch call per joint (or even per step) costs more than the rest of a solve's
+    bookkeeping.
+    """
+    if batch.joint_ids.is_cpu and batch.weights.is_cpu:
+        is_leg = np.zeros(num_joints, dtype=bool)
+        is_leg[legs] = True
+        on_legs = is_leg[batch.joint_ids.numpy()] & (batch.weights.detach().numpy() > 0)
+        return ~on_legs.any(axis=1)
+    on_legs = torch.isin(batch.joint_ids, torch.tensor(legs, dtype=batch.joint_ids.dtype,
+                                                        device=batch.joint_ids.device)) & (batch.weights > 0)
+    return ~on_legs.any(dim=1)
+
+
 def grounding_effectors(batch: EffectorBatch, global_positions: torch.Tensor, contacts: List[int],
                         legs: List[int], options: PosingOptions, parents) -> Optional[Tuple[torch.Tensor, EffectorBatch]]:
     """Soft foot effectors for the requests that leave the legs free while the network put
@@ -148,13 +167,10 @@ def grounding_effectors(batch: EffectorBatch, global_positions: torch.Tensor, co
     """
     if not contacts:
         return None
-    # One membership test for all leg joints (a comparison per joint costs more than
-    # the rest of this function for a lone request).
-    on_legs = torch.isin(batch.joint_ids, torch.tensor(legs, dtype=batch.joint_ids.dtype,
-                                                        device=batch.joint_ids.device)) & (batch.weights > 0)
-    free = ~on_legs.any(dim=1)
-    if not bool(free.any()):
+    free = _leaves_legs_free(batch, legs, global_positions.shape[1])
+    if not free.any():
         return None
+    free = torch.as_tensor(free, device=batch.weights.device)
     feet = global_positions[:, contacts]  # (B, C, 3)
     # Each foot (its contact joints: ankle and toe) onto the floor on its own, so a
     # sparse request stands on both feet.

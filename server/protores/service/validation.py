@@ -201,15 +201,14 @@ def validate_request(request, joint_index: Dict[str, int], max_effectors: int) -
     weights = [w / largest for w in weights]
 
     # Two arrays, the fields are views of them: numpy builds an array from lists far
-    # faster than torch.tensor does, and from_numpy shares its memory.
-    numbers = torch.from_numpy(np.array(
-        [[row + (t, w) for row, t, w in zip(rows, tolerances, weights)]], dtype=np.float32))  # (1, N, 8)
-    ids = torch.from_numpy(np.array([[joint_ids], [kinds]], dtype=np.int64))  # (2, 1, N)
-    # Two torch calls for the five views (indexing each one costs more).
-    joint_ids, kinds = ids.unbind(0)
-    data, tolerances, weights = numbers.split((6, 1, 1), dim=2)
-    batch = EffectorBatch(joint_ids=joint_ids, types=kinds, data=data,
-                          tolerances=tolerances.squeeze(2), weights=weights.squeeze(2), validated=True)
+    # faster than torch.tensor does, numpy's views cost less than torch's, and
+    # from_numpy shares the memory (the strides are those of the (1, N, 8) array: the
+    # solver's float32 sums follow them, so they are kept).
+    numbers = np.array([[row + (t, w) for row, t, w in zip(rows, tolerances, weights)]], dtype=np.float32)  # (1, N, 8)
+    ids = np.array([[joint_ids], [kinds]], dtype=np.int64)  # (2, 1, N)
+    tensor = torch.from_numpy
+    batch = EffectorBatch(joint_ids=tensor(ids[0]), types=tensor(ids[1]), data=tensor(numbers[..., :6]),
+                          tolerances=tensor(numbers[..., 6]), weights=tensor(numbers[..., 7]), validated=True)
     current = _current_pose(request, num_joints) if request.HasField("current_pose") else None
     return ValidRequest(int(request.sequence), batch, bool(options.return_global), refine,
                         free_feet=bool(options.free_feet), current_pose=current)
