@@ -28,6 +28,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import random
 import sys
 import tempfile
 import time
@@ -84,14 +85,21 @@ def example_request() -> bytes:
     return encode_request(effectors, 1, True, -1).SerializeToString()  # refinement off
 
 
-def time_round_trips(calls: dict, count: int) -> dict:
-    """p50/p99 ms of each zero-argument call, run in turn ``count`` times after a warm-up."""
+def time_round_trips(calls: dict, count: int, seed: int = 0) -> dict:
+    """p50/p99 ms of each zero-argument call, run in turn ``count`` times after a warm-up.
+
+    Each round takes the servers in a fresh (seeded) random order: in a fixed order the
+    server timed right after a heavy one (the eager server) paid 5-13 % for its place.
+    """
     for _ in range(50):
         for call in calls.values():
             call()
     times = {name: [] for name in calls}
+    order = list(calls.items())
+    rng = random.Random(seed)
     for _ in range(count):
-        for name, call in calls.items():
+        rng.shuffle(order)
+        for name, call in order:
             start = time.perf_counter()
             call()
             times[name].append(time.perf_counter() - start)
@@ -207,7 +215,7 @@ def main() -> int:
     print(f"CPU {cpu_model()} ({os.cpu_count()} logical); load average "
           f"{load_average()} at the end; grpcio {grpc.__version__}, "
           f"torch {torch.__version__}, {args.threads} torch thread(s)")
-    print(f"unary round trip, one client, {args.calls} calls per server interleaved; request {len(request)} B, "
+    print(f"unary round trip, one client, {args.calls} calls per server interleaved in a fresh random order each round; request {len(request)} B, "
           f"reply {reply_bytes} B")
     print("| server | p50 ms | p99 ms | p50 / echo floor | p50 / aio echo floor | its solve_seconds p50 ms |\n"
           "| --- | ---: | ---: | ---: | ---: | ---: |")
