@@ -80,7 +80,7 @@ def _requests(count: int):
         names = hand.get("joint_names")
         positions = data["global_positions"]
     sys.path.insert(0, str(REPO / "training"))
-    skeleton_names = json.loads((eval_dir / "benchmark.json").read_text())["skeleton"]["names"]
+    skeleton_names = json.loads((eval_dir / "eval_set.json").read_text())["skeleton"]["names"]
     r_hand = skeleton_names.index("rHand")
     kinds["one hand"] = [[pb.Effector(joint_index=r_hand, type=pb.EFFECTOR_TYPE_POSITION,
                                       target_position=pb.Vec3(x=float(p[0]), y=float(p[1]), z=float(p[2])))]
