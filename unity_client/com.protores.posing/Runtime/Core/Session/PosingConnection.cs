@@ -40,8 +40,8 @@ namespace ProtoRes.Posing.Session
         private long _nextStamp;
         private long _storedStamp = -1;
         private RetargetedPose? _pending;
-        // The drag session whose own counters the status shows (the open one, else the last).
-        private DragSession? _countersFrom;
+        // The latest drag session, open or ended: the status shows its own counters.
+        private DragSession? _lastDrag;
         private TimeSpan? _roundTrip;
         private string? _lastError;
         private bool _disposed;
@@ -136,6 +136,7 @@ namespace ProtoRes.Posing.Session
                 session.Answered += pose => OnAnswered(session, state, pose);
                 session.Faulted += error => OnFaulted(state, error);
                 _drag = session;
+                _lastDrag = session;
                 _dragState = state;
             }
             previous?.Dispose();
@@ -211,7 +212,6 @@ namespace ProtoRes.Posing.Session
                 }
                 answered = state.Handled >= state.LastSent;
             }
-            CopyCounters(session);
             Task.Run(async () =>
             {
                 try
@@ -305,7 +305,7 @@ namespace ProtoRes.Posing.Session
                 lock (_gate)
                 {
                     var state = _disposed ? ConnectionState.Closed : _drag != null ? _drag.State : ConnectionState.Connected;
-                    var counters = (_drag ?? _countersFrom)?.Counters;
+                    var counters = _lastDrag?.Counters;
                     return new PosingConnectionStatus(state, _client.Info.ModelId, _roundTrip, counters, _lastError);
                 }
             }
@@ -399,8 +399,6 @@ namespace ProtoRes.Posing.Session
                     state.InFlight.Remove(sequence);
                     state.Requests.Remove(sequence);
                 }
-                if (_drag == session)
-                    CopyCountersLocked(session);
             }
             // The session timed the round trip already (set before it raised Answered): no second clock.
             if (retargeted != null)
@@ -451,18 +449,6 @@ namespace ProtoRes.Posing.Session
             RaiseChanged();
         }
 
-        private void CopyCounters(DragSession session)
-        {
-            lock (_gate)
-                CopyCountersLocked(session);
-        }
-
-        // The status reads the session's own counters; this only remembers which session.
-        private void CopyCountersLocked(DragSession session)
-        {
-            _countersFrom = session;
-        }
-
         private void RaiseChanged()
         {
             try
@@ -491,8 +477,6 @@ namespace ProtoRes.Posing.Session
                     return;
                 _disposed = true;
                 session = _drag;
-                if (session != null)
-                    _countersFrom = session;
                 _drag = null;
                 _dragState = null;
                 _pending = null;
