@@ -1,6 +1,6 @@
 #nullable enable
 using System;
-using System.Collections.Generic;
+using ProtoRes.Posing.Session;
 
 namespace ProtoRes.Posing.Client
 {
@@ -12,52 +12,20 @@ namespace ProtoRes.Posing.Client
     /// </summary>
     public static class PoseClientRegistry
     {
-        private static readonly object Gate = new object();
-        private static readonly HashSet<PoseClient> Live = new HashSet<PoseClient>();
+        private static readonly LiveSet<PoseClient> Live = new LiveSet<PoseClient>();
 
         /// <summary>How many clients are open.</summary>
-        public static int Count
-        {
-            get { lock (Gate) return Live.Count; }
-        }
+        public static int Count => Live.Count;
 
-        internal static void Add(PoseClient client)
-        {
-            lock (Gate)
-                Live.Add(client);
-        }
+        internal static void Add(PoseClient client) => Live.Add(client);
 
-        internal static void Remove(PoseClient client)
-        {
-            lock (Gate)
-                Live.Remove(client);
-        }
+        internal static void Remove(PoseClient client) => Live.Remove(client);
 
         /// <summary>
         /// Disposes every open client (its sessions and channel); returns how many. One that throws
         /// does not keep the others open: its error goes to <paramref name="onError"/>.
         /// </summary>
-        public static int DisposeAll(Action<Exception>? onError = null)
-        {
-            PoseClient[] all;
-            lock (Gate)
-            {
-                all = new PoseClient[Live.Count];
-                Live.CopyTo(all);
-                Live.Clear();
-            }
-            foreach (var client in all)
-            {
-                try
-                {
-                    client.Dispose();
-                }
-                catch (Exception error)
-                {
-                    onError?.Invoke(error);
-                }
-            }
-            return all.Length;
-        }
+        public static int DisposeAll(Action<Exception>? onError = null) =>
+            Live.CloseAll(client => { client.Dispose(); return true; }, forget: true, onError);
     }
 }

@@ -1,6 +1,5 @@
 #nullable enable
 using System;
-using System.Collections.Generic;
 using ProtoRes.Posing.Client;
 
 namespace ProtoRes.Posing.Session
@@ -17,39 +16,19 @@ namespace ProtoRes.Posing.Session
     /// </summary>
     public static class PosingConnectionRegistry
     {
-        private static readonly object Gate = new object();
-        private static readonly HashSet<PosingConnection> Live = new HashSet<PosingConnection>();
-        private static readonly HashSet<PosingConnectionOwner> Owners = new HashSet<PosingConnectionOwner>();
+        private static readonly LiveSet<PosingConnection> Live = new LiveSet<PosingConnection>();
+        private static readonly LiveSet<PosingConnectionOwner> Owners = new LiveSet<PosingConnectionOwner>();
 
         /// <summary>How many connections are open.</summary>
-        public static int Count
-        {
-            get { lock (Gate) return Live.Count; }
-        }
+        public static int Count => Live.Count;
 
-        internal static void Add(PosingConnection connection)
-        {
-            lock (Gate)
-                Live.Add(connection);
-        }
+        internal static void Add(PosingConnection connection) => Live.Add(connection);
 
-        internal static void Remove(PosingConnection connection)
-        {
-            lock (Gate)
-                Live.Remove(connection);
-        }
+        internal static void Remove(PosingConnection connection) => Live.Remove(connection);
 
-        internal static void AddOwner(PosingConnectionOwner owner)
-        {
-            lock (Gate)
-                Owners.Add(owner);
-        }
+        internal static void AddOwner(PosingConnectionOwner owner) => Owners.Add(owner);
 
-        internal static void RemoveOwner(PosingConnectionOwner owner)
-        {
-            lock (Gate)
-                Owners.Remove(owner);
-        }
+        internal static void RemoveOwner(PosingConnectionOwner owner) => Owners.Remove(owner);
 
         /// <summary>
         /// Closes every channel: disconnects every owner (cancelling its attempt in flight, which
@@ -61,44 +40,10 @@ namespace ProtoRes.Posing.Session
         /// </summary>
         public static int DisposeAll(Action<Exception>? onError = null)
         {
-            PosingConnectionOwner[] owners;
-            lock (Gate)
-            {
-                owners = new PosingConnectionOwner[Owners.Count];
-                Owners.CopyTo(owners);
-            }
-            var closed = 0;
-            foreach (var owner in owners)
-            {
-                try
-                {
-                    if (owner.Close())
-                        closed++;
-                }
-                catch (Exception error)
-                {
-                    onError?.Invoke(error);
-                }
-            }
-            PosingConnection[] all;
-            lock (Gate)
-            {
-                all = new PosingConnection[Live.Count];
-                Live.CopyTo(all);
-                Live.Clear();
-            }
-            foreach (var connection in all)
-            {
-                try
-                {
-                    connection.Dispose();
-                }
-                catch (Exception error)
-                {
-                    onError?.Invoke(error);
-                }
-            }
-            return closed + all.Length + PoseClientRegistry.DisposeAll(onError);
+            // Owners stay registered: each can connect again later.
+            var closed = Owners.CloseAll(owner => owner.Close(), forget: false, onError);
+            closed += Live.CloseAll(connection => { connection.Dispose(); return true; }, forget: true, onError);
+            return closed + PoseClientRegistry.DisposeAll(onError);
         }
     }
 }
