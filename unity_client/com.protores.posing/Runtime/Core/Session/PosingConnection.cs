@@ -168,7 +168,7 @@ namespace ProtoRes.Posing.Session
                 // Held across Send so an answer cannot be looked up before its entry exists.
                 var sequence = session.Send(effectors, settings);
                 var state = _dragState!;
-                state.InFlight[sequence] = (++_nextStamp, _clock.ElapsedTicks);
+                state.InFlight[sequence] = ++_nextStamp;
                 state.Requests[sequence] = (requestTag, CopyOf(pins));
                 state.LastSent = sequence;
                 return sequence;
@@ -381,9 +381,8 @@ namespace ProtoRes.Posing.Session
             long stamp;
             lock (_gate)
             {
-                if (!state.InFlight.TryGetValue(pose.Sequence, out var entry))
-                    entry = (_nextStamp, _clock.ElapsedTicks);
-                stamp = entry.Stamp;
+                if (!state.InFlight.TryGetValue(pose.Sequence, out stamp))
+                    stamp = _nextStamp;
                 // Everything up to this answer is answered, skipped or dropped: forget it (keeps the map small).
                 var done = new List<ulong>();
                 foreach (var sequence in state.InFlight.Keys)
@@ -492,7 +491,7 @@ namespace ProtoRes.Posing.Session
         // Per drag stream: what was sent, and how far our answer handler has got.
         private sealed class DragState
         {
-            public readonly Dictionary<ulong, (long Stamp, long SentTicks)> InFlight = new Dictionary<ulong, (long Stamp, long SentTicks)>();
+            public readonly Dictionary<ulong, long> InFlight = new Dictionary<ulong, long>(); // sequence -> stamp
             public readonly Dictionary<ulong, (long Tag, PosingPin[] Pins)> Requests = new Dictionary<ulong, (long Tag, PosingPin[] Pins)>();
             public ulong LastSent;
             public ulong Handled;
