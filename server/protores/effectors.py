@@ -103,6 +103,11 @@ class EffectorBatch:
         return int(self.joint_ids.shape[1])
 
     def to(self, device=None, dtype: Optional[torch.dtype] = None) -> "EffectorBatch":
+        """On ``device`` with float fields of ``dtype`` (``None``: unchanged); ``self``
+        when already so (a traced forward then records no copies)."""
+        same_device = device is None or all(t.device == torch.device(device) for t in self._fields())
+        if same_device and (dtype is None or all(t.dtype == dtype for t in self._fields()[2:])):
+            return self
         float_kw = {"device": device, "dtype": dtype} if dtype is not None else {"device": device}
         return EffectorBatch(
             self.joint_ids.to(device),
@@ -112,6 +117,9 @@ class EffectorBatch:
             self.weights.to(**float_kw),
             self.validated,
         )
+
+    def _fields(self) -> tuple:
+        return self.joint_ids, self.types, self.data, self.tolerances, self.weights
 
     def rows(self, index) -> "EffectorBatch":
         """The requests at ``index`` (a slice, or an index tensor or array), ``validated``

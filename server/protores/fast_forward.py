@@ -26,6 +26,14 @@ dropped. Each graph is checked per shape against the eager module it was traced 
 (to 1e-5); oneDNN sums its products in another order than the BLAS does, so its answers
 differ from the BLAS graph's by float32 rounding, up to about 1e-5 (tested to 1e-4).
 
+One pose: a lone request (batch 1, the interactive case) has a graph of its own,
+traced at batch 1 from a copy of the model whose linear layers that see one row
+(the decoders': one row per pose) are matrix-vector products (``addmv``: one call,
+half the cost of OpenBLAS's ``mm`` plus the bias ``add`` for a single row), with the
+forward kinematics by pointer doubling (which :func:`protores.kinematics.forward_kinematics`
+picks for one pose: 3 batched products instead of 3 calls per joint). It is kept only
+if it is faster than the general graph at start-up (timed on a five-effector request).
+
 Fallbacks: the eager path runs when the fast path is turned off (``jit=False`` or the
 environment variable ``PROTORES_NO_JIT=1``), when the architecture does not declare
 itself traceable (a class attribute ``traceable = True``; tracing silently freezes
@@ -86,8 +94,11 @@ class _PoseGraph(nn.Module):
 
     def forward(self, joint_ids, types, data, tolerances, weights) -> Tuple[torch.Tensor, ...]:
         out = self.model(EffectorBatch(joint_ids, types, data, tolerances, weights))
+        # Both conversions in one call: at batch 1 the cost is the count of operations.
+        joints = out.local_rotations.shape[-3]
+        quaternions = matrix_to_quaternion(torch.cat((out.local_rotations, out.global_rotations), dim=-3))
         return (out.root_positions, out.local_rotations, out.global_positions, out.global_rotations,
-                matrix_to_quaternion(out.local_rotations), matrix_to_quaternion(out.global_rotations))
+                quaternions[..., :joints, :], quaternions[..., joints:, :])
 
 
 def _inputs(batch: EffectorBatch) -> Tuple[torch.Tensor, ...]:
@@ -156,6 +167,42 @@ def _with_onednn_linears(model: nn.Module) -> nn.Module:
     return model.eval()
 
 
+class _OneRowLinear(nn.Module):
+    """``nn.Linear`` for the one-pose graph: a matrix-vector product (``addmv``) for a
+    layer whose input is one row, the linear layer itself for the others.
+
+    Which of the two a layer is gets decided on its first call — the trace, at batch 1 —
+    and kept, so the eager module checked against the graph computes exactly what the
+    graph does: the decoders see one row per pose, the encoder one per effector. A
+    one-row layer takes and returns a vector ``(features,)``: the reshapes around each
+    product would be a third of the graph's operations.
+    """
+
+    def __init__(self, linear: nn.Linear):
+        super().__init__()
+        self.register_buffer("weight", linear.weight.detach().clone())
+        self.register_buffer("bias", linear.bias.detach().clone())
+        self.in_features = int(linear.in_features)
+        self.one_row: Optional[bool] = None
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if self.one_row is None:
+            self.one_row = x.numel() == self.in_features
+        if not self.one_row:
+            return nn.functional.linear(x, self.weight, self.bias)
+        return torch.addmv(self.bias, self.weight, x if x.dim() == 1 else x.reshape(-1))
+
+
+def _with_one_row_linears(model: nn.Module) -> nn.Module:
+    """A copy of ``model`` whose ``nn.Linear`` layers (with a bias) are :class:`_OneRowLinear`."""
+    model = copy.deepcopy(model)
+    for parent in list(model.modules()):
+        for name, child in list(parent.named_children()):
+            if type(child) is nn.Linear and child.bias is not None:
+                setattr(parent, name, _OneRowLinear(child))
+    return model.eval()
+
+
 def _calibration_batch(num_joints: int, device, b: int) -> EffectorBatch:
     """``b`` requests of 5 effectors of mixed types (what a five-point request costs)."""
     joint_ids = (torch.arange(5) * 3 % num_joints).repeat(b, 1)
@@ -189,6 +236,8 @@ class FastForward:
         self._onednn_graph: Optional[torch.jit.ScriptModule] = None  # used from _onednn_from
         self._onednn_module: Optional[nn.Module] = None  # what it traces, run eagerly
         self._onednn_from: Optional[int] = None
+        self._one_pose_graph: Optional[torch.jit.ScriptModule] = None  # batch 1, when faster
+        self._one_pose_module: Optional[nn.Module] = None  # what it traces, run eagerly
         self._traced = False  # tracing was attempted (it happens once)
         self._checked: Dict[Tuple[int, int], bool] = {}  # (B, N) -> graph agrees there
         self._lock = threading.Lock()
@@ -197,12 +246,17 @@ class FastForward:
         """``"eager"``, or ``"traced"`` and how many shapes it has been checked on."""
         if not self.enabled or (self._traced and self._graph is None):
             return "eager"
+        one_pose = ", a one-pose graph" if self._one_pose_graph is not None else ""
         onednn = f", oneDNN linears from batch {self._onednn_from}" if self._onednn_from else ""
-        return f"traced ({sum(self._checked.values())} shapes checked{onednn})"
+        return f"traced ({sum(self._checked.values())} shapes checked{one_pose}{onednn})"
 
     def uses_graph_for(self, batch_size: int, num_effectors: int) -> bool:
         """Whether a batch of this shape runs on the traced graph (after its first solve)."""
         return self._graph is not None and self._checked.get((batch_size, num_effectors), False)
+
+    def uses_one_pose_graph(self) -> bool:
+        """Whether a lone request (batch 1) runs on the one-pose graph."""
+        return self._one_pose_graph is not None
 
     def uses_onednn_for(self, batch_size: int) -> bool:
         """Whether a batch of this size runs on the oneDNN-linear graph."""
@@ -217,7 +271,9 @@ class FastForward:
         if graph is None or agrees is False:
             return eager_pose(self.model, batch)
         reference = self._module
-        if self.uses_onednn_for(shape[0]):
+        if shape[0] == 1 and self._one_pose_graph is not None:
+            graph, reference = self._one_pose_graph, self._one_pose_module
+        elif self.uses_onednn_for(shape[0]):
             graph, reference = self._onednn_graph, self._onednn_module
         if agrees is None:
             return self._check_shape(graph, reference, batch, shape)
@@ -232,6 +288,7 @@ class FastForward:
                 if not self._traced:  # another thread may have traced it meanwhile
                     self._graph = self._trace(self._module)
                     if self._graph is not None:
+                        self._add_one_pose_graph()
                         self._add_onednn_graph()
                     self._traced = True
         return self._graph
@@ -256,6 +313,28 @@ class FastForward:
     def _device(self) -> torch.device:
         return self.model.offsets.device if hasattr(self.model, "offsets") else torch.device("cpu")
 
+    def _add_one_pose_graph(self) -> None:
+        """Trace the one-pose graph and keep it if a lone request runs faster on it."""
+        try:
+            module = _PoseGraph(_with_one_row_linears(self.model)).eval()
+        except Exception as exc:
+            log.info("protores: no one-pose graph (%s)", exc)
+            return
+        graph = self._trace(module, quiet=True, batch_size=1)
+        if graph is None:
+            return
+        inputs = _inputs(_calibration_batch(int(getattr(self.model, "num_joints", 4)), self._device(), 1))
+        with torch.inference_mode():
+            for candidate in (self._graph, graph):  # the first runs of a shape profile it
+                candidate(*inputs)
+            # Interleaved, best of several: the start-up machine may be busy.
+            general = one_pose = float("inf")
+            for _ in range(5):
+                general = min(general, _best_seconds(self._graph, inputs, runs=5))
+                one_pose = min(one_pose, _best_seconds(graph, inputs, runs=5))
+        if one_pose < general:
+            self._one_pose_graph, self._one_pose_module = graph, module
+
     def _add_onednn_graph(self) -> None:
         """Trace the oneDNN-linear graph and keep it from the batch size where it is faster."""
         if self._device().type != "cpu" or not torch.backends.mkldnn.is_available():
@@ -278,8 +357,13 @@ class FastForward:
                     self._onednn_graph, self._onednn_module, self._onednn_from = graph, module, b
                     return
 
-    def _trace(self, module: nn.Module, quiet: bool = False) -> Optional[torch.jit.ScriptModule]:
-        """A frozen, optimised trace of ``module``, or ``None`` (logged) if tracing fails."""
+    def _trace(self, module: nn.Module, quiet: bool = False,
+               batch_size: int = 2) -> Optional[torch.jit.ScriptModule]:
+        """A frozen, optimised trace of ``module``, or ``None`` (logged) if tracing fails.
+
+        ``batch_size`` 2 (the general graph: any batch) or 1 (the one-pose graph, whose
+        batch size the trace may hold as a constant: it only ever runs batch 1).
+        """
         device = self._device()
         num_joints = int(getattr(self.model, "num_joints", 4))
         try:
@@ -287,7 +371,10 @@ class FastForward:
             with torch.inference_mode(False), torch.no_grad(), warnings.catch_warnings():
                 # The trace warns where Python reads sizes (FK's branches): expected here.
                 warnings.simplefilter("ignore", torch.jit.TracerWarning)
-                inputs = _inputs(_tracing_batch(num_joints, device))
+                batch = _tracing_batch(num_joints, device)
+                if batch_size == 1:
+                    batch = batch.rows(torch.tensor([0], device=device))
+                inputs = _inputs(batch)
                 traced = torch.jit.trace(module, inputs, check_trace=False)
                 graph = torch.jit.freeze(traced.eval())
                 try:
@@ -299,7 +386,7 @@ class FastForward:
                     graph(*inputs)
         except Exception as exc:
             if quiet:
-                log.info("protores: tracing the oneDNN forward pass failed (%s)", exc)
+                log.info("protores: tracing a second forward pass (oneDNN or one-pose) failed (%s)", exc)
             else:
                 log.warning("protores: tracing the forward pass failed (%s); solving eagerly", exc)
             return None

@@ -63,6 +63,8 @@ def forward_kinematics(
         )
     if _use_elementwise(local_rotations, root_positions):
         return _forward_kinematics_elementwise(local_rotations, root_positions, offsets, parents)
+    if _use_doubling(local_rotations, root_positions):
+        return _forward_kinematics_doubling(local_rotations, root_positions, offsets, parents)
     batch_shape = local_rotations.shape[:-3]
     # Joint-major, contiguous copy: each joint's (B, 3, 3) block is then contiguous, so
     # the per-joint batched matmul does not gather strided matrices (about 1.3x faster).
@@ -98,6 +100,60 @@ def _use_elementwise(local_rotations: torch.Tensor, root_positions: torch.Tensor
         and root_positions.shape[:-1] == local_rotations.shape[:-3]
         and root_positions.dtype == local_rotations.dtype
     )
+
+
+def _use_doubling(local_rotations: torch.Tensor, root_positions: torch.Tensor) -> bool:
+    """Whether :func:`_forward_kinematics_doubling` is the faster path: one pose, no
+    autograd (a served request). There the cost is the number of torch calls, and it
+    makes a handful where the per-joint loop makes three per joint (25 against 68 µs
+    traced, 19 joints); from a few poses on its 4 x 4 products cost more than they save."""
+    needs_grad = torch.is_grad_enabled() and (local_rotations.requires_grad or root_positions.requires_grad)
+    return (not needs_grad and local_rotations.dim() >= 3 and local_rotations.numel() == 9 * local_rotations.shape[-3]
+            and root_positions.numel() == 3 and root_positions.dtype == local_rotations.dtype)
+
+
+def _doubling_steps(parents: Sequence[int]) -> Tuple[Tuple[int, ...], ...]:
+    """Pointer-doubling schedule: per step, the frame each of the ``J + 1`` frames is
+    composed with (frame ``J`` is the world, the identity, its own pointer)."""
+    key = tuple(int(p) for p in parents)
+    steps = _DOUBLING_STEPS.get(key)
+    if steps is None:
+        world = len(key)
+        pointer = [world if p < 0 else p for p in key] + [world]
+        steps = []
+        while any(p != world for p in pointer[:world]):
+            steps.append(tuple(pointer))
+            pointer = [pointer[p] for p in pointer]
+        steps = _DOUBLING_STEPS[key] = tuple(steps)
+    return steps
+
+
+_DOUBLING_STEPS: dict = {}
+
+
+def _forward_kinematics_doubling(local_rotations, root_positions, offsets, parents):
+    """The same FK by pointer doubling over homogeneous 4 x 4 frames.
+
+    Frame ``j`` starts as ``[R_j | offset_j]`` in its parent's frame (the root's
+    ``[R_0 | root]`` in the world's) and points at its parent; each step composes every
+    frame with the one it points at and the pointers jump twice as far, so a chain of
+    depth ``D`` is done in ``ceil(log2(D + 1))`` batched products (3 for a humanoid's
+    19 joints). The products associate differently from the per-joint loop: the same
+    result to float rounding (a few 1e-7 in float32).
+    """
+    batch_shape = local_rotations.shape[:-3]
+    num_joints = local_rotations.shape[-3]
+    local = local_rotations.reshape(1, num_joints, 3, 3)
+    translations = torch.cat((root_positions.reshape(1, 1, 3), offsets[1:].unsqueeze(0)), dim=1)
+    last_row = local.new_tensor([0.0, 0.0, 0.0, 1.0]).expand(1, num_joints, 1, 4)
+    frames = torch.cat((torch.cat((local, translations.unsqueeze(-1)), dim=-1), last_row), dim=-2)
+    world = torch.eye(4, dtype=local.dtype, device=local.device).expand(1, 1, 4, 4)
+    frames = torch.cat((frames, world), dim=1)
+    for pointer in _doubling_steps(parents):
+        frames = frames.index_select(1, torch.tensor(pointer, device=local.device)) @ frames
+    frames = frames[:, :num_joints, :3]
+    return (frames[..., :3].reshape(batch_shape + (num_joints, 3, 3)),
+            frames[..., 3].reshape(batch_shape + (num_joints, 3)))
 
 
 def _forward_kinematics_elementwise(local_rotations, root_positions, offsets, parents):
