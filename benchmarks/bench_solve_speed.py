@@ -2,7 +2,7 @@
 
 Times :meth:`protores.solver.Solver.solve` (request check, network, FK, quaternion
 conversions; no gRPC) for each preset on the dataset's skeleton, and optionally the
-shipped checkpoint, at each batch size, with three solvers on the same model
+shipped checkpoint, at each batch size, with four solvers on the same model
 interleaved call by call (so the machine's other load hits them alike):
 
 * ``eager``: ``Solver(jit=False)``, the plain PyTorch forward;
@@ -11,7 +11,9 @@ interleaved call by call (so the machine's other load hits them alike):
   batch size calibration picks, the trace with oneDNN linear layers; the line under the
   table says from which);
 * ``traced, validated``: the same with a batch the service's validation marked as
-  checked, so ``Solver.check`` is skipped (what the server does).
+  checked, so ``Solver.check`` is skipped (what the server does);
+* ``validated, general graph``: the same without the one-pose graph (batch 1 runs on
+  the general graph as every other batch size does): what the one-pose graph saves.
 
 A second table times ``matrix_to_quaternion``'s candidate choice (``argmax`` over the
 strided diagonal as before, and over a contiguous copy as now) at batch 1 and 64.
@@ -31,6 +33,7 @@ import torch
 
 from protores.cpu_threads import set_cpu_threads
 from protores.effectors import POSITION, Effector, EffectorBatch
+from protores.fast_forward import FastForward
 from protores.networks import ProtoRes, count_parameters, resolve_config
 from protores.rotations import _shepperd_constants, axis_angle_to_matrix, matrix_to_quaternion
 from protores.skeleton import Skeleton
@@ -38,7 +41,7 @@ from protores.solver import Solver
 
 from bench_support import cpu_model, load_average
 
-SOLVERS = ("eager", "traced", "traced, validated")
+SOLVERS = ("eager", "traced", "traced, validated", "validated, general graph")
 
 
 def five_point_request(skeleton: Skeleton, batch_size: int) -> EffectorBatch:
@@ -67,12 +70,15 @@ def time_interleaved(calls: dict, repeats: int) -> dict:
 def solver_rows(name: str, model: torch.nn.Module, skeleton: Skeleton, batch_sizes, repeats: int):
     eager = Solver(model, {}, model_id=name, jit=False)
     traced = Solver(model, {}, model_id=name, jit=True)
+    general = Solver(model, {}, model_id=name, jit=True)
+    general.forward = FastForward(model, enabled=True, one_pose_graph=False)
     rows = []
     for b in batch_sizes:
         batch = five_point_request(skeleton, b).with_relative_weights()
         validated = dataclasses.replace(batch, validated=True)
         times = time_interleaved({"eager": lambda: eager.solve(batch), "traced": lambda: traced.solve(batch),
-                                  "traced, validated": lambda: traced.solve(validated)}, repeats)
+                                  "traced, validated": lambda: traced.solve(validated),
+                                  "validated, general graph": lambda: general.solve(validated)}, repeats)
         rows.append((name, count_parameters(model), b, times, traced.forward.describe()))
     return rows
 
@@ -129,17 +135,18 @@ def main() -> None:
     print(f"CPU {cpu_model()}; load average {load_average()}; "
           f"torch {torch.__version__}, {args.threads} thread(s)")
     print(f"Solver.solve latency, 5 position effectors per request, {args.repeats} repeats, "
-          f"the three solvers interleaved call by call")
+          f"the four solvers interleaved call by call")
     print("| model | parameters | batch | eager p50 ms | traced p50 ms | traced, validated p50 ms | "
-          "eager / traced | eager / traced, validated | p90 ms (same order) |")
-    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |")
+          "validated, general graph p50 ms | eager / traced | eager / traced, validated | "
+          "general graph / traced, validated | p90 ms (same order) |")
+    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |")
     for name, params, b, times, path in rows:
         if not path.startswith("traced"):
             name += " (trace unavailable: the traced columns ran eagerly)"
         p50 = [times[s][0] for s in SOLVERS]
         p90 = " / ".join(f"{times[s][1]:.2f}" for s in SOLVERS)
-        print(f"| {name} | {params:,} | {b} | {p50[0]:.3f} | {p50[1]:.3f} | {p50[2]:.3f} | "
-              f"{p50[0] / p50[1]:.2f}x | {p50[0] / p50[2]:.2f}x | {p90} |")
+        print(f"| {name} | {params:,} | {b} | {p50[0]:.3f} | {p50[1]:.3f} | {p50[2]:.3f} | {p50[3]:.3f} | "
+              f"{p50[0] / p50[1]:.2f}x | {p50[0] / p50[2]:.2f}x | {p50[3] / p50[2]:.2f}x | {p90} |")
     for name, path in {row[0]: row[4] for row in rows}.items():  # the last row's state per model
         print(f"{name}: {path}")
     print(f"\nmatrix_to_quaternion, {skeleton.num_joints} joints per pose, argmax over the diagonal")

@@ -105,8 +105,11 @@ class EffectorBatch:
     def to(self, device=None, dtype: Optional[torch.dtype] = None) -> "EffectorBatch":
         """On ``device`` with float fields of ``dtype`` (``None``: unchanged); ``self``
         when already so (a traced forward then records no copies)."""
-        same_device = device is None or all(t.device == torch.device(device) for t in self._fields())
-        if same_device and (dtype is None or all(t.dtype == dtype for t in self._fields()[2:])):
+        target = None if device is None else torch.device(device)
+        if ((target is None or (self.joint_ids.device == target and self.types.device == target
+                                and self.data.device == target and self.tolerances.device == target
+                                and self.weights.device == target))
+                and (dtype is None or self.data.dtype == self.tolerances.dtype == self.weights.dtype == dtype)):
             return self
         float_kw = {"device": device, "dtype": dtype} if dtype is not None else {"device": device}
         return EffectorBatch(
@@ -117,9 +120,6 @@ class EffectorBatch:
             self.weights.to(**float_kw),
             self.validated,
         )
-
-    def _fields(self) -> tuple:
-        return self.joint_ids, self.types, self.data, self.tolerances, self.weights
 
     def rows(self, index) -> "EffectorBatch":
         """The requests at ``index`` (a slice, or an index tensor or array), ``validated``

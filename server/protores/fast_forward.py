@@ -224,12 +224,14 @@ def _best_seconds(graph, inputs, runs: int = 3) -> float:
 class FastForward:
     """Runs a model's forward (plus quaternion conversions) traced where it can.
 
-    ``FastForward(model, enabled)``; call it with a float32 :class:`EffectorBatch` on the
+    ``FastForward(model, enabled)`` (``one_pose_graph=False`` runs batch 1 on the
+    general graph too); call it with a float32 :class:`EffectorBatch` on the
     model's device under ``torch.inference_mode``. ``describe()`` says which path runs.
     """
 
-    def __init__(self, model: nn.Module, enabled: bool = True):
+    def __init__(self, model: nn.Module, enabled: bool = True, one_pose_graph: bool = True):
         self.model = model
+        self._want_one_pose_graph = bool(one_pose_graph)  # False: batch 1 runs the general graph (benchmarks)
         self._module = _PoseGraph(model).eval()
         self.enabled = bool(enabled) and bool(getattr(model, "traceable", False))
         self._graph: Optional[torch.jit.ScriptModule] = None
@@ -277,7 +279,7 @@ class FastForward:
             graph, reference = self._onednn_graph, self._onednn_module
         if agrees is None:
             return self._check_shape(graph, reference, batch, shape)
-        return PoseTensors(*graph(*_inputs(batch)))
+        return PoseTensors(*graph.forward(*_inputs(batch)))  # .forward: no module-hook machinery
 
     def prepare(self) -> Optional[torch.jit.ScriptModule]:
         """Trace now if not yet done (e.g. at start-up); the graph, or ``None`` if eager."""
@@ -288,7 +290,8 @@ class FastForward:
                 if not self._traced:  # another thread may have traced it meanwhile
                     self._graph = self._trace(self._module)
                     if self._graph is not None:
-                        self._add_one_pose_graph()
+                        if self._want_one_pose_graph:
+                            self._add_one_pose_graph()
                         self._add_onednn_graph()
                     self._traced = True
         return self._graph

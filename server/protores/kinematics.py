@@ -53,6 +53,11 @@ def forward_kinematics(
 
     Returns:
         ``(global_rotations (..., J, 3, 3), global_positions (..., J, 3))``.
+
+    Three layouts compute it, picked by size: one pose without autograd (a served
+    request) by pointer doubling, a few batched 4 x 4 products; from 2,048 poses without
+    autograd elementwise with the batch innermost; otherwise one batched matmul per
+    joint. They agree to float rounding.
     """
     offsets = _as_tensor(offsets, local_rotations)
     num_joints = local_rotations.shape[-3]

@@ -18,6 +18,7 @@ Conventions: right-handed, Y up, metres; quaternions ``(x, y, z, w)``.
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from typing import List, Optional, Tuple
 
@@ -124,6 +125,15 @@ def _feet_of(contacts: List[int], legs: List[int], parents) -> List[List[int]]:
     return list(groups.values())
 
 
+@functools.lru_cache(maxsize=16)
+def _leg_mask(legs: Tuple[int, ...], num_joints: int) -> np.ndarray:
+    """``(num_joints,)`` bool, True on ``legs`` (read-only: it is shared)."""
+    mask = np.zeros(num_joints, dtype=bool)
+    mask[list(legs)] = True
+    mask.flags.writeable = False
+    return mask
+
+
 def _leaves_legs_free(batch: EffectorBatch, legs: List[int], num_joints: int):
     """``(B,)`` bool, a numpy array for a CPU batch (else a tensor): the requests with no
     effector (of positive weight) on a leg joint.
@@ -133,9 +143,7 @@ def _leaves_legs_free(batch: EffectorBatch, legs: List[int], num_joints: int):
     bookkeeping.
     """
     if batch.joint_ids.is_cpu and batch.weights.is_cpu:
-        is_leg = np.zeros(num_joints, dtype=bool)
-        is_leg[legs] = True
-        on_legs = is_leg[batch.joint_ids.numpy()] & (batch.weights.detach().numpy() > 0)
+        on_legs = _leg_mask(tuple(legs), num_joints)[batch.joint_ids.numpy()] & (batch.weights.detach().numpy() > 0)
         return ~on_legs.any(axis=1)
     on_legs = torch.isin(batch.joint_ids, torch.tensor(legs, dtype=batch.joint_ids.dtype,
                                                         device=batch.joint_ids.device)) & (batch.weights > 0)

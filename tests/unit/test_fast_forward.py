@@ -64,8 +64,12 @@ def test_traced_and_eager_solves_agree(traced, eager, eager_onednn, batch_size, 
     assert traced.forward.uses_graph_for(batch_size, count)
     # The trace is exact: it matches the eager code it was traced from ...
     onednn = traced.forward.uses_onednn_for(batch_size)
-    assert_same_answer(fast, (eager_onednn if onednn else eager).solve(batch))
-    # ... and oneDNN's products differ from the BLAS's by float32 rounding only.
+    one_pose = batch_size == 1 and traced.forward.uses_one_pose_graph()
+    reference = Solver(traced.forward._one_pose_module.model, {}, "one-pose", jit=False) if one_pose else (
+        eager_onednn if onednn else eager)
+    assert_same_answer(fast, reference.solve(batch))
+    # ... and oneDNN's products (and the one-pose graph's matrix-vector products) differ
+    # from the BLAS's matrix products by float32 rounding only.
     assert_same_answer(fast, eager.solve(batch), atol=1e-4)
 
 
@@ -188,3 +192,44 @@ def test_the_first_request_of_a_shape_gets_the_same_bytes_as_later_ones():
     assert solver.forward.uses_graph_for(1, 5)
     for name in ("root_positions", "local_rotations", "global_positions", "global_rotations"):
         assert torch.equal(getattr(first, name), getattr(second, name)), name
+
+
+def _graph_operations(graph) -> int:
+    """Tensor operations in a traced graph (constants and list plumbing not counted)."""
+    return sum(1 for node in graph.graph.nodes() if node.kind().startswith("aten::"))
+
+
+def test_a_lone_request_runs_on_the_one_pose_graph_with_fewer_operations(traced, eager):
+    forward = traced.forward
+    forward.prepare()
+    if not forward.uses_one_pose_graph():  # start-up timing found it no faster on this machine
+        pytest.skip("the one-pose graph was not faster here at start-up")
+    assert "a one-pose graph" in forward.describe()
+    # its one-row layers (the decoders') are matrix-vector products, the encoder's stay linear
+    layers = {name: m.one_row for name, m in forward._one_pose_module.named_modules() if hasattr(m, "one_row")}
+    assert layers and all(layers[n] for n in layers if ".gpd." in n or ".ikd." in n)
+    assert not any(layers[n] for n in layers if ".encoder." in n)
+    assert _graph_operations(forward._one_pose_graph) < 0.85 * _graph_operations(forward._graph)
+    # exact against the eager module it was traced from; matrix-vector products sum in
+    # another order than matrix products, so against the plain eager forward to rounding
+    reference = Solver(forward._one_pose_module.model, {}, "one-pose", jit=False)
+    for count in (1, 2, 9):
+        batch = random_batch(1, count, seed=3)
+        traced.solve(batch)
+        assert traced.forward.uses_graph_for(1, count)
+        assert_same_answer(traced.solve(batch), reference.solve(batch))
+        assert_same_answer(traced.solve(batch), eager.solve(batch), atol=1e-4)
+
+
+def test_without_the_one_pose_graph_batch_1_runs_on_the_general_graph(traced):
+    forward = FastForward(traced.model, enabled=True, one_pose_graph=False)
+    forward.prepare()
+    assert not forward.uses_one_pose_graph() and "one-pose" not in forward.describe()
+
+
+def test_an_effector_batch_already_on_the_device_and_dtype_is_not_copied():
+    batch = random_batch(1, 3)
+    assert batch.to("cpu", torch.float32) is batch and batch.to(None) is batch
+    wider = batch.to("cpu", torch.float64)
+    assert wider is not batch and wider.data.dtype == torch.float64 and wider.joint_ids.dtype == torch.int64
+    assert torch.equal(wider.data.float(), batch.data)

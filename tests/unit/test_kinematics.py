@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import torch
 
+from protores import kinematics
 from protores.kinematics import (
     forward_kinematics,
     joint_mirror_reflections,
@@ -216,3 +217,42 @@ def test_large_batch_path_equals_small_batch_path(cmu_skeleton, dtype):
     leaf = rotations.detach().clone().requires_grad_(True)
     forward_kinematics(leaf, root, cmu_skeleton.offsets, cmu_skeleton.parents)[1].sum().backward()
     assert leaf.grad is not None and torch.isfinite(leaf.grad).all()
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+@pytest.mark.parametrize("batch_shape", [(), (1,), (1, 1)])
+def test_one_pose_path_equals_per_joint_path(cmu_skeleton, dtype, batch_shape):
+    # One pose without autograd (a served request) takes pointer doubling: a few 4 x 4
+    # products instead of one step per joint. Same numbers, same shapes.
+    rotations, root = random_pose(cmu_skeleton, 1, seed=11)
+    rotations = rotations.to(dtype).reshape(batch_shape + rotations.shape[1:])
+    root = root.to(dtype).reshape(batch_shape + (3,))
+    assert kinematics._use_doubling(rotations, root)
+    with torch.no_grad():
+        doubled = forward_kinematics(rotations, root, cmu_skeleton.offsets, cmu_skeleton.parents)
+    leaf = rotations.clone().requires_grad_(True)  # autograd on: the per-joint path
+    assert not kinematics._use_doubling(leaf, root)
+    per_joint = forward_kinematics(leaf, root, cmu_skeleton.offsets, cmu_skeleton.parents)
+    tol = 1e-6 if dtype == torch.float32 else 1e-12
+    for got, expected in zip(doubled, per_joint):
+        assert got.shape == expected.shape
+        assert torch.allclose(got, expected.detach(), atol=tol, rtol=0)
+    reference = fk_by_homogeneous_matrices(rotations.reshape((1,) + rotations.shape[-3:]).double().numpy(),
+                                           root.reshape(1, 3).double().numpy(), cmu_skeleton)
+    assert np.allclose(doubled[1].reshape(1, -1, 3).double().numpy(), reference, atol=tol * 10)
+
+
+@pytest.mark.parametrize("num_joints", [1, 2, 40])
+def test_one_pose_path_on_a_lone_root_and_a_long_chain(num_joints):
+    # depth 0 (the root alone), 1, and 39 (six doubling steps)
+    parents = [-1] + list(range(num_joints - 1))
+    offsets = torch.randn(num_joints, 3, generator=torch.Generator().manual_seed(3), dtype=torch.float64)
+    q = torch.randn(1, num_joints, 4, generator=torch.Generator().manual_seed(4), dtype=torch.float64)
+    rotations, root = quaternion_to_matrix(q), torch.tensor([[0.5, 1.0, -0.25]], dtype=torch.float64)
+    with torch.no_grad():
+        doubled = forward_kinematics(rotations, root, offsets, parents)
+    per_joint = forward_kinematics(rotations.clone().requires_grad_(True), root, offsets, parents)
+    # frames j -> world take depth + 1 <= num_joints hops; each step doubles the hop
+    assert len(kinematics._doubling_steps(parents)) == math.ceil(math.log2(num_joints))
+    for got, expected in zip(doubled, per_joint):
+        assert torch.allclose(got, expected.detach(), atol=1e-12, rtol=0)
