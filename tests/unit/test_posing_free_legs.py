@@ -4,7 +4,7 @@ from __future__ import annotations
 import torch
 
 from protores.effectors import EffectorBatch
-from protores.posing import _leaves_legs_free
+from protores.posing import _PYTHON_ROWS, _leaves_legs_free
 
 LEGS = [11, 12, 13, 14, 15, 16, 17, 18]  # the CMU rig's thighs, shins, feet and toes
 NUM_JOINTS = 19
@@ -20,9 +20,10 @@ def _by_definition(batch: EffectorBatch) -> torch.Tensor:
 
 def test_free_legs_match_their_definition_on_random_batches():
     generator = torch.Generator().manual_seed(0)
-    free_seen = 0
+    free_seen, sizes = 0, set()
     for _ in range(500):
-        b, n = (int(v) for v in torch.randint(1, 9, (2,), generator=generator))
+        b, n = (int(v) for v in torch.randint(1, 17, (2,), generator=generator))
+        sizes.add(b * n <= _PYTHON_ROWS)  # both the plain-Python and the numpy path
         joint_ids = torch.randint(0, NUM_JOINTS, (b, n), generator=generator)
         weights = torch.rand(b, n, generator=generator) * (torch.rand(b, n, generator=generator) > 0.3)
         batch = EffectorBatch(joint_ids, torch.zeros_like(joint_ids), torch.zeros(b, n, 6), torch.zeros(b, n), weights)
@@ -30,7 +31,7 @@ def test_free_legs_match_their_definition_on_random_batches():
         got = torch.as_tensor(_leaves_legs_free(batch, LEGS, NUM_JOINTS))
         assert torch.equal(got, expected)
         free_seen += int(expected.sum())
-    assert free_seen > 100  # both answers occur
+    assert free_seen > 100 and sizes == {True, False}  # both answers occur, on both paths
 
 
 def test_a_zero_weight_leg_effector_leaves_the_legs_free():
