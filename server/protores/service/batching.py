@@ -227,7 +227,7 @@ class Batcher:
                 current = CurrentPose(torch.from_numpy(np.stack([r.current_pose[0] for r in requests])),
                                       torch.from_numpy(np.stack([r.current_pose[1] for r in requests])))
             result = self.solver.solve(batch, refine_iterations=iterations, posing=posing, current_pose=current)
-            demoted = result.demoted
+            demoted = result.demoted if iterations > 0 else None  # nothing is demoted without refinement
             unmet = [()] * len(jobs) if demoted is None or not bool(demoted.any()) else [
                 tuple(int(k) for k in row.nonzero().flatten().tolist()) for row in demoted]
             root = _as_numpy(result.root_positions)
