@@ -157,13 +157,14 @@ class _OneDnnLinear(nn.Module):
         return y.reshape(x.shape[:-1] + (self.out_features,))
 
 
-def _with_onednn_linears(model: nn.Module) -> nn.Module:
-    """A copy of ``model`` whose ``nn.Linear`` layers (with a bias) run through oneDNN."""
+def _with_linears(model: nn.Module, layer: type) -> nn.Module:
+    """A copy of ``model`` whose ``nn.Linear`` layers (with a bias) are ``layer(linear)``
+    (:class:`_OneDnnLinear` or :class:`_OneRowLinear`)."""
     model = copy.deepcopy(model)
     for parent in list(model.modules()):
         for name, child in list(parent.named_children()):
             if type(child) is nn.Linear and child.bias is not None:
-                setattr(parent, name, _OneDnnLinear(child))
+                setattr(parent, name, layer(child))
     return model.eval()
 
 
@@ -191,16 +192,6 @@ class _OneRowLinear(nn.Module):
         if not self.one_row:
             return nn.functional.linear(x, self.weight, self.bias)
         return torch.addmv(self.bias, self.weight, x if x.dim() == 1 else x.reshape(-1))
-
-
-def _with_one_row_linears(model: nn.Module) -> nn.Module:
-    """A copy of ``model`` whose ``nn.Linear`` layers (with a bias) are :class:`_OneRowLinear`."""
-    model = copy.deepcopy(model)
-    for parent in list(model.modules()):
-        for name, child in list(parent.named_children()):
-            if type(child) is nn.Linear and child.bias is not None:
-                setattr(parent, name, _OneRowLinear(child))
-    return model.eval()
 
 
 def _calibration_batch(num_joints: int, device, b: int) -> EffectorBatch:
@@ -319,7 +310,7 @@ class FastForward:
     def _add_one_pose_graph(self) -> None:
         """Trace the one-pose graph and keep it if a lone request runs faster on it."""
         try:
-            module = _PoseGraph(_with_one_row_linears(self.model)).eval()
+            module = _PoseGraph(_with_linears(self.model, _OneRowLinear)).eval()
         except Exception as exc:
             log.info("protores: no one-pose graph (%s)", exc)
             return
@@ -343,7 +334,7 @@ class FastForward:
         if self._device().type != "cpu" or not torch.backends.mkldnn.is_available():
             return
         try:
-            module = _PoseGraph(_with_onednn_linears(self.model)).eval()
+            module = _PoseGraph(_with_linears(self.model, _OneDnnLinear)).eval()
         except Exception as exc:
             log.info("protores: no oneDNN linear layers (%s)", exc)
             return

@@ -117,19 +117,21 @@ def _use_doubling(local_rotations: torch.Tensor, root_positions: torch.Tensor) -
             and root_positions.numel() == 3 and root_positions.dtype == local_rotations.dtype)
 
 
-def _doubling_steps(parents: Sequence[int]) -> Tuple[Tuple[int, ...], ...]:
+def _doubling_steps(parents: Sequence[int]) -> Tuple[torch.Tensor, ...]:
     """Pointer-doubling schedule: per step, the frame each of the ``J + 1`` frames is
-    composed with (frame ``J`` is the world, the identity, its own pointer)."""
+    composed with (frame ``J`` is the world, the identity, its own pointer), as CPU
+    index tensors made once per skeleton."""
     key = tuple(int(p) for p in parents)
     steps = _DOUBLING_STEPS.get(key)
     if steps is None:
         world = len(key)
         pointer = [world if p < 0 else p for p in key] + [world]
-        steps = []
+        plan = []
         while any(p != world for p in pointer[:world]):
-            steps.append(tuple(pointer))
+            with torch.inference_mode(False):  # cached: a plain tensor, whatever mode the first caller is in
+                plan.append(torch.tensor(pointer))
             pointer = [pointer[p] for p in pointer]
-        steps = _DOUBLING_STEPS[key] = tuple(steps)
+        steps = _DOUBLING_STEPS[key] = tuple(plan)
     return steps
 
 
@@ -155,7 +157,7 @@ def _forward_kinematics_doubling(local_rotations, root_positions, offsets, paren
     world = torch.eye(4, dtype=local.dtype, device=local.device).expand(1, 1, 4, 4)
     frames = torch.cat((frames, world), dim=1)
     for pointer in _doubling_steps(parents):
-        frames = frames.index_select(1, torch.tensor(pointer, device=local.device)) @ frames
+        frames = frames.index_select(1, pointer.to(local.device)) @ frames
     frames = frames[:, :num_joints, :3]
     return (frames[..., :3].reshape(batch_shape + (num_joints, 3, 3)),
             frames[..., 3].reshape(batch_shape + (num_joints, 3)))

@@ -12,7 +12,7 @@ import torch
 from protores.checkpoint import DEFAULT_CHECKPOINT
 from protores.cpu_threads import set_cpu_threads
 from protores.effectors import LOOK_AT, POSITION, ROTATION, EffectorBatch
-from protores.fast_forward import FastForward, _with_onednn_linears, eager_pose, pose_difference
+from protores.fast_forward import FastForward, _OneDnnLinear, _with_linears, eager_pose, pose_difference
 from protores.networks import ProtoRes
 from protores.rotations import quaternion_to_matrix
 from protores.solver import Solver
@@ -34,7 +34,7 @@ def eager(traced):
 @pytest.fixture(scope="module")
 def eager_onednn(traced):
     """The eager forward with oneDNN linear layers: what the large-batch graph traces."""
-    return Solver(_with_onednn_linears(traced.model), traced.metadata, traced.model_id, jit=False)
+    return Solver(_with_linears(traced.model, _OneDnnLinear), traced.metadata, traced.model_id, jit=False)
 
 
 def random_batch(b: int, n: int, types=None, seed: int = 0) -> EffectorBatch:
