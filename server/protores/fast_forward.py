@@ -28,8 +28,8 @@ differ from the BLAS graph's by float32 rounding, up to about 1e-5 (tested to 1e
 
 One pose: a lone request (batch 1, the interactive case) has a graph of its own,
 traced at batch 1 from a copy of the model whose linear layers that see one row
-(the decoders': one row per pose) are matrix-vector products (``addmv``: one call,
-half the cost of OpenBLAS's ``mm`` plus the bias ``add`` for a single row), with the
+(the decoders': one row per pose) are matrix-vector products (``addmv``: one call
+where OpenBLAS's ``mm`` plus the bias ``add`` are two, and the cheaper kernel for one row), with the
 forward kinematics by pointer doubling (which :func:`protores.kinematics.forward_kinematics`
 picks for one pose: 3 batched products instead of 3 calls per joint). It is kept only
 if it is faster than the general graph at start-up (timed on a five-effector request).

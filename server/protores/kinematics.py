@@ -110,8 +110,7 @@ def _use_elementwise(local_rotations: torch.Tensor, root_positions: torch.Tensor
 def _use_doubling(local_rotations: torch.Tensor, root_positions: torch.Tensor) -> bool:
     """Whether :func:`_forward_kinematics_doubling` is the faster path: one pose, no
     autograd (a served request). There the cost is the number of torch calls, and it
-    makes a handful where the per-joint loop makes three per joint (25 against 68 µs
-    traced, 19 joints); from a few poses on its 4 x 4 products cost more than they save."""
+    makes a handful where the per-joint loop makes three per joint; from a few poses on its 4 x 4 products cost more than they save."""
     needs_grad = torch.is_grad_enabled() and (local_rotations.requires_grad or root_positions.requires_grad)
     return (not needs_grad and local_rotations.dim() >= 3 and local_rotations.numel() == 9 * local_rotations.shape[-3]
             and root_positions.numel() == 3 and root_positions.dtype == local_rotations.dtype)

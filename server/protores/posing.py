@@ -125,8 +125,8 @@ def _feet_of(contacts: List[int], legs: List[int], parents) -> List[List[int]]:
     return list(groups.values())
 
 
-# Up to this many effector rows plain Python answers faster than numpy's per-call cost
-# (a lone six-effector request: 1.7 against 5.2 µs, measured alone).
+# Up to this many effector rows plain Python answers faster than numpy, whose per-call
+# cost is most of the work for a lone request.
 _PYTHON_ROWS = 64
 
 
